@@ -11,7 +11,7 @@ import argparse
 import importlib
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NoReturn
 
 from tankctl import __version__
@@ -54,6 +54,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def report_errors(command: str, body: Callable[[], int]) -> int:
+    """Run ``body``; a tankctl error or Ctrl-C becomes one line and its exit code."""
+    try:
+        return body()
+    except TankctlError as exc:
+        print(f"tankctl {command}: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"tankctl {command}: interrupted", file=sys.stderr)
+        return 130
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -62,14 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return EXIT_USAGE
     try:
-        code: int = args.handler(args)
-        return code
-    except TankctlError as exc:
-        print(f"tankctl {args.command}: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except KeyboardInterrupt:
-        print(f"tankctl {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return report_errors(args.command, lambda: int(args.handler(args)))
     except BrokenPipeError:
         # `tankctl analyze ... | head`: the reader left; no traceback, and none at exit.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

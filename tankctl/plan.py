@@ -249,12 +249,14 @@ def setpoint_schedule(
 
 def resolve_predictor(run: RunConfig, rig: RigConfig) -> PredictorModel | None:
     """The Smith predictor's model: --predictor-model FILE, else the rig file's."""
-    from tankctl.predictor import model_for_rig, model_from_file
-
     if run.predictor != "smith":
         if run.predictor_model:
             raise UsageError("--predictor-model: only with --predictor smith")
         return None
+    # Imported only here: the predictor pulls in numpy, which a plain run's supervisor
+    # process never needs.
+    from tankctl.predictor import model_for_rig, model_from_file
+
     if run.predictor_model:
         return model_from_file(run.predictor_model)
     model = model_for_rig(rig)

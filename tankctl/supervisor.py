@@ -4,8 +4,11 @@ pump to 0 V if the child dies without running its own exit path (SPEC §5).
 An NI E-Series analog output keeps its last voltage when the process that wrote
 it dies (SIGKILL, segfault, the OOM killer), so a pump left at 5 V would keep
 running. ``tankctl run`` therefore plans the run (every check, before anything
-is opened), starts ``tankctl run --no-supervisor`` with the same arguments as a
-child and waits:
+is opened), starts the loop in a child process and waits. On POSIX the child is
+a fork of the planned process for the virtual tank (no second interpreter start,
+no second planning; the fork happens before numpy or any thread exists); on the
+rig (whose driver library this process has loaded to check it) and off POSIX it
+is ``tankctl run --no-supervisor`` with the same arguments. Then:
 
 - the child exits with its own code (0, 1, 2, 130): its exit path wrote 0 V;
   the supervisor returns that code; after a runtime fault (1) it writes 0 V
@@ -33,16 +36,19 @@ is not covered").
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import signal
 import subprocess
 import sys
 import tempfile
 import time
+import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
+from typing import NoReturn
 
 from tankctl.config import RigConfig, SimHardware
 from tankctl.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RigError
@@ -93,6 +99,76 @@ def zero_output_after_crash(rig: RigConfig, register: Path | None) -> str:
         raise ZeroOutputError(f"DAQmx: {type(exc).__name__}: {exc}") from None
 
 
+class ForkedChild:
+    """The loop process as a fork of this one, with the parts of ``Popen`` that
+    ``supervise`` uses (poll, wait, send_signal, kill, pid, returncode)."""
+
+    def __init__(self, body: Callable[[], int]) -> None:
+        for stream in (sys.stdout, sys.stderr):  # or the child repeats what is buffered
+            with contextlib.suppress(Exception):
+                stream.flush()
+        pid = os.fork()
+        if pid == 0:
+            _run_forked(body)
+        self.pid = pid
+        self.returncode: int | None = None
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            if pid:
+                self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        if timeout is None:
+            while self.returncode is None:
+                # EINTR is retried by Python; a handler that raises breaks out.
+                _, status = os.waitpid(self.pid, 0)
+                self.returncode = os.waitstatus_to_exitcode(status)
+            return self.returncode
+        deadline = time.monotonic() + timeout
+        delay_s = 0.0005
+        while (code := self.poll()) is None:
+            left_s = deadline - time.monotonic()
+            if left_s <= 0:
+                raise subprocess.TimeoutExpired("tankctl run (loop process)", timeout)
+            time.sleep(min(delay_s, left_s))
+            delay_s = min(delay_s * 2, 0.05)
+        return code
+
+    def send_signal(self, signum: int) -> None:
+        if self.returncode is None:  # not reaped: the pid is still the child's
+            os.kill(self.pid, signum)
+
+    def kill(self) -> None:
+        self.send_signal(signal.SIGKILL)
+
+
+def _run_forked(body: Callable[[], int]) -> NoReturn:
+    """The forked child: run ``body`` and leave with its code, never returning into the
+    parent's code path (an exception that escaped would run the parent's caller twice)."""
+    code = EXIT_FAULT
+    try:
+        code = body()
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else EXIT_FAULT
+    except KeyboardInterrupt:
+        code = EXIT_INTERRUPTED
+    except BaseException:
+        with contextlib.suppress(Exception):
+            traceback.print_exc()
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(code)
+
+
+def can_fork() -> bool:
+    return os.name == "posix" and hasattr(os, "fork")
+
+
 @dataclass
 class Outcome:
     exit_code: int
@@ -102,6 +178,30 @@ class Outcome:
     """The one line printed after a crash."""
     zero_latency_us: float | None = None
     """From noticing the dead child to 0 V written."""
+
+
+def _terminal_mode() -> Callable[[], None]:
+    """The terminal's mode now, and a function that puts it back.
+
+    The console sets the keyboard to no echo, no line editing; a loop killed with
+    SIGKILL cannot undo that, so the supervisor does. Only in the foreground (a
+    background process changing the mode would be stopped by SIGTTOU)."""
+    try:
+        import termios
+
+        fd = sys.stdin.fileno()
+        saved = termios.tcgetattr(fd) if os.isatty(fd) else None
+    except Exception:  # no termios (Windows), no stdin, or termios.error
+        return lambda: None
+    if saved is None:
+        return lambda: None
+
+    def restore() -> None:
+        with contextlib.suppress(Exception):
+            if os.tcgetpgrp(fd) == os.getpgrp():
+                termios.tcsetattr(fd, termios.TCSADRAIN, saved)
+
+    return restore
 
 
 def _how(returncode: int) -> str:
@@ -122,7 +222,7 @@ def _default_register() -> Path:
 
 
 def supervise(
-    child_cmd: Sequence[str],
+    child: Sequence[str] | Callable[[], int],
     *,
     rig: RigConfig,
     log_path: Path | None,
@@ -131,9 +231,12 @@ def supervise(
     say: Callable[[str], None] | None = None,
     env: dict[str, str] | None = None,
 ) -> Outcome:
-    """Run ``child_cmd`` (a ``tankctl run --no-supervisor`` command) and wait for it."""
+    """Run ``child`` and wait for it: a command (``tankctl run --no-supervisor ...``)
+    or a function run in a fork of this process whose return value is the exit code."""
     say = say or (lambda line: print(line, file=sys.stderr, flush=True))
-    proc = subprocess.Popen(list(child_cmd), env=env)
+    restore_terminal = _terminal_mode()
+    proc: subprocess.Popen[bytes] | ForkedChild
+    proc = ForkedChild(child) if callable(child) else subprocess.Popen(list(child), env=env)
     stop_requested: list[float] = []
     blocking = [False]
 
@@ -194,7 +297,9 @@ def supervise(
             _confirm_zero(rig, register, say)
         if returncode in CHILD_EXIT_CODES and not killed_by_us:
             return Outcome(returncode, returncode, crashed=False)
-        return _after_crash(proc.pid, returncode, rig, log_path, register, killed_by_us, say)
+        return _after_crash(
+            proc.pid, returncode, rig, log_path, register, killed_by_us, say, restore_terminal
+        )
     finally:
         for signum, handler in restore:
             signal.signal(signum, handler)
@@ -230,6 +335,7 @@ def _after_crash(
     register: Path | None,
     killed_by_us: bool,
     say: Callable[[str], None],
+    restore_terminal: Callable[[], None] = lambda: None,
 ) -> Outcome:
     noticed = time.monotonic_ns()
     try:
@@ -245,6 +351,7 @@ def _after_crash(
     done = f"supervisor: {how_zero}" + (f" {latency_us:.0f} µs later" if zeroed else "")
     log_note = _note_in_log(log_path, what, done, pid, returncode, code, latency_us, zeroed)
     line = f"tankctl run: {what}; {done}; {log_note}"
+    restore_terminal()  # after 0 V: the console's keyboard mode died with the loop
     with contextlib.suppress(OSError):  # the terminal may be gone (SIGHUP); 0 V came first
         say(line)
     return Outcome(
@@ -310,9 +417,17 @@ def _child_env() -> dict[str, str]:
 
 
 def run_supervised(
-    argv: Sequence[str], *, rig: RigConfig, log_path: Path | None, sim_ao: Path | None
+    argv: Sequence[str],
+    *,
+    rig: RigConfig,
+    log_path: Path | None,
+    sim_ao: Path | None,
+    loop: Callable[[Path | None], int] | None = None,
 ) -> int:
-    """``tankctl run`` (the parent): the same command line in a child, under supervision."""
+    """``tankctl run`` (the parent): the loop in a child, under supervision.
+
+    ``loop(register)`` runs the planned loop in a fork where the OS has ``fork``;
+    otherwise (or without ``loop``) the child is the same command line again."""
     register = sim_ao
     own_register = False
     if rig.hardware.backend == "sim":
@@ -322,11 +437,15 @@ def run_supervised(
             register = _default_register()
             own_register = True
         OutputRegister.create(register).close()
-    child = [sys.executable, "-m", "tankctl", *argv, "--no-supervisor"]
-    if log_path is not None:
-        child += ["--log", str(log_path)]  # the path the parent checked, not a new timestamp
-    if register is not None:
-        child += ["--sim-ao", str(register)]
+    child: list[str] | Callable[[], int]
+    if loop is not None and can_fork():
+        child = functools.partial(loop, register)
+    else:
+        child = [sys.executable, "-m", "tankctl", *argv, "--no-supervisor"]
+        if log_path is not None:
+            child += ["--log", str(log_path)]  # the path the parent checked, not a new one
+        if register is not None:
+            child += ["--sim-ao", str(register)]
     try:
         outcome = supervise(child, rig=rig, log_path=log_path, register=register, env=_child_env())
         return outcome.exit_code

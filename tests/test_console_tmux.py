@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import shlex
 import shutil
+import signal
 import subprocess
 import time
 from collections.abc import Iterator
@@ -179,3 +180,46 @@ def test_console_in_a_child_process_and_ctrl_c(
     assert "run ended: interrupted (Ctrl-C) (exit 130)" in screen
     events = read_validated(log)["/tank/event"]
     assert events[-1]["message"] == "STOPPED: interrupted (Ctrl-C); output 0 V"
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for status in Path("/proc").glob("[0-9]*/status"):
+        try:
+            fields = dict(
+                line.split(":\t", 1) for line in status.read_text().splitlines() if ":\t" in line
+            )
+        except OSError:
+            continue  # ended while we looked
+        if int(fields.get("PPid", "0").strip()) == pid:
+            found.append(int(status.parent.name))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="finds the loop process through /proc")
+def test_a_killed_loop_leaves_the_terminal_usable(
+    pane: Pane, tmp_path: Path, tankctl_cmd: list[str]
+) -> None:
+    """SIGKILL to the loop process while the console has the keyboard in no-echo mode:
+    the supervisor drives 0 V, puts the terminal mode back and says what happened."""
+    log = tmp_path / "killed.mcap"
+    run = shlex.join([*tankctl_cmd, "run", "--speed", "10", "--setpoint", "40", "--log", str(log)])
+    shell = f"{run}; echo tankctl-exit=$?; stty -a | tr -s ' \\n' ' '; echo; echo stty-done; read _"
+    pane.tmux("new-session", "-d", "-x", "120", "-y", "40", "-s", "run", shell)
+    pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", "loop health")
+    shell_pid = int(pane.tmux("display-message", "-p", "-t", "run", "#{pane_pid}"))
+    (supervisor,) = _children(shell_pid)
+    # The loop process is the supervisor's child that is not the console's view process.
+    loops = [
+        pid
+        for pid in _children(supervisor)
+        if b"tankctl.console.view" not in Path(f"/proc/{pid}/cmdline").read_bytes()
+    ]
+    assert len(loops) == 1, loops
+    os.kill(loops[0], signal.SIGKILL)
+    screen = pane.wait_for("tankctl-exit=1", "stty-done")
+    assert "was killed by SIGKILL; supervisor: virtual output register at 0 V" in screen
+    stty = screen.split("tankctl-exit=1", 1)[1].split("stty-done")[0].replace("\n", " ")
+    assert " icanon " in stty and " echo " in stty, stty
+    events = read_validated(log)["/tank/event"]
+    assert events[-1]["details"]["source"] == "supervisor"

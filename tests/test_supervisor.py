@@ -2,15 +2,21 @@
 otherwise; signals forwarded; a child that will not stop is killed after the grace time.
 
 The child here is a small stand-in process that writes the same output register the
-sim rig writes (the real loop process is in tests/test_fault_matrix.py)."""
+sim rig writes (the real loop process is in tests/test_fault_matrix.py). Every case runs
+twice: the child as a new interpreter (a command, as on Windows) and as a fork of the
+supervisor running a function (what ``tankctl run`` does on POSIX)."""
 
 from __future__ import annotations
 
+import faulthandler
 import json
+import os
+import runpy
 import signal
 import subprocess
 import sys
 import textwrap
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -18,7 +24,12 @@ import pytest
 from tankctl.config import RigConfig
 from tankctl.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK
 from tankctl.hal.register import OutputRegister, read_register
-from tankctl.supervisor import ZeroOutputError, supervise, zero_output_after_crash
+from tankctl.supervisor import (
+    ZeroOutputError,
+    run_supervised,
+    supervise,
+    zero_output_after_crash,
+)
 
 CHILD = textwrap.dedent(
     """
@@ -60,6 +71,30 @@ def child(tmp_path: Path) -> Path:
     return path
 
 
+def forked(script: Path, *argv: str) -> Callable[[], int]:
+    """The stand-in child as a function for a fork (its sys.exit is the exit code)."""
+
+    def body() -> int:
+        faulthandler.disable()  # pytest's, inherited: the "segv" child would dump its stack
+        sys.argv = [str(script), *argv]
+        runpy.run_path(str(script), run_name="__main__")
+        return 0
+
+    return body
+
+
+@pytest.fixture(params=["spawn", "fork"])
+def start(request: pytest.FixtureRequest) -> Callable[..., list[str] | Callable[[], int]]:
+    """How the supervisor starts the child: ``start(script, register, mode)``."""
+
+    def make(script: Path, *argv: str) -> list[str] | Callable[[], int]:
+        if request.param == "fork":
+            return forked(script, *argv)
+        return [sys.executable, str(script), *argv]
+
+    return make
+
+
 @pytest.fixture
 def register(tmp_path: Path) -> Path:
     path = tmp_path / "ao.reg"
@@ -69,11 +104,15 @@ def register(tmp_path: Path) -> Path:
 
 @pytest.mark.parametrize(("mode", "code"), [("exit0", EXIT_OK), ("exit1", EXIT_FAULT)])
 def test_a_child_that_ran_its_exit_path_is_left_alone(
-    child: Path, register: Path, mode: str, code: int
+    start: Callable[..., list[str] | Callable[[], int]],
+    child: Path,
+    register: Path,
+    mode: str,
+    code: int,
 ) -> None:
     lines: list[str] = []
     outcome = supervise(
-        [sys.executable, str(child), str(register), mode],
+        start(child, str(register), mode),
         rig=RigConfig(),
         log_path=None,
         register=register,
@@ -93,11 +132,16 @@ def test_a_child_that_ran_its_exit_path_is_left_alone(
     ],
 )
 def test_a_dead_child_gets_0_V_from_the_supervisor(
-    child: Path, register: Path, tmp_path: Path, mode: str, how: str
+    start: Callable[..., list[str] | Callable[[], int]],
+    child: Path,
+    register: Path,
+    tmp_path: Path,
+    mode: str,
+    how: str,
 ) -> None:
     lines: list[str] = []
     outcome = supervise(
-        [sys.executable, str(child), str(register), mode],
+        start(child, str(register), mode),
         rig=RigConfig(),
         log_path=tmp_path / "never-written.mcap",
         register=register,
@@ -111,10 +155,12 @@ def test_a_dead_child_gets_0_V_from_the_supervisor(
     assert outcome.zero_latency_us is not None
 
 
-def test_a_fault_exit_with_the_output_still_live_is_zeroed(child: Path, register: Path) -> None:
+def test_a_fault_exit_with_the_output_still_live_is_zeroed(
+    start: Callable[..., list[str] | Callable[[], int]], child: Path, register: Path
+) -> None:
     lines: list[str] = []
     outcome = supervise(
-        [sys.executable, str(child), str(register), "exit1-live"],
+        start(child, str(register), "exit1-live"),
         rig=RigConfig(),
         log_path=None,
         register=register,
@@ -129,13 +175,13 @@ def test_a_fault_exit_with_the_output_still_live_is_zeroed(child: Path, register
 
 
 def test_an_unreadable_log_gets_a_note_beside_it(
-    child: Path, register: Path, tmp_path: Path
+    start: Callable[..., list[str] | Callable[[], int]], child: Path, register: Path, tmp_path: Path
 ) -> None:
     log = tmp_path / "run.mcap"
     log.write_bytes(b"not an mcap file")
     lines: list[str] = []
     supervise(
-        [sys.executable, str(child), str(register), "kill"],
+        start(child, str(register), "kill"),
         rig=RigConfig(),
         log_path=log,
         register=register,
@@ -168,14 +214,20 @@ def test_zero_output_dispatch(monkeypatch: pytest.MonkeyPatch) -> None:
 
 SUPERVISOR = textwrap.dedent(
     """
-    import sys
+    import runpy, sys
     from pathlib import Path
     from tankctl.config import RigConfig
     from tankctl.supervisor import supervise
-    child, reg, mode = sys.argv[1:4]
+    child, reg, mode, how = sys.argv[1:5]
+
+    def body():
+        sys.argv = [child, reg, mode]
+        runpy.run_path(child, run_name="__main__")
+        return 0
+
     outcome = supervise(
-        [sys.executable, child, reg, mode], rig=RigConfig(), log_path=None,
-        register=Path(reg), grace_s=1.0,
+        body if how == "fork" else [sys.executable, child, reg, mode], rig=RigConfig(),
+        log_path=None, register=Path(reg), grace_s=1.0,
     )
     sys.exit(outcome.exit_code)
     """
@@ -183,12 +235,12 @@ SUPERVISOR = textwrap.dedent(
 
 
 def run_supervisor(
-    tmp_path: Path, child: Path, register: Path, mode: str, sig: int
+    tmp_path: Path, child: Path, register: Path, mode: str, sig: int, how: str
 ) -> tuple[subprocess.CompletedProcess[str], str]:
     script = tmp_path / "supervisor.py"
     script.write_text(SUPERVISOR)
     proc = subprocess.Popen(
-        [sys.executable, str(script), str(child), str(register), mode],
+        [sys.executable, str(script), str(child), str(register), mode, how],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -200,21 +252,76 @@ def run_supervisor(
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err), err
 
 
+@pytest.mark.parametrize("how", ["spawn", "fork"])
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
 def test_stop_signals_to_the_supervisor_reach_the_child(
-    tmp_path: Path, child: Path, register: Path, sig: int
+    tmp_path: Path, child: Path, register: Path, sig: int, how: str
 ) -> None:
-    done, err = run_supervisor(tmp_path, child, register, "polite", sig)
+    done, err = run_supervisor(tmp_path, child, register, "polite", sig, how)
     assert done.returncode == EXIT_INTERRUPTED, err
     assert "stopping on SIGTERM" in done.stdout  # forwarded as a graceful stop
     assert read_register(register).writer_name == "loop"  # the child's exit path, no crash
 
 
+@pytest.mark.parametrize("how", ["spawn", "fork"])
 def test_a_child_that_ignores_the_stop_is_killed_after_the_grace_time(
-    tmp_path: Path, child: Path, register: Path
+    tmp_path: Path, child: Path, register: Path, how: str
 ) -> None:
-    done, err = run_supervisor(tmp_path, child, register, "stubborn", signal.SIGTERM)
+    done, err = run_supervisor(tmp_path, child, register, "stubborn", signal.SIGTERM, how)
     assert done.returncode == EXIT_INTERRUPTED
     assert "did not stop within the grace time and was killed" in err
     snap = read_register(register)
     assert snap.writer_name == "supervisor" and snap.u_v == 0.0
+
+
+def test_an_exception_in_a_forked_child_ends_the_child_not_the_caller(
+    register: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """The fork runs the caller's code up to the fork twice: whatever the loop function
+    does, its process ends there with a code (an escaped exception would go on to run
+    the rest of the caller, here the test, a second time)."""
+
+    def body() -> int:
+        with OutputRegister.attach(register) as reg:
+            reg.store(5.0)
+        raise RuntimeError("a bug in the loop")
+
+    lines: list[str] = []
+    outcome = supervise(body, rig=RigConfig(), log_path=None, register=register, say=lines.append)
+    assert outcome.exit_code == EXIT_FAULT and not outcome.crashed
+    assert "RuntimeError: a bug in the loop" in capfd.readouterr().err  # the traceback
+    snap = read_register(register)
+    assert snap.u_v == 0.0 and snap.writer_name == "supervisor"  # exit 1 with 5 V: zeroed
+    assert lines == [
+        "tankctl run: the loop process ended on a fault; supervisor: virtual output register at 0 V"
+    ]
+
+
+@pytest.mark.parametrize(("raised", "code"), [(SystemExit(2), 2), (KeyboardInterrupt(), 130)])
+def test_a_forked_child_leaves_with_the_code_it_raised(
+    register: Path, raised: BaseException, code: int
+) -> None:
+    def body() -> int:
+        raise raised
+
+    outcome = supervise(body, rig=RigConfig(), log_path=None, register=register, say=print)
+    assert outcome.exit_code == code and not outcome.crashed
+
+
+def test_run_supervised_forks_the_loop_with_the_register(tmp_path: Path) -> None:
+    """``tankctl run`` on the virtual tank: the planned loop runs in a forked child that
+    gets the supervisor's output register; the register is removed afterwards."""
+    seen = tmp_path / "seen.json"
+
+    def loop(register: Path | None) -> int:
+        assert register is not None
+        with OutputRegister.attach(register) as reg:
+            reg.store(0.0)
+        seen.write_text(json.dumps({"pid": os.getpid(), "register": str(register)}))
+        return EXIT_OK
+
+    code = run_supervised(["run"], rig=RigConfig(), log_path=None, sim_ao=None, loop=loop)
+    assert code == EXIT_OK
+    got = json.loads(seen.read_text())
+    assert got["pid"] != os.getpid()  # a child, not this process
+    assert not Path(got["register"]).exists()  # the supervisor's own register, cleaned up

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 LAWS = ("ntsmc", "tsmc", "smc", "pid", "smcr")
@@ -122,8 +123,8 @@ def main(args: argparse.Namespace) -> int:
         predictor=args.predictor,
         predictor_model=args.predictor_model,
     )
-    # Checked here, in the supervisor too, so a bad path or address is one line before
-    # any child or rig starts; the loop process checks them again and uses them.
+    # Checked here, so a bad path or address is one line before any child or rig starts
+    # (a loop process started as a new interpreter checks them again).
     commands_path = None
     if args.commands:
         from tankctl.console.commandfile import prepare
@@ -134,20 +135,38 @@ def main(args: argparse.Namespace) -> int:
         from tankctl.console.foxglove import parse_address
 
         foxglove = parse_address(args.foxglove)
-    if not args.no_supervisor:
-        from tankctl.config import DaqmxHardware
-        from tankctl.supervisor import run_supervised
 
-        if isinstance(plan.rig.hardware, DaqmxHardware):
-            from tankctl.hal.daqmx_driver import load_driver
+    def run_loop() -> int:
+        from tankctl.app import execute
 
-            load_driver()  # no driver: one line and exit 2 here, before any child starts
+        # The console runs in the loop process (a supervised child shares the terminal).
+        console = not args.no_console and console_possible()
+        return execute(plan, console=console, commands_path=commands_path, foxglove=foxglove)
 
-        return run_supervised(
-            args.argv, rig=plan.rig, log_path=plan.log_path, sim_ao=plan.sim_ao_path
-        )
-    from tankctl.app import execute
+    if args.no_supervisor:
+        return run_loop()
+    from tankctl.config import DaqmxHardware
+    from tankctl.supervisor import run_supervised
 
-    # The console runs in the loop process (a supervised child shares the terminal).
-    console = not args.no_console and console_possible()
-    return execute(plan, console=console, commands_path=commands_path, foxglove=foxglove)
+    hardware = isinstance(plan.rig.hardware, DaqmxHardware)
+    if hardware:
+        from tankctl.hal.daqmx_driver import load_driver
+
+        load_driver()  # no driver: one line and exit 2 here, before any child starts
+
+    def loop_in_fork(register: Path | None) -> int:
+        # The forked loop process: the plan made here, the supervisor's output register.
+        from tankctl.cli import report_errors
+
+        plan.sim_ao_path = register
+        return report_errors("run", run_loop)
+
+    return run_supervised(
+        args.argv,
+        rig=plan.rig,
+        log_path=plan.log_path,
+        sim_ao=plan.sim_ao_path,
+        # On the rig the loop gets a fresh interpreter: this process has loaded the NI
+        # driver library, and NI does not say that a fork of it is safe to use.
+        loop=None if hardware else loop_in_fork,
+    )
