@@ -56,6 +56,17 @@ class FaultSet:
         return total
 
 
+    def quiet_until(self, t_s: float) -> float:
+        """``t_s`` if a fault is live at ``t_s``; else when the next one starts (inf: never)."""
+        next_s = math.inf
+        for w in self.windows:
+            if w.start_s <= t_s < w.end_s:
+                return t_s
+            if t_s < w.start_s < next_s:
+                next_s = w.start_s
+        return next_s
+
+
 _FAULT_RE = re.compile(r"^(?P<kind>[a-z_]+)@(?P<t>[^:=]+)(?::(?P<d>[^=]+))?(?:=(?P<v>.+))?$")
 
 

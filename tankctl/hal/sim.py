@@ -64,6 +64,8 @@ class SimRig:
         self._n = 0
         self._t_s = 0.0
         self._stuck_v: float | None = None
+        self._quiet_until_s = -math.inf if self._faulty else math.inf
+        """Reads before this time need no fault checks (none is live until then)."""
         self._last_ai_v = 0.0
         self.is_open = False
         self._latency_ns = round(hw.sensor.latency_s * 1e9)
@@ -73,6 +75,7 @@ class SimRig:
     def open(self) -> None:
         self.plant = make_plant(self.plant_cfg, self.period_s)
         self._n = 0
+        self._quiet_until_s = -math.inf if self._faulty else math.inf
         if self.register_path is not None:
             path = self.register_path
             self._register = (
@@ -103,12 +106,17 @@ class SimRig:
         self._t_s = t_s = target * self.period_s
         if self._latency_ns:
             self.spend(self._latency_ns)
-        if not faulty:
-            sensor = self.sensor
-            ai_v = sensor.ai_volts(sensor.transmitter_ma(plant.level_v))
-            self._last_ai_v = ai_v
-            return to_reading(ai_v, self.rig.scaling)
-        return self._faulty_read(t_s)
+        if t_s >= self._quiet_until_s:  # never without faults
+            quiet_until_s = self.faults.quiet_until(t_s)
+            if quiet_until_s <= t_s:
+                return self._faulty_read(t_s)
+            # No fault live until then: the fast path below gives what _faulty_read would.
+            self._quiet_until_s = quiet_until_s
+            self._stuck_v = None
+        sensor = self.sensor
+        ai_v = sensor.ai_volts(sensor.transmitter_ma(plant.level_v))
+        self._last_ai_v = ai_v
+        return to_reading(ai_v, self.rig.scaling)
 
     def _faulty_read(self, t_s: float) -> Reading:
         faults = self.faults
