@@ -18,9 +18,10 @@ from typing import TYPE_CHECKING
 from tankctl import __version__, typedload
 from tankctl.clock import Clock, make_clock
 from tankctl.config import SimHardware
-from tankctl.errors import EXIT_INTERRUPTED
+from tankctl.errors import EXIT_INTERRUPTED, UsageError
 from tankctl.hal import Rig
 from tankctl.hal.faults import FaultSet
+from tankctl.heartbeat import Heartbeat, HeartbeatError
 from tankctl.log.writer import Publisher, RunLog
 from tankctl.plan import RunPlan, plan_run
 from tankctl.runtime import Commands, RunResult, Runtime
@@ -155,8 +156,18 @@ def build_runtime(
         commands=commands,
         max_consecutive_misses=run.max_consecutive_misses,
         realtime=run.realtime,
+        heartbeat=_attach_heartbeat(plan.heartbeat_path),
     )
     return runtime, log
+
+
+def _attach_heartbeat(path: Path | None) -> Heartbeat | None:
+    if path is None:
+        return None
+    try:
+        return Heartbeat.attach(path)
+    except HeartbeatError as exc:
+        raise UsageError(f"--heartbeat: {exc}") from None
 
 
 class StatusPrinter:

@@ -396,6 +396,7 @@ FaultKind = Literal[
     "pump_failure",
     "disturbance",
     "law_error",
+    "hang",
 ]
 
 

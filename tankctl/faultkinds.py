@@ -22,6 +22,7 @@ HELP = {
     "pump_failure": "the pump ignores the output (plant sees 0 V): no-response trip",
     "disturbance": "tank level raised by value percent (default 1.2)",
     "law_error": "the control law raises an exception",
+    "hang": "the read never returns (a hung driver): the supervisor's watchdog stops it",
 }
 
 FAULT_KINDS = tuple(HELP)

@@ -56,6 +56,8 @@ class RunPlan:
     """Sim only: the file that holds the virtual analog output (``tankctl.hal.register``)."""
     predictor: PredictorModel | None = None
     """The Smith predictor's model (``--predictor smith``), None without one."""
+    heartbeat_path: Path | None = None
+    """Set by the supervisor: the file the loop beats for its hung-loop watchdog."""
 
     @property
     def backend(self) -> str:

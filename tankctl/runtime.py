@@ -27,6 +27,7 @@ from tankctl.controller import Controller
 from tankctl.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, ConfigError, TankctlError
 from tankctl.hal import Rig
 from tankctl.hal.faults import FaultSet
+from tankctl.heartbeat import Heartbeat
 from tankctl.laws import clamp
 from tankctl.log.writer import Publisher
 from tankctl.safety import SafetyMonitor, Verdict
@@ -92,6 +93,10 @@ class _LawFault(Exception):
     pass
 
 
+def _no_beat(k: int) -> None:
+    pass
+
+
 class Runtime:
     def __init__(
         self,
@@ -109,6 +114,7 @@ class Runtime:
         commands: Commands | None = None,
         max_consecutive_misses: int = 10,
         realtime: bool = False,
+        heartbeat: Heartbeat | None = None,
     ):
         self.rig = rig
         self.clock = clock
@@ -125,6 +131,8 @@ class Runtime:
         self.max_consecutive_misses = max_consecutive_misses
         self.realtime = realtime
         """--realtime: SCHED_FIFO, CPU pinning and gc off for the loop thread."""
+        self.heartbeat = heartbeat
+        """Beaten after every write; DONE once 0 V is written (the supervisor's watchdog)."""
         self.mode = Mode.AUTO
         self.u_v = 0.0
         self.manual_u_v = 0.0
@@ -294,6 +302,10 @@ class Runtime:
         except Exception as exc:  # a dead device: say so, keep closing
             safe_note = f"could not write 0 V: {exc}"
             code = max(code, EXIT_FAULT)
+        if self.heartbeat is not None:
+            # The watchdog stops here: finishing the log may take longer than a cycle.
+            self.heartbeat.done()
+            self.heartbeat.close()
         if code == EXIT_OK and self.mode == Mode.TRIPPED:
             code, reason = EXIT_FAULT, f"{reason} while TRIPPED"
         self.mode = Mode.STOPPED
@@ -334,6 +346,7 @@ class Runtime:
         setpoints = self.setpoints
         next_setpoint_s = setpoints[0][0] if setpoints else math.inf
         end_k = self.end_k if self.end_k is not None else math.inf
+        beat = self.heartbeat.beat if self.heartbeat is not None else _no_beat
         publish_us = 0.0
         k = 0
         last_k = -1
@@ -412,6 +425,7 @@ class Runtime:
 
             rig.write(u)
             self.u_v = u
+            beat(k)  # ~0.1 µs, counted in write_us: part of the output path
             t_write = perf()
 
             self.level_pct = level_pct = level_v * _PCT_PER_V

@@ -42,6 +42,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -52,6 +53,7 @@ from typing import NoReturn
 
 from tankctl.config import RigConfig, SimHardware
 from tankctl.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RigError
+from tankctl.heartbeat import STALL_MIN_S
 
 CHILD_EXIT_CODES = frozenset({EXIT_OK, EXIT_FAULT, EXIT_USAGE, EXIT_INTERRUPTED})
 """Codes the loop process ends with after its own exit path (0 V written)."""
@@ -213,10 +215,11 @@ def _how(returncode: int) -> str:
     return f"exited with code {returncode} without its exit path"
 
 
-def _default_register() -> Path:
+def _shared_file(prefix: str, suffix: str) -> Path:
+    """A new file in memory (/dev/shm) where there is one, else in the temp folder."""
     shm = Path("/dev/shm")
     folder = shm if shm.is_dir() and os.access(shm, os.W_OK) else None
-    fd, name = tempfile.mkstemp(prefix="tankctl-ao-", suffix=".reg", dir=folder)
+    fd, name = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=folder)
     os.close(fd)
     return Path(name)
 
@@ -230,13 +233,21 @@ def supervise(
     grace_s: float = 15.0,
     say: Callable[[str], None] | None = None,
     env: dict[str, str] | None = None,
+    heartbeat: Path | None = None,
+    stall_s: float = STALL_MIN_S,
 ) -> Outcome:
     """Run ``child`` and wait for it: a command (``tankctl run --no-supervisor ...``)
-    or a function run in a fork of this process whose return value is the exit code."""
+    or a function run in a fork of this process whose return value is the exit code.
+
+    With ``heartbeat`` (a file the child's loop beats every cycle) a loop that stops
+    cycling for ``stall_s`` is killed and the output driven to 0 V."""
     say = say or (lambda line: print(line, file=sys.stderr, flush=True))
     restore_terminal = _terminal_mode()
     proc: subprocess.Popen[bytes] | ForkedChild
     proc = ForkedChild(child) if callable(child) else subprocess.Popen(list(child), env=env)
+    killed_why: list[tuple[str, int]] = []
+    """Why the supervisor killed the child, if it did, and the exit code that means."""
+    stop_watchdog = _start_watchdog(proc, heartbeat, stall_s, killed_why)
     stop_requested: list[float] = []
     blocking = [False]
 
@@ -262,7 +273,6 @@ def supervise(
         signum = getattr(signal, name, None)
         if signum is not None:
             restore.append((signum, signal.signal(signum, on_stop)))
-    killed_by_us = False
     try:
         while proc.returncode is None:
             try:
@@ -287,22 +297,68 @@ def supervise(
             except _StopRequested:
                 pass
             except subprocess.TimeoutExpired:
+                # It ignored a stop that was asked for: 130, as a stop.
+                killed_why.append(
+                    ("did not stop within the grace time and was killed", EXIT_INTERRUPTED)
+                )
                 proc.kill()
                 proc.wait()
-                killed_by_us = True
             finally:
                 blocking[0] = False
+        stop_watchdog()
         returncode = proc.returncode
-        if returncode == EXIT_FAULT and not killed_by_us:
+        killed = killed_why[0] if killed_why and returncode < 0 else None
+        if returncode == EXIT_FAULT:
             _confirm_zero(rig, register, say)
-        if returncode in CHILD_EXIT_CODES and not killed_by_us:
+        if returncode in CHILD_EXIT_CODES:
             return Outcome(returncode, returncode, crashed=False)
         return _after_crash(
-            proc.pid, returncode, rig, log_path, register, killed_by_us, say, restore_terminal
+            proc.pid, returncode, rig, log_path, register, killed, say, restore_terminal
         )
     finally:
+        stop_watchdog()
         for signum, handler in restore:
             signal.signal(signum, handler)
+
+
+def _start_watchdog(
+    proc: subprocess.Popen[bytes] | ForkedChild,
+    heartbeat: Path | None,
+    stall_s: float,
+    killed_why: list[tuple[str, int]],
+) -> Callable[[], None]:
+    """Watch the loop's heartbeat in a thread; kill a loop that stopped cycling. Returns
+    a function that stops the watch (idempotent)."""
+    if heartbeat is None:
+        return lambda: None
+    from tankctl.heartbeat import Heartbeat, StallWatch
+
+    beats = Heartbeat.attach(heartbeat)
+    watch = StallWatch(stall_s)
+    done = threading.Event()
+
+    def run() -> None:
+        while not done.wait(watch.poll_s):
+            stalled_s = watch.observe(beats.read(), time.monotonic())
+            if watch.finished:
+                return
+            if stalled_s is not None:
+                why = f"stopped cycling (no cycle for {stalled_s:.1f} s) and was killed"
+                killed_why.append((why, EXIT_FAULT))
+                with contextlib.suppress(OSError):
+                    proc.kill()  # the main thread's wait then returns: 0 V from here
+                return
+
+    thread = threading.Thread(target=run, name="tankctl-watchdog", daemon=True)
+    thread.start()
+
+    def stop() -> None:
+        if not done.is_set():
+            done.set()
+            thread.join()
+            beats.close()
+
+    return stop
 
 
 def _confirm_zero(rig: RigConfig, register: Path | None, say: Callable[[str], None]) -> None:
@@ -333,7 +389,7 @@ def _after_crash(
     rig: RigConfig,
     log_path: Path | None,
     register: Path | None,
-    killed_by_us: bool,
+    killed: tuple[str, int] | None,
     say: Callable[[str], None],
     restore_terminal: Callable[[], None] = lambda: None,
 ) -> Outcome:
@@ -345,8 +401,7 @@ def _after_crash(
         how_zero = f"COULD NOT DRIVE 0 V ({exc}): SWITCH THE PUMP OFF BY HAND"
         zeroed = False
     latency_us = (time.monotonic_ns() - noticed) / 1000.0
-    how = "did not stop within the grace time and was killed" if killed_by_us else _how(returncode)
-    code = EXIT_INTERRUPTED if killed_by_us else EXIT_FAULT
+    how, code = killed or (_how(returncode), EXIT_FAULT)
     what = f"the loop process (pid {pid}) {how}"
     done = f"supervisor: {how_zero}" + (f" {latency_us:.0f} µs later" if zeroed else "")
     log_note = _note_in_log(log_path, what, done, pid, returncode, code, latency_us, zeroed)
@@ -422,33 +477,50 @@ def run_supervised(
     rig: RigConfig,
     log_path: Path | None,
     sim_ao: Path | None,
-    loop: Callable[[Path | None], int] | None = None,
+    period_s: float = 0.1,
+    loop: Callable[[Path | None, Path], int] | None = None,
 ) -> int:
     """``tankctl run`` (the parent): the loop in a child, under supervision.
 
-    ``loop(register)`` runs the planned loop in a fork where the OS has ``fork``;
-    otherwise (or without ``loop``) the child is the same command line again."""
+    ``loop(register, heartbeat)`` runs the planned loop in a fork where the OS has
+    ``fork``; otherwise (or without ``loop``) the child is the same command line again.
+    The loop beats ``heartbeat`` every cycle; one that stops for
+    ``stall_limit_s(period_s)`` is killed and the output driven to 0 V."""
+    from tankctl.heartbeat import Heartbeat, stall_limit_s
+
     register = sim_ao
     own_register = False
     if rig.hardware.backend == "sim":
         from tankctl.hal.register import OutputRegister
 
         if register is None:
-            register = _default_register()
+            register = _shared_file("tankctl-ao-", ".reg")
             own_register = True
         OutputRegister.create(register).close()
-    child: list[str] | Callable[[], int]
-    if loop is not None and can_fork():
-        child = functools.partial(loop, register)
-    else:
-        child = [sys.executable, "-m", "tankctl", *argv, "--no-supervisor"]
-        if log_path is not None:
-            child += ["--log", str(log_path)]  # the path the parent checked, not a new one
-        if register is not None:
-            child += ["--sim-ao", str(register)]
+    heartbeat = _shared_file("tankctl-hb-", ".beat")
     try:
-        outcome = supervise(child, rig=rig, log_path=log_path, register=register, env=_child_env())
+        Heartbeat.create(heartbeat).close()
+        child: list[str] | Callable[[], int]
+        if loop is not None and can_fork():
+            child = functools.partial(loop, register, heartbeat)
+        else:
+            child = [sys.executable, "-m", "tankctl", *argv, "--no-supervisor"]
+            if log_path is not None:
+                child += ["--log", str(log_path)]  # the path the parent checked, not a new one
+            if register is not None:
+                child += ["--sim-ao", str(register)]
+            child += ["--heartbeat", str(heartbeat)]
+        outcome = supervise(
+            child,
+            rig=rig,
+            log_path=log_path,
+            register=register,
+            env=_child_env(),
+            heartbeat=heartbeat,
+            stall_s=stall_limit_s(period_s),
+        )
         return outcome.exit_code
     finally:
+        heartbeat.unlink(missing_ok=True)
         if own_register and register is not None:
             register.unlink(missing_ok=True)

@@ -282,6 +282,32 @@ def signal_case(tmp_path: Path, cmd: list[str], env: dict[str, str], how: str) -
     )
 
 
+def hung_loop_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
+    """The read never returns from t = 2 s (a hung driver): the process lives, its exit path
+    never runs, the pump would hold its voltage. The supervisor's watchdog sees no cycle
+    for 2 s, kills the loop process and drives 0 V."""
+    proc, log, reg = start_cli(cmd, env, tmp_path, "--fault", "hang@2")
+    _, err = proc.communicate(timeout=60)
+    after = read_register(reg)
+    assert after.writer_name == "supervisor" and after.u_v == 0.0
+    topics = read_validated(log)
+    samples = topics["/tank/sample"]
+    assert samples[-1]["t_s"] < 2.0  # nothing after the hang
+    note, last = topics["/tank/event"][-2:]
+    assert note["details"]["source"] == "supervisor" and last["details"]["new"] == "STOPPED"
+    # How long the supervisor saw no cycle: the stall limit (2 s) plus up to a poll interval.
+    stalled_s = float(note["message"].split("no cycle for ")[1].split(" s")[0])
+    return Observed(
+        exit_code=proc.returncode,
+        mode="STOPPED",
+        detect_s=None,
+        zero_s=None,
+        onset_s=2.0,
+        event=note["message"],
+        extra={"stderr": err, "stalled_s": stalled_s, "samples": len(samples)},
+    )
+
+
 def sigkill_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
     proc, log, reg = start_cli(cmd, env, tmp_path)
     assert proc.stdout is not None
@@ -560,6 +586,13 @@ CASES = [
         lambda tmp_path, cmd, env: signal_case(tmp_path, cmd, env, "sighup"),
     ),
     Case(
+        "hung loop (a read that never returns)",
+        "STOPPED",
+        EXIT_FAULT,
+        "stopped cycling (no cycle for 2.",
+        hung_loop_case,
+    ),
+    Case(
         "SIGKILL of the loop process",
         "STOPPED",
         EXIT_FAULT,
@@ -605,6 +638,9 @@ def test_fault_matrix(
         assert seen.to_zero_s is not None and seen.to_zero_s <= PERIOD_S + 1e-9, seen
         assert all(u == 0.0 for u in seen.writes_after)  # and it stays at 0 V
         assert seen.extra["probe"].inner.u_v == 0.0
+    elif "stalled_s" in seen.extra:  # hung: killed after the stall limit, not before
+        assert 2.0 <= seen.extra["stalled_s"] < 30.0, seen.extra  # never before the limit
+        assert "supervisor: virtual output register at 0 V" in seen.extra["stderr"]
     elif "lost_s" in seen.extra:  # SIGKILL: the supervisor's 0 V and the log's loss
         assert 0 <= seen.extra["lost_s"] <= 1.0, seen.extra  # SPEC §6: at most 1 s of samples
         assert "tankctl run: the loop process" in seen.extra["stderr"]

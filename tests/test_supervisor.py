@@ -58,6 +58,17 @@ CHILD = textwrap.dedent(
         signal.signal(signal.SIGTERM, stop)
     if mode == "stubborn":
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if mode in ("hang", "done-then-slow"):
+        from tankctl.heartbeat import Heartbeat
+        beats = Heartbeat.attach(sys.argv[3])
+        for k in range(5):
+            beats.beat(k)
+            time.sleep(0.01)
+        if mode == "done-then-slow":  # 0 V, then a long log finish: not a hang
+            reg.store(0.0)
+            beats.done()
+            time.sleep(1.5)
+            sys.exit(0)
     print("ready", flush=True)
     time.sleep(60)
     """
@@ -313,15 +324,76 @@ def test_run_supervised_forks_the_loop_with_the_register(tmp_path: Path) -> None
     gets the supervisor's output register; the register is removed afterwards."""
     seen = tmp_path / "seen.json"
 
-    def loop(register: Path | None) -> int:
-        assert register is not None
+    def loop(register: Path | None, heartbeat: Path) -> int:
+        assert register is not None and heartbeat.exists()
         with OutputRegister.attach(register) as reg:
             reg.store(0.0)
-        seen.write_text(json.dumps({"pid": os.getpid(), "register": str(register)}))
+        seen.write_text(
+            json.dumps({"pid": os.getpid(), "register": str(register), "hb": str(heartbeat)})
+        )
         return EXIT_OK
 
     code = run_supervised(["run"], rig=RigConfig(), log_path=None, sim_ao=None, loop=loop)
     assert code == EXIT_OK
     got = json.loads(seen.read_text())
     assert got["pid"] != os.getpid()  # a child, not this process
-    assert not Path(got["register"]).exists()  # the supervisor's own register, cleaned up
+    assert not Path(got["register"]).exists()  # the supervisor's own files, cleaned up
+    assert not Path(got["hb"]).exists()
+
+
+@pytest.fixture
+def heartbeat(tmp_path: Path) -> Path:
+    from tankctl.heartbeat import Heartbeat
+
+    path = tmp_path / "hb"
+    Heartbeat.create(path).close()
+    return path
+
+
+def test_a_loop_that_stops_cycling_is_killed_and_zeroed(
+    start: Callable[..., list[str] | Callable[[], int]],
+    child: Path,
+    register: Path,
+    heartbeat: Path,
+    tmp_path: Path,
+) -> None:
+    """Alive but hung (it beat five cycles, then nothing, pump at 5 V): the watchdog kills
+    it after the stall limit and the supervisor drives 0 V, as after a crash."""
+    lines: list[str] = []
+    outcome = supervise(
+        start(child, str(register), "hang", str(heartbeat)),
+        rig=RigConfig(),
+        log_path=tmp_path / "never-written.mcap",
+        register=register,
+        say=lines.append,
+        heartbeat=heartbeat,
+        stall_s=0.5,
+    )
+    assert outcome.crashed and outcome.exit_code == EXIT_FAULT
+    assert outcome.child_returncode == -signal.SIGKILL
+    snap = read_register(register)
+    assert snap.u_v == 0.0 and snap.writer_name == "supervisor"
+    (line,) = lines
+    assert "stopped cycling (no cycle for " in line and "and was killed" in line, line
+    assert "virtual output register at 0 V" in line
+
+
+def test_a_loop_past_its_exit_path_is_not_watched(
+    start: Callable[..., list[str] | Callable[[], int]],
+    child: Path,
+    register: Path,
+    heartbeat: Path,
+) -> None:
+    """After 0 V and DONE the loop process may take longer than the limit to finish."""
+    lines: list[str] = []
+    outcome = supervise(
+        start(child, str(register), "done-then-slow", str(heartbeat)),
+        rig=RigConfig(),
+        log_path=None,
+        register=register,
+        say=lines.append,
+        heartbeat=heartbeat,
+        stall_s=0.5,
+    )
+    assert outcome.exit_code == EXIT_OK and not outcome.crashed and not lines
+    assert read_register(register).writer_name == "loop"

@@ -97,6 +97,9 @@ def register(sub: Any) -> None:
         help="sim only: keep the virtual analog output in this register file, readable "
         "from other processes (default: a temporary file owned by the supervisor)",
     )
+    # Internal: the supervisor's hung-loop watchdog file, for a loop it starts as a new
+    # interpreter (a forked loop gets it directly).
+    p.add_argument("--heartbeat", metavar="PATH", help=argparse.SUPPRESS)
     p.set_defaults(handler=main)
 
 
@@ -144,6 +147,8 @@ def main(args: argparse.Namespace) -> int:
         return execute(plan, console=console, commands_path=commands_path, foxglove=foxglove)
 
     if args.no_supervisor:
+        if args.heartbeat:
+            plan.heartbeat_path = Path(args.heartbeat)
         return run_loop()
     from tankctl.config import DaqmxHardware
     from tankctl.supervisor import run_supervised
@@ -154,11 +159,12 @@ def main(args: argparse.Namespace) -> int:
 
         load_driver()  # no driver: one line and exit 2 here, before any child starts
 
-    def loop_in_fork(register: Path | None) -> int:
-        # The forked loop process: the plan made here, the supervisor's output register.
+    def loop_in_fork(register: Path | None, heartbeat: Path) -> int:
+        # The forked loop process: the plan made here, the supervisor's register and heartbeat.
         from tankctl.cli import report_errors
 
         plan.sim_ao_path = register
+        plan.heartbeat_path = heartbeat
         return report_errors("run", run_loop)
 
     return run_supervised(
@@ -166,6 +172,7 @@ def main(args: argparse.Namespace) -> int:
         rig=plan.rig,
         log_path=plan.log_path,
         sim_ao=plan.sim_ao_path,
+        period_s=plan.run.period_s,
         # On the rig the loop gets a fresh interpreter: this process has loaded the NI
         # driver library, and NI does not say that a fork of it is safe to use.
         loop=None if hardware else loop_in_fork,

@@ -55,7 +55,6 @@ class FaultSet:
                 total = w.value if total is None else total + w.value
         return total
 
-
     def quiet_until(self, t_s: float) -> float:
         """``t_s`` if a fault is live at ``t_s``; else when the next one starts (inf: never)."""
         next_s = math.inf

@@ -21,6 +21,8 @@ import time
 from pathlib import Path
 from typing import NamedTuple
 
+from tankctl.mapped import map_existing
+
 MAGIC = b"TKAO"
 VERSION = 1
 _LAYOUT = struct.Struct("<4sIQQdIIQ")
@@ -77,21 +79,7 @@ class OutputRegister:
     def attach(cls, path: Path) -> OutputRegister:
         """Map an existing register (the loop side)."""
         path = Path(path)
-        try:
-            fd = os.open(path, os.O_RDWR)
-        except FileNotFoundError:
-            raise RegisterError(f"no output register at {path}") from None
-        try:
-            if os.fstat(fd).st_size < SIZE:
-                raise RegisterError(f"{path} is not an output register (too short)")
-            mapped = mmap.mmap(fd, SIZE)
-        except BaseException:
-            os.close(fd)
-            raise
-        if mapped[:4] != MAGIC:
-            mapped.close()
-            os.close(fd)
-            raise RegisterError(f"{path} is not an output register")
+        mapped, fd = map_existing(path, SIZE, MAGIC, "output register", RegisterError)
         return cls(path, mapped, fd)
 
     def store(self, u_v: float, writer: int = LOOP) -> None:

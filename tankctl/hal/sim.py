@@ -12,6 +12,7 @@ value if the process dies, and the supervisor can drive it to 0 V afterwards.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -28,6 +29,14 @@ from tankctl.units import SPAN_V, pct_to_v
 
 def _no_spend(ns: int) -> None:
     pass
+
+
+def _hang_forever() -> None:
+    """A driver call that never returns. Signal handlers still run (sleep resumes after
+    them, as a C call would), so only the supervisor's watchdog or a second Ctrl-C
+    (KeyboardInterrupt) ends it."""
+    while True:
+        time.sleep(3600.0)
 
 
 class SimRig:
@@ -120,6 +129,8 @@ class SimRig:
 
     def _faulty_read(self, t_s: float) -> Reading:
         faults = self.faults
+        if faults.active("hang", t_s) is not None:
+            _hang_forever()
         slow = faults.active("slow_read", t_s)
         if slow is not None:
             self.spend(round(slow * 1e9))

@@ -1,0 +1,91 @@
+"""The loop's heartbeat and the supervisor's stall decision (on given times: no waiting)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tankctl.heartbeat import (
+    DONE,
+    NOT_STARTED,
+    Heartbeat,
+    HeartbeatError,
+    StallWatch,
+    stall_limit_s,
+)
+
+
+def test_beats_reach_another_mapping_of_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "hb"
+    owner = Heartbeat.create(path)
+    loop = Heartbeat.attach(path)
+    assert owner.read() == NOT_STARTED
+    loop.beat(0)
+    assert owner.read() == 0
+    loop.beat(12345)
+    assert owner.read() == 12345
+    loop.done()
+    assert owner.read() == DONE
+    loop.close()
+    owner.close()
+
+
+def test_attach_refuses_what_is_not_a_heartbeat(tmp_path: Path) -> None:
+    with pytest.raises(HeartbeatError, match="missing"):
+        Heartbeat.attach(tmp_path / "missing")
+    (tmp_path / "short").write_bytes(b"TKHB")
+    with pytest.raises(HeartbeatError, match="too short"):
+        Heartbeat.attach(tmp_path / "short")
+    (tmp_path / "other").write_bytes(b"x" * 32)
+    with pytest.raises(HeartbeatError, match="not a heartbeat file"):
+        Heartbeat.attach(tmp_path / "other")
+
+
+def feed(watch: StallWatch, readings: list[tuple[float, int]]) -> list[float | None]:
+    return [watch.observe(beat, t_s) for t_s, beat in readings]
+
+
+def test_a_loop_that_stops_cycling_is_hung_after_the_limit() -> None:
+    watch = StallWatch(stall_s=2.0, poll_s=0.25)
+    readings = [(0.25 * i, min(i, 4)) for i in range(1, 16)]  # beats up to 1 s, then stops
+    got = feed(watch, readings)
+    stopped_s = 1.0  # the reading that first saw beat 4
+    for (t_s, _), verdict in zip(readings, got, strict=True):
+        if t_s - stopped_s < 2.0:
+            assert verdict is None, (t_s, verdict)
+        else:
+            assert verdict == pytest.approx(t_s - stopped_s), (t_s, verdict)
+
+
+def test_a_cycling_loop_is_never_hung() -> None:
+    watch = StallWatch(stall_s=2.0, poll_s=0.25)
+    # a slow loop: one cycle every 1.5 s (slower than a poll, faster than the limit)
+    assert all(v is None for v in feed(watch, [(0.25 * i, i // 6) for i in range(1, 200)]))
+
+
+def test_not_armed_before_the_first_cycle_and_disarmed_by_done() -> None:
+    watch = StallWatch(stall_s=2.0, poll_s=0.25)
+    # the rig takes 10 s to open: no cycle yet, not a hang
+    assert all(v is None for v in feed(watch, [(0.25 * i, NOT_STARTED) for i in range(1, 41)]))
+    assert feed(watch, [(10.25, 0), (10.5, DONE)]) == [None, None]
+    assert watch.finished
+    # the exit path finishes the log for as long as it takes; a stale beat after DONE is
+    # not read as a restart either
+    assert all(v is None for v in feed(watch, [(10.5 + 0.25 * i, 0) for i in range(1, 41)]))
+
+
+def test_a_gap_in_the_supervisors_own_polling_restarts_the_count() -> None:
+    """Ctrl-Z stops the supervisor with the loop: after fg the beat is old but so is our
+    last look; the loop gets the full limit again to show it is alive."""
+    watch = StallWatch(stall_s=2.0, poll_s=0.25)
+    assert feed(watch, [(0.25, 0), (0.5, 1)]) == [None, None]
+    assert watch.observe(1, 60.0) is None  # 59.5 s between our own looks
+    assert watch.observe(2, 60.25) is None  # it cycles again
+    assert feed(watch, [(60.25 + 0.25 * i, 2) for i in range(1, 8)]) == [None] * 7
+    assert watch.observe(2, 62.25) == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize(("period_s", "limit_s"), [(0.01, 2.0), (0.1, 2.0), (1.0, 10.0)])
+def test_stall_limit(period_s: float, limit_s: float) -> None:
+    assert stall_limit_s(period_s) == limit_s
