@@ -207,6 +207,50 @@ def _tankctl_run(args: list[str], log: Path, *, tty: bool) -> dict[str, Any]:
     }
 
 
+def _interleaved(
+    key: str,
+    period_s: float,
+    total_s: float,
+    slices: int,
+    tmp: Path,
+    phases: list[Phase],
+    say: Callable[[str], None],
+    *,
+    tty: bool,
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Baseline and tankctl for ``total_s`` each, in ``slices`` alternating parts."""
+    part_s = total_s / slices
+    base: list[np.ndarray] = []
+    runs: list[dict[str, Any]] = []
+    args = ["--period", f"{period_s:g}", "--duration", f"{part_s:g}", "--setpoint", "40"]
+    for i in range(slices):
+        for what in ("baseline", "tankctl") if i % 2 == 0 else ("tankctl", "baseline"):
+            say(f"  slice {i + 1}/{slices}: {what} ({part_s:g} s)")
+            with phase(f"{key}_{what}", phases):
+                if what == "baseline":
+                    base.append(_run_baseline(period_s, part_s))
+                else:
+                    runs.append(_tankctl_run(args, tmp / f"{key}-{i}.mcap", tty=tty))
+    merged = {
+        "exit_code": max((r["exit_code"] for r in runs), key=abs),
+        "lateness_us": np.concatenate([np.asarray(r["lateness_us"]) for r in runs]),
+        "publish_us": np.concatenate([np.asarray(r["publish_us"]) for r in runs]),
+        "samples": sum(r["samples"] for r in runs),
+        "misses": sum(r["misses"] for r in runs),
+        "dropped": sum(r["dropped"] for r in runs),
+        "console": all(r["console"] for r in runs),
+    }
+    return np.concatenate(base), merged
+
+
+def _over(values: np.ndarray, threshold_us: float, misses: int = 0) -> float:
+    """Percent of the deadlines whose cycle started later than this; a missed deadline
+    (NaN in the baseline, absent from tankctl's samples: ``misses``) counts as late."""
+    v = np.asarray(values, dtype=float)
+    n = len(v) + misses
+    return 100.0 * (int(np.sum(~(v <= threshold_us))) + misses) / n if n else float("nan")
+
+
 def _pct(values: np.ndarray, q: float) -> float:
     v = values[np.isfinite(values)]
     return float(np.percentile(v, q)) if len(v) else float("nan")
@@ -286,6 +330,9 @@ def startup_ms(n: int = 10) -> dict[str, float]:
 class BenchConfig:
     rt100_s: float = 600.0
     rt1k_s: float = 60.0
+    slices: int = 5
+    """Each real-time figure alternates baseline and tankctl in this many slices (ABBA
+    order), so both see the same host: this VM's jitter comes and goes in minutes."""
     out: Path | None = None
     progress: Callable[[str], None] = field(default=lambda msg: print(msg, file=sys.stderr))
 
@@ -307,26 +354,14 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
             say(f"lock-step paper protocol at {1 / period:g} Hz…")
             with phase(key, phases):
                 res[key] = lockstep_s(period)
-        say(f"100 Hz baseline ({cfg.rt100_s:g} s)…")
-        with phase("rt100_baseline", phases):
-            base100 = _run_baseline(0.01, cfg.rt100_s)
-        say(f"100 Hz tankctl with logging and console ({cfg.rt100_s:g} s)…")
-        with phase("rt100_tankctl", phases):
-            run100 = _tankctl_run(
-                ["--period", "0.01", "--duration", f"{cfg.rt100_s:g}", "--setpoint", "40"],
-                Path(tmp) / "rt100.mcap",
-                tty=True,
-            )
-        say(f"1 kHz baseline ({cfg.rt1k_s:g} s)…")
-        with phase("rt1k_baseline", phases):
-            base1k = _run_baseline(0.001, cfg.rt1k_s)
-        say(f"1 kHz tankctl with logging ({cfg.rt1k_s:g} s)…")
-        with phase("rt1k_tankctl", phases):
-            run1k = _tankctl_run(
-                ["--period", "0.001", "--duration", f"{cfg.rt1k_s:g}", "--setpoint", "40"],
-                Path(tmp) / "rt1k.mcap",
-                tty=False,
-            )
+        say(f"100 Hz: baseline and tankctl with logging and console ({cfg.rt100_s:g} s each)…")
+        base100, run100 = _interleaved(
+            "rt100", 0.01, cfg.rt100_s, cfg.slices, Path(tmp), phases, say, tty=True
+        )
+        say(f"1 kHz: baseline and tankctl with logging ({cfg.rt1k_s:g} s each)…")
+        base1k, run1k = _interleaved(
+            "rt1k", 0.001, cfg.rt1k_s, cfg.slices, Path(tmp), phases, say, tty=False
+        )
     late, blate = run100["lateness_us"], base100
     res["rt100"] = {
         "duration_s": cfg.rt100_s,
@@ -342,11 +377,18 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
         "baseline_p999_us": _pct(blate, 99.9), "baseline_max_us": _pct(blate, 100),
         "publish_p50_us": _pct(run100["publish_us"], 50),
         "publish_p99_us": _pct(run100["publish_us"], 99),
+        "slices": cfg.slices,
+        # The tail, by threshold: p99 sits on the knee of a two-part distribution here
+        # (most cycles a few µs, ~1 % at 0.1-3 ms), so these are steadier than p99.
+        "late_100us_pct": _over(late, 100.0, run100["misses"]),
+        "baseline_late_100us_pct": _over(blate, 100.0),
+        "late_1ms_pct": _over(late, 1000.0, run100["misses"]),
+        "baseline_late_1ms_pct": _over(blate, 1000.0),
     }  # fmt: skip
     r = res["rt100"]
     r["p99_ratio"] = r["p99_us"] / r["baseline_p99_us"]
     r["p999_ratio"] = r["p999_us"] / r["baseline_p999_us"]
-    n1k = round(cfg.rt1k_s / 0.001) + 1
+    n1k = run1k["samples"] + run1k["misses"]  # deadlines, over all slices
     res["rt1k"] = {
         "duration_s": cfg.rt1k_s,
         "misses": run1k["misses"],
@@ -369,7 +411,10 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     """(figure, measured, baseline, target) for printing and the README."""
     r, k = res["rt100"], res["rt1k"]
     laws = res["law_update_us"]
-    steal = {p["name"]: p["steal_pct"] for p in res["phases"]}
+    steal: dict[str, float] = {}  # the worst slice of each kind
+    for p in res["phases"]:
+        if p["steal_pct"] is not None:
+            steal[p["name"]] = max(p["steal_pct"], steal.get(p["name"], 0.0))
 
     def st(name: str) -> str:
         v = steal.get(name)
@@ -390,6 +435,12 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             f" → {r['p99_ratio']:.2f}× / {r['p999_ratio']:.2f}×",
             f"{r['baseline_p99_us']:.0f} / {r['baseline_p999_us']:.0f}",
             TARGETS["rt100_p99_ratio"],
+        ),
+        (
+            "100 Hz: cycles later than 100 µs / 1 ms (a miss counts as late)",
+            f"{r['late_100us_pct']:.2f} % / {r['late_1ms_pct']:.3f} %",
+            f"{r['baseline_late_100us_pct']:.2f} % / {r['baseline_late_1ms_pct']:.3f} %",
+            "— (the tail behind p99)",
         ),
         (
             f"1 kHz with logging, {k['duration_s']:g} s: missed fraction",
@@ -428,7 +479,8 @@ def markdown(res: dict[str, Any]) -> str:
     m = res["machine"]
     lines = [
         f"Measured {res['started_utc']} on {m['cpu']} × {m['cpus']}, {m['platform']}, "
-        f"Python {m['python']}, load average at start {m['load_avg']}.",
+        f"Python {m['python']}, load average at start {m['load_avg']}. Baseline and tankctl "
+        f"alternate in {res['rt100']['slices']} slices of each real-time figure.",
         "",
         "| figure | tankctl | bare baseline (same run) | target |",
         "|---|---|---|---|",
@@ -438,24 +490,17 @@ def markdown(res: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
+    """``scripts/bench.py``: the same command line as ``tankctl bench``."""
+    from tankctl.cli import main as cli
 
-    p = argparse.ArgumentParser(prog="tankctl bench", description=__doc__)
-    p.add_argument("--rt100", type=float, default=600.0, metavar="S", help="100 Hz run length")
-    p.add_argument("--rt1k", type=float, default=60.0, metavar="S", help="1 kHz run length")
-    p.add_argument("--quick", action="store_true", help="60 s at 100 Hz, 20 s at 1 kHz")
-    p.add_argument(
-        "--out", type=Path, default=None, help="JSON results (default runs/bench-<UTC>.json)"
-    )
-    args = p.parse_args(argv)
-    return run_cli(args.rt100, args.rt1k, args.quick, args.out)
+    return cli(["bench", *(sys.argv[1:] if argv is None else argv)])
 
 
-def run_cli(rt100: float, rt1k: float, quick: bool, out: Path | None) -> int:
+def run_cli(rt100: float, rt1k: float, quick: bool, out: Path | None, slices: int = 5) -> int:
     if quick:
         rt100, rt1k = 60.0, 20.0
     out = out or Path("runs") / time.strftime("bench-%Y%m%dT%H%M%SZ.json", time.gmtime())
-    res = run_bench(BenchConfig(rt100_s=rt100, rt1k_s=rt1k, out=out))
+    res = run_bench(BenchConfig(rt100_s=rt100, rt1k_s=rt1k, slices=slices, out=out))
     print(markdown(res))
     print(f"\nresults: {out}")
     return 0

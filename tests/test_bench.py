@@ -1,0 +1,91 @@
+"""The benchmark's bookkeeping (issue 7): slices alternate baseline and tankctl, their
+samples are pooled, misses count as late. The timed runs themselves are replaced here:
+their figures are measured by ``tankctl bench``, never asserted."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import tankctl.bench as bench
+
+
+def test_over_counts_misses_as_late() -> None:
+    base = np.array([1.0, 50.0, 150.0, np.nan])  # a NaN is a missed deadline
+    assert bench._over(base, 100.0) == pytest.approx(50.0)
+    tk = np.array([1.0, 50.0, 150.0])  # tankctl's samples have no row for a miss
+    assert bench._over(tk, 100.0, misses=1) == pytest.approx(50.0)
+    assert math.isnan(bench._over(np.array([]), 100.0))
+
+
+def test_slices_alternate_and_pool(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    order: list[str] = []
+
+    def baseline(period_s: float, duration_s: float) -> np.ndarray:
+        order.append(f"B{duration_s:g}")
+        return np.full(3, float(len(order)))
+
+    def tankctl(args: list[str], log: Path, *, tty: bool) -> dict[str, Any]:
+        order.append(f"T{args[args.index('--duration') + 1]}")
+        i = len(order)
+        return {
+            "exit_code": 1 if i == 3 else 0,
+            "lateness_us": [float(i)] * 2,
+            "publish_us": [0.5] * 2,
+            "samples": 2,
+            "misses": 1,
+            "dropped": 0,
+            "console": True,
+        }
+
+    monkeypatch.setattr(bench, "_run_baseline", baseline)
+    monkeypatch.setattr(bench, "_tankctl_run", tankctl)
+    phases: list[bench.Phase] = []
+    base, run = bench._interleaved(
+        "rt100", 0.01, 120.0, 3, tmp_path, phases, lambda _: None, tty=True
+    )
+    assert order == ["B40", "T40", "T40", "B40", "B40", "T40"]  # ABBA: same share of each hour
+    assert base.tolist() == [1.0] * 3 + [4.0] * 3 + [5.0] * 3
+    assert run["lateness_us"].tolist() == [2.0, 2.0, 3.0, 3.0, 6.0, 6.0]
+    assert (run["samples"], run["misses"], run["exit_code"]) == (6, 3, 1)
+    assert [p.name for p in phases].count("rt100_baseline") == 3
+
+
+def test_the_table_has_every_figure_with_its_target() -> None:
+    rt100 = {
+        "duration_s": 600.0, "console": True, "exit_code": 0, "misses": 3, "dropped": 0,
+        "samples": 59997, "p50_us": 3.0, "p99_us": 40.0, "p999_us": 2000.0, "max_us": 9000.0,
+        "baseline_misses": 4, "baseline_p50_us": 3.0, "baseline_p99_us": 32.0,
+        "baseline_p999_us": 2500.0, "baseline_max_us": 9500.0, "publish_p50_us": 4.0,
+        "publish_p99_us": 12.0, "slices": 5, "late_100us_pct": 0.8,
+        "baseline_late_100us_pct": 0.7, "late_1ms_pct": 0.2, "baseline_late_1ms_pct": 0.15,
+        "p99_ratio": 1.25, "p999_ratio": 0.8,
+    }  # fmt: skip
+    res = {
+        "machine": {"cpu": "cpu", "cpus": 2, "platform": "linux", "python": "3.11",
+                    "load_avg": [0.1, 0.1, 0.1]},
+        "started_utc": "2026-12-13T00:00:00Z",
+        "law_update_us": {"ntsmc": 0.9},
+        "python_ms": 20.0, "help_ms": 30.0, "first_cycle_ms": 260.0,
+        "lockstep_10hz_s": 0.13, "lockstep_100hz_s": 1.2,
+        "rt100": rt100,
+        "rt1k": {"duration_s": 60.0, "misses": 500, "dropped": 0, "missed_pct": 0.8,
+                 "baseline_missed_pct": 0.4, "p99_us": 30.0, "baseline_p99_us": 6.0,
+                 "missed_ratio": 2.0},
+        "phases": [{"name": "rt100_tankctl", "wall_s": 1.0, "steal_pct": 0.1, "load_1min": 0.1},
+                   {"name": "rt100_tankctl", "wall_s": 1.0, "steal_pct": 0.3, "load_1min": 0.1}],
+    }  # fmt: skip
+    text = bench.markdown(res)
+    assert "alternate in 5 slices" in text
+    assert (
+        "| 100 Hz: cycles later than 100 µs / 1 ms (a miss counts as late) | 0.80 % / 0.200 %"
+        in text
+    )
+    assert "40 / 2000 → 1.25× / 0.80×" in text
+    assert "(steal 0.3 %)" in text  # the worst slice
+    for target in bench.TARGETS.values():
+        assert target in text
