@@ -434,7 +434,7 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             f"{r['p99_us']:.0f} / {r['p999_us']:.0f}"
             f" → {r['p99_ratio']:.2f}× / {r['p999_ratio']:.2f}×",
             f"{r['baseline_p99_us']:.0f} / {r['baseline_p999_us']:.0f}",
-            TARGETS["rt100_p99_ratio"],
+            f"{TARGETS['rt100_p99_ratio']} / {TARGETS['rt100_p999_ratio']}",
         ),
         (
             "100 Hz: cycles later than 100 µs / 1 ms (a miss counts as late)",
@@ -452,7 +452,7 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             "lock-step paper protocol (1000 s), logging on: 10 Hz / 100 Hz",
             f"{res['lockstep_10hz_s']:.3f} s / {res['lockstep_100hz_s']:.3f} s",
             "—",
-            "≤ 0.1 s / ≤ 0.5 s",
+            f"{TARGETS['lockstep_10hz_s']} / {TARGETS['lockstep_100hz_s']}",
         ),
         (
             "law update, scalar Python (µs)",
@@ -470,7 +470,7 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             "`tankctl --help` − `python -c pass`; `run --duration 0` to first cycle",
             f"{res['help_ms']:.0f} ms; {res['first_cycle_ms']:.0f} ms",
             f"python -c pass {res['python_ms']:.0f} ms",
-            "≤ 100 ms; ≤ 400 ms",
+            f"{TARGETS['help_ms']}; {TARGETS['first_cycle_ms']}",
         ),
     ]
 

@@ -22,9 +22,9 @@ from typing import Any, Literal
 
 from tankctl import typedload
 from tankctl.errors import ConfigError
+from tankctl.names import LAWS as LAWS  # re-exported: most code takes them from here
 from tankctl.units import NE43_HIGH_V, ma_to_v
 
-LAWS = ("ntsmc", "tsmc", "smc", "pid", "smcr")
 LawName = Literal["ntsmc", "tsmc", "smc", "pid", "smcr"]
 
 _POS = {"gt": 0.0}

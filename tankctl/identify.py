@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tankctl.analysis.metrics import crossing_time, smooth
 from tankctl.config import LawModel
 from tankctl.hal.plants import F28, F63
 
@@ -41,15 +42,10 @@ class Fit:
 
 def _crossing(t: np.ndarray, y: np.ndarray, level: float) -> float:
     """First time y reaches `level` (rising or falling), interpolated linearly."""
-    rising = y[-1] >= y[0]
-    above = y >= level if rising else y <= level
-    idx = int(np.argmax(above))
-    if not above[idx]:
+    t_s = crossing_time(t, y, level, rising=bool(y[-1] >= y[0]))
+    if t_s is None:
         raise ValueError("the response never reaches the level")
-    if idx == 0:
-        return float(t[0])
-    t0, t1, y0, y1 = t[idx - 1], t[idx], y[idx - 1], y[idx]
-    return float(t0 + (level - y0) * (t1 - t0) / (y1 - y0)) if y1 != y0 else float(t1)
+    return t_s
 
 
 def _after_step(t_s: np.ndarray, y: np.ndarray, t_step_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -77,8 +73,6 @@ def two_point(
     2 mV noise, which is 15 % of a 4 s dead time)."""
     t, yy = _after_step(t_s, y, t_step_s)
     if smooth_s > 0.0:
-        from tankctl.analysis.metrics import smooth
-
         yy = smooth(t, yy, smooth_s)
     start = float(yy[0]) if y0 is None else y0
     tail = yy[t >= t[-1] - final_window_s] if final_window_s > 0 else yy[-1:]

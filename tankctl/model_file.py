@@ -20,7 +20,7 @@ from typing import Any
 
 from tankctl import typedload
 from tankctl.config import FopdtPlant, LawModel, load_file, resolve
-from tankctl.identify import Fit, Fopdt, taylor_reduction
+from tankctl.identify import Fit, taylor_reduction
 
 
 @dataclass(frozen=True)
@@ -38,10 +38,6 @@ def load_model(name: str) -> tuple[ModelFile, Path]:
     if not model.name:
         model = typedload.replace(model, {"name": path.stem}, source=str(path))
     return model, path
-
-
-def plant_of(model: Fopdt) -> FopdtPlant:
-    return FopdtPlant(gain=model.gain, tau_s=model.tau_s, dead_time_s=model.dead_time_s)
 
 
 def _rounded(x: float) -> float:

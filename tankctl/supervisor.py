@@ -198,9 +198,11 @@ def _terminal_mode() -> Callable[[], None]:
     if saved is None:
         return lambda: None
 
+    from tankctl.console.terminal import is_foreground
+
     def restore() -> None:
         with contextlib.suppress(Exception):
-            if os.tcgetpgrp(fd) == os.getpgrp():
+            if is_foreground(fd):
                 termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
     return restore
@@ -391,7 +393,7 @@ def _after_crash(
     register: Path | None,
     killed: tuple[str, int] | None,
     say: Callable[[str], None],
-    restore_terminal: Callable[[], None] = lambda: None,
+    restore_terminal: Callable[[], None],
 ) -> Outcome:
     noticed = time.monotonic_ns()
     try:

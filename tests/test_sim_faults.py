@@ -95,3 +95,15 @@ def test_quiet_until() -> None:
     assert faults.quiet_until(12.0) == 12.0  # live
     assert faults.quiet_until(15.0) == 30.0  # the spike ended at 15 s
     assert faults.quiet_until(31.0) == 31.0  # nan lasts to the end
+
+
+def test_the_fault_kinds_are_one_list() -> None:
+    """``--fault`` checks against FAULT_KINDS, a config file against the FaultKind type:
+    a kind added to one only would be refused by the other."""
+    from typing import get_args
+
+    from tankctl.config import LAWS, FaultKind, LawName
+    from tankctl.faultkinds import FAULT_KINDS
+
+    assert get_args(FaultKind) == FAULT_KINDS
+    assert get_args(LawName) == LAWS

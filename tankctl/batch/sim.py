@@ -258,9 +258,8 @@ def simulate_batch(
         theta_law, theta_dot_law = theta, deriv
         if fast is not None and slow is not None:
             if k > 0:
-                du = u_prev - 0.0
-                fast.step(du)
-                slow.step(du)
+                fast.step(u_prev)
+                slow.step(u_prev)
             corr = fast.level_v - slow.level_v
             if k > 0:
                 corr_d = (tau_d * corr_d + corr - corr_last) / (tau_d + dt)

@@ -144,8 +144,7 @@ def start_values(study: Study) -> dict[str, float]:
 def _encode(values: dict[str, float], space: dict[str, tuple[float, float]]) -> list[float]:
     out = []
     for name, (lo, hi) in space.items():
-        v = min(max(values[name], lo), hi)
-        v = max(v, lo)  # 0 (e.g. kd 0) starts at the low bound
+        v = min(max(values[name], lo), hi)  # 0 (e.g. kd 0) starts at the low bound
         out.append((math.log10(v) - math.log10(lo)) / (math.log10(hi) - math.log10(lo)))
     return out
 

@@ -6,7 +6,7 @@ import argparse
 import math
 from typing import Any
 
-LAWS = ("ntsmc", "tsmc", "smc", "pid")
+from tankctl.names import LAWS
 
 
 def register(sub: Any) -> None:

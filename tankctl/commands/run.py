@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-LAWS = ("ntsmc", "tsmc", "smc", "pid", "smcr")
+from tankctl.names import LAWS
 
 
 def register(sub: Any) -> None:

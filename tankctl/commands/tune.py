@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-LAWS = ("ntsmc", "tsmc", "smc", "pid", "smcr")
+from tankctl.names import LAWS
 
 
 def register(sub: Any) -> None:

@@ -37,16 +37,15 @@ from rich.text import Text
 
 from tankctl.console import layout
 from tankctl.console.keys import Current, KeyHandler, Limits
-from tankctl.console.snapshot import Snapshot, Static, observe, take
+from tankctl.console.snapshot import Snapshot, Static, observe, take, trend_point
 from tankctl.console.terminal import KeyReader
 from tankctl.console.trend import TrendBuffer
-from tankctl.console.view import Point, ViewProcess, update_message
+from tankctl.console.view import RENDER_NICE, Point, ViewProcess, update_message
 from tankctl.errors import EXIT_INTERRUPTED
 
 if TYPE_CHECKING:
     from tankctl.runtime import Runtime
 
-RENDER_NICE = 10
 MAX_HZ = 10.0
 SAMPLE_HZ = 20.0
 
@@ -179,7 +178,7 @@ class ConsoleDriver:
         sample = self.runtime.publisher.latest
         if sample is not None and sample[0] != self._last_t:
             self._last_t = sample[0]
-            self._points.append((sample[0], sample[3], sample[2], sample[6]))
+            self._points.append(trend_point(sample))
 
     def send_once(self) -> None:
         """One update to the view process: the snapshot and the trend points since the last."""

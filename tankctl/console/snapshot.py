@@ -11,11 +11,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from tankctl.console.trend import TrendBuffer
 from tankctl.log.schema import SAMPLE_FIELDS, Event, Stats
+from tankctl.names import LAWS
 
 if TYPE_CHECKING:
     from tankctl.runtime import Runtime
@@ -90,7 +91,6 @@ class Snapshot:
     """What the previous frame cost the render thread, ms."""
     keys: bool = True
     """Keys are read (False when stdin is not a terminal)."""
-    extra: dict[str, str] = field(default_factory=dict)
 
     @property
     def clamped(self) -> bool:
@@ -110,7 +110,7 @@ def static_from(
     runtime: Runtime, gains_name: str, log_path: str, speed: float, notes: tuple[str, ...] = ()
 ) -> Static:
     gains = runtime.controller.gains
-    laws = tuple(n for n in ("ntsmc", "tsmc", "smc", "pid") if getattr(gains, n, None))
+    laws = tuple(n for n in LAWS if getattr(gains, n, None))
     return Static(
         backend=runtime.rig.backend,
         description=runtime.rig.description,
@@ -194,8 +194,14 @@ def _recent(events: Any) -> tuple[Event, ...]:
     return tuple(reversed(items[-EVENTS_SHOWN:]))
 
 
+def trend_point(sample: Sequence[Any]) -> tuple[float, float, float, float]:
+    """(t_s, level %, setpoint %, u V) of a sample tuple: what the trends plot."""
+    return _f(sample[_T]), _f(sample[_LEVEL]), _f(sample[_SP]), _f(sample[_U])
+
+
 def observe(trend: TrendBuffer, runtime: Runtime) -> None:
     """Add the newest sample to the trend (called ~20 times a second of wall time)."""
     sample = runtime.publisher.latest
     if sample is not None:
-        trend.add(_f(sample[_T]), (_f(sample[_LEVEL]), _f(sample[_SP]), _f(sample[_U])))
+        t_s, *values = trend_point(sample)
+        trend.add(t_s, values)

@@ -38,7 +38,7 @@ from tankctl.log.schema import Event, Stats
 
 RENDER_NICE = 10
 _HEADER = struct.Struct("<I")
-_LOCAL = ("static", "trend", "render_ms", "extra")
+_LOCAL = ("static", "trend", "render_ms")
 """Snapshot fields the view process has or makes itself."""
 _ENC = msgspec.msgpack.Encoder()
 

@@ -36,13 +36,13 @@ from tankctl.hal.daqmx_driver import (
     AiChannel,
     AoChannel,
     DaqmxError,
-    DeviceInfo,
     Driver,
     Watchdog,
     first_line,
     load_driver,
 )
 from tankctl.hal.scaling import to_reading
+from tankctl.laws.base import clamp  # NaN → u_min: nothing odd reaches the pump
 
 # DAQmx status codes (names as in nidaqmx.error_codes.DAQmxErrors).
 INVALID_DEVICE_ID = -200220
@@ -120,11 +120,6 @@ def explain(exc: DaqmxError, hw: DaqmxHardware, subject: str) -> str:
     return f"{subject}: {tag}: {first_line(exc.daqmx_message)}"
 
 
-def _clamp(u_v: float, lo: float, hi: float) -> float:
-    # NaN compares false everywhere and ends at lo: nothing odd reaches the pump.
-    return hi if u_v >= hi else (u_v if u_v > lo else lo)
-
-
 class DaqmxRig:
     backend = "daqmx"
 
@@ -136,7 +131,6 @@ class DaqmxRig:
         self.hw = hw
         self._driver = driver
         self.description = f"HARDWARE {hw.device}"
-        self.device: DeviceInfo | None = None
         self.watchdog_note = "not opened"
         self.u_v = 0.0
         """The last voltage written to the pump."""
@@ -147,10 +141,6 @@ class DaqmxRig:
     @property
     def is_open(self) -> bool:
         return self._ao is not None
-
-    @property
-    def watchdog_armed(self) -> bool:
-        return self._wd is not None
 
     # --- open ---------------------------------------------------------------------------------
 
@@ -168,7 +158,6 @@ class DaqmxRig:
                 f"{hw.product_type} (hardware.product_type)",
                 None,
             )
-        self.device = info
         subject = f"device {hw.device}"
         try:
             # A cDAQ chassis refuses to reserve a watchdog while other tasks are reserved:
@@ -235,7 +224,7 @@ class DaqmxRig:
         if ao is None:
             raise WriteError("write before open")
         out = self.rig.output
-        u = _clamp(u_v, out.u_min_v, out.u_max_v)  # again here: nothing else reaches the pump
+        u = clamp(u_v, out.u_min_v, out.u_max_v)  # again here: nothing else reaches the pump
         try:
             ao.write(u)
         except DaqmxError as exc:

@@ -14,8 +14,7 @@ by the opt-in hardware tests (``pytest --hardware``), not in CI.
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterator
-from contextlib import contextmanager, suppress
+from contextlib import suppress
 from typing import Any, NamedTuple, Protocol
 
 from tankctl.errors import RigError, RigUnavailableError
@@ -112,6 +111,30 @@ class Driver(Protocol):
 # --- the real driver -------------------------------------------------------------------------
 
 
+class _ErrorMap:
+    """``with``: nidaqmx exceptions become tankctl's. One reusable object, not a
+    ``@contextmanager`` (a generator per use, ~1 µs, three times a cycle on the rig)."""
+
+    def __init__(self, errors: Any):
+        self._e = errors
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind: object, exc: BaseException | None, tb: object) -> None:
+        if exc is None:
+            return
+        e = self._e
+        if isinstance(exc, e.DaqNotFoundError):
+            raise DriverMissingError(DRIVER_MISSING) from None
+        if isinstance(exc, e.DaqNotSupportedError):
+            raise DriverMissingError(PLATFORM_UNSUPPORTED.format(sys.platform)) from None
+        if isinstance(exc, e.DaqFunctionNotSupportedError):
+            raise DaqmxError(None, f"the installed NI-DAQmx driver is too old: {exc}") from None
+        if isinstance(exc, e.DaqError):
+            raise DaqmxError(int(exc.error_code), str(exc)) from None
+
+
 class NidaqmxDriver:
     """``Driver`` over NI's ``nidaqmx`` package (the ``ni`` extra)."""
 
@@ -126,20 +149,10 @@ class NidaqmxDriver:
         except ImportError:
             raise DriverMissingError(NI_EXTRA_MISSING) from None
         self._nidaqmx: Any = nidaqmx
+        self._errors = _ErrorMap(nidaqmx.errors)
 
-    @contextmanager
-    def _translate(self) -> Iterator[None]:
-        errors = self._nidaqmx.errors
-        try:
-            yield
-        except errors.DaqNotFoundError:
-            raise DriverMissingError(DRIVER_MISSING) from None
-        except errors.DaqNotSupportedError:
-            raise DriverMissingError(PLATFORM_UNSUPPORTED.format(sys.platform)) from None
-        except errors.DaqFunctionNotSupportedError as exc:
-            raise DaqmxError(None, f"the installed NI-DAQmx driver is too old: {exc}") from None
-        except errors.DaqError as exc:
-            raise DaqmxError(int(exc.error_code), str(exc)) from None
+    def _translate(self) -> _ErrorMap:
+        return self._errors
 
     def version(self) -> str:
         with self._translate():
