@@ -11,7 +11,15 @@ from functools import partial
 
 import numpy as np
 
-from tankctl.analysis.steps import Options, RunInfo, RunMetrics, analyze, plant_name
+from tankctl.analysis.steps import (
+    Options,
+    RunInfo,
+    RunMetrics,
+    analyze,
+    disturbances_from_config,
+    limits_from_config,
+    plant_name,
+)
 from tankctl.analysis.tables import PLANTS, TABLES, Case, Table, TableSpec, all_cases
 from tankctl.config import SimHardware
 
@@ -38,26 +46,19 @@ class Reproduction:
 
 
 def run_case(case: Case, options: Options, *, seed: int | None = None) -> CaseRun:
-    from tankctl import typedload
     from tankctl.simulate import sim_plan, simulate
 
     start = time.perf_counter()
     plant = PLANTS[case.plant]
     plan = sim_plan(controller=case.law, gains=case.gains, profile=plant.profile, seed=seed)
     sim = simulate(plan)
-    profile = plan.profile
-    disturbances = [(d.t_s, d.duration_s) for d in profile.disturbances] if profile else []
-    disturbances += [
-        (f.t_s, f.duration_s or float("inf")) for f in plan.faults if f.kind == "disturbance"
-    ]
-    hw = plan.rig.hardware
-    assert isinstance(hw, SimHardware)
-    plant_cfg = typedload.to_plain(plan.plant or hw.plant)
+    # From the resolved config, as `tankctl analyze` reads it from a run's log.
+    config = plan.resolved()
     info = RunInfo(
         label=case.label,
         controller=case.law,
         gains=case.gains,
-        plant=plant_name({"effective": {"plant": plant_cfg}}),
+        plant=plant_name(config),
         profile=plant.profile,
         backend="sim",
         period_s=plan.run.period_s,
@@ -65,8 +66,8 @@ def run_case(case: Case, options: Options, *, seed: int | None = None) -> CaseRu
     metrics = analyze(
         sim.samples,
         steps=plan.setpoints,
-        disturbances=sorted(disturbances),
-        limits=(plan.rig.output.u_min_v, plan.rig.output.u_max_v),
+        disturbances=disturbances_from_config(config),
+        limits=limits_from_config(config),
         options=options,
         info=info,
         dropped=sim.result.dropped,
