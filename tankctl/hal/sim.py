@@ -61,7 +61,9 @@ class SimRig:
         self.period_s = period_s
         self.period_ns = round(period_s * 1e9)
         self.faults = faults or FaultSet()
-        self._faulty = bool(self.faults)  # once: the per-cycle fast path skips all fault checks
+        # Once: the per-cycle checks below look only for kinds this run has.
+        self._pump_faults = "pump_failure" in self.faults.kinds
+        self._write_faults = "write_error" in self.faults.kinds
         self.spend = spend
         self.seed = hw.seed if seed is None else seed
         self.description = f"SIMULATED TANK ({self.plant_cfg.model})"
@@ -73,8 +75,9 @@ class SimRig:
         self._n = 0
         self._t_s = 0.0
         self._stuck_v: float | None = None
-        self._quiet_until_s = -math.inf if self._faulty else math.inf
-        """Reads before this time need no fault checks (none is live until then)."""
+        self._quiet_until_s = math.inf
+        """Reads before this time need no fault checks (none is live until then); set by
+        ``open``."""
         self._last_ai_v = 0.0
         self.is_open = False
         self._latency_ns = round(hw.sensor.latency_s * 1e9)
@@ -84,7 +87,7 @@ class SimRig:
     def open(self) -> None:
         self.plant = make_plant(self.plant_cfg, self.period_s)
         self._n = 0
-        self._quiet_until_s = -math.inf if self._faulty else math.inf
+        self._quiet_until_s = -math.inf if self.faults else math.inf
         if self.register_path is not None:
             path = self.register_path
             self._register = (
@@ -106,11 +109,11 @@ class SimRig:
         plant = self.plant
         assert plant is not None, "read before open"
         target = t_ns // self.period_ns
-        faulty = self._faulty
+        pump_faults = self._pump_faults
         while self._n < target:
             self._n += 1
             t_s = self._n * self.period_s
-            pump_down = faulty and self.faults.active("pump_failure", t_s) is not None
+            pump_down = pump_faults and self.faults.active("pump_failure", t_s) is not None
             plant.step(0.0 if pump_down else self.u_v)
         self._t_s = t_s = target * self.period_s
         if self._latency_ns:
@@ -158,7 +161,7 @@ class SimRig:
         return to_reading(ai_v, self.rig.scaling)
 
     def write(self, u_v: float) -> None:
-        if self._faulty and self.faults.active("write_error", self._t_s) is not None:
+        if self._write_faults and self.faults.active("write_error", self._t_s) is not None:
             raise WriteError("simulated write error")
         out = self.rig.output
         # The backend clamps again: nothing outside the limits reaches the pump.
