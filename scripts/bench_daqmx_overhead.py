@@ -16,8 +16,8 @@ from collections.abc import Callable
 from typing import Any
 
 from tankctl.config import load_rig
-from tankctl.hal.daqmx import DaqmxRig
-from tankctl.hal.daqmx_driver import DeviceInfo
+from tankctl.hal.daqmx.driver import DeviceInfo
+from tankctl.hal.daqmx.rig import DaqmxRig
 
 
 def steal() -> int:
@@ -63,7 +63,7 @@ class _InstantDriver:
         return _Chan()
 
     def open_watchdog(self, *args: Any) -> Any:
-        from tankctl.hal.daqmx_driver import DaqmxError
+        from tankctl.hal.daqmx.driver import DaqmxError
 
         raise DaqmxError(-200662, "no watchdog")
 
@@ -92,7 +92,7 @@ def main() -> None:
                 return lambda *a: None
 
         nidaqmx.utils._select_interpreter = lambda *a, **k: Instant()
-        from tankctl.hal.daqmx_driver import NidaqmxDriver
+        from tankctl.hal.daqmx.driver import NidaqmxDriver
 
         d = NidaqmxDriver()
         ai = d.open_ai("Dev1/ai0", "DIFF", -10.0, 10.0, 0.5)

@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tankctl.clock import RealTimeClock
 from tankctl.log.read import read_run
+from tankctl.runtime.clock import RealTimeClock
 
 ROOT = Path(__file__).resolve().parent.parent
 # The runtime lowers the GIL switch interval to 0.1 ms for real-time runs; this keeps
@@ -75,11 +75,11 @@ def gil_worst_case(period_s: float, duration_s: float, switch_s: float | None) -
 
     from rich.console import Console
 
-    from tankctl.app import build_runtime
-    from tankctl.clock import VirtualClock
     from tankctl.console.live import ConsoleDriver
     from tankctl.console.snapshot import observe, static_from
-    from tankctl.simulate import sim_plan
+    from tankctl.runtime.assembly import build_runtime
+    from tankctl.runtime.clock import VirtualClock
+    from tankctl.runtime.lockstep import sim_plan
 
     if switch_s is None:
         return bare_loop(period_s, duration_s)
@@ -120,7 +120,7 @@ def gil_worst_case(period_s: float, duration_s: float, switch_s: float | None) -
 
 def run_in_tmux(args: list[str], log: Path, prelude: str = "") -> int:
     sock = str(log.with_suffix(".sock"))  # a private tmux server in the temporary directory
-    code = f"{prelude}from tankctl.cli import main; raise SystemExit(main())"
+    code = f"{prelude}from tankctl.cli.main import main; raise SystemExit(main())"
     cmd = " ".join([sys.executable, "-c", repr(code), *args, "--log", str(log)])
     shell = f"cd {ROOT} && {cmd}; echo bench-exit=$?; read _"
     tmux = ["tmux", "-S", sock, "-f", "/dev/null"]

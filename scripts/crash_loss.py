@@ -27,7 +27,7 @@ from pathlib import Path
 from mcap.exceptions import EndOfFile
 from mcap.reader import NonSeekingReader
 
-from tankctl.hal.register import read_register
+from tankctl.hal.sim.register import read_register
 
 
 def steal_jiffies() -> int:

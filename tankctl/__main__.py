@@ -1,3 +1,3 @@
-from tankctl.cli import main
+from tankctl.cli.main import main
 
 raise SystemExit(main())

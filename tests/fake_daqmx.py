@@ -1,4 +1,4 @@
-"""A fake NI-DAQmx device behind the ``Driver`` seam (``tankctl.hal.daqmx_driver``).
+"""A fake NI-DAQmx device behind the ``Driver`` seam (``tankctl.hal.daqmx.driver``).
 
 Everything above the seam — channel configuration, scaling, clamping, error
 mapping, 0 V on open and exit, the watchdog logic — is the real code under test.
@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from tankctl.config import Plant, SensorSim
-from tankctl.hal.daqmx_driver import DaqmxError, DeviceInfo
-from tankctl.hal.plants import PlantModel, make_plant
-from tankctl.hal.sensor import SensorChain
+from tankctl.hal.daqmx.driver import DaqmxError, DeviceInfo
+from tankctl.hal.sim.plants import PlantModel, make_plant
+from tankctl.hal.sim.sensor import SensorChain
 
 # Real DAQmx messages (first lines), with their codes.
 MSG = {

@@ -6,11 +6,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from tankctl.app import build_runtime
-from tankctl.clock import VirtualClock
-from tankctl.runtime import Command, RunResult
-from tankctl.scripted import ScheduledCommands
-from tankctl.simulate import sim_plan
+from tankctl.runtime.assembly import build_runtime
+from tankctl.runtime.clock import VirtualClock
+from tankctl.runtime.lockstep import sim_plan
+from tankctl.runtime.loop import Command, RunResult
+from tankctl.runtime.scripted import ScheduledCommands
 
 
 def run_logged(

@@ -11,7 +11,7 @@ import pytest
 from logged import run_logged
 from mcap_check import read_validated
 
-from tankctl import cli
+from tankctl.cli import main as cli
 
 
 @pytest.fixture(scope="module")
@@ -141,7 +141,7 @@ def test_plot_without_matplotlib_is_one_clear_line(
 def test_help_stays_light() -> None:
     """The new commands register without importing numpy, mcap or matplotlib."""
     code = (
-        "import sys, tankctl.cli as c; c.build_parser(); "
+        "import sys, tankctl.cli.main as c; c.build_parser(); "
         "print(sorted(m for m in ('numpy', 'matplotlib', 'mcap') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

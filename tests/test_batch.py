@@ -1,4 +1,4 @@
-"""The batch simulator against the scalar runtime (``tankctl.simulate``), per law."""
+"""The batch simulator against the scalar runtime (``tankctl.runtime.lockstep``), per law."""
 
 from __future__ import annotations
 
@@ -7,7 +7,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tankctl import typedload
 from tankctl.batch import BatchResult, simulate_batch
 from tankctl.batch.metrics import compute
 from tankctl.config import (
@@ -23,8 +22,9 @@ from tankctl.config import (
     load_gains,
     load_profile,
     load_rig,
+    typedload,
 )
-from tankctl.simulate import sim_plan, simulate
+from tankctl.runtime.lockstep import sim_plan, simulate
 
 RIG = load_rig("sim")[0]
 PAPER = load_profile("paper")[0]

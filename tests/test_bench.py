@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-import tankctl.bench as bench
+import tankctl.cli.bench as bench
 
 
 def test_over_counts_misses_as_late() -> None:

@@ -14,18 +14,18 @@ from typing import Any
 import pytest
 from fake_daqmx import FakeDevice, FakeDriver
 
-from tankctl.cli import build_parser
-from tankctl.clock import VirtualClock
-from tankctl.commands import check
-from tankctl.commands.devices import render
+from tankctl.cli.commands import check
+from tankctl.cli.commands.devices import render
+from tankctl.cli.main import build_parser
 from tankctl.config import load_rig
-from tankctl.hal.daqmx import DaqmxRig
-from tankctl.units import ma_to_v
+from tankctl.core.units import ma_to_v
+from tankctl.hal.daqmx.rig import DaqmxRig
+from tankctl.runtime.clock import VirtualClock
 
 ROOT = Path(__file__).resolve().parent.parent
 BLOCK_NIDAQMX = (
     "import sys; sys.modules['nidaqmx'] = None; "  # as if the ni extra were not installed
-    "from tankctl.cli import main; raise SystemExit(main())"
+    "from tankctl.cli.main import main; raise SystemExit(main())"
 )
 NI_COMMANDS = [
     ["devices"],
@@ -36,7 +36,7 @@ NI_COMMANDS = [
 
 def driver_present() -> bool:
     try:
-        from tankctl.hal.daqmx_driver import load_driver
+        from tankctl.hal.daqmx.driver import load_driver
 
         load_driver()
     except Exception:

@@ -11,7 +11,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tankctl import typedload
 from tankctl.config import (
     GainSet,
     Profile,
@@ -24,8 +23,9 @@ from tankctl.config import (
     load_rig,
     read_yaml,
     resolve,
+    typedload,
 )
-from tankctl.errors import ConfigError
+from tankctl.core.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -188,7 +188,7 @@ def test_fault_kind_literal_matches_the_help_list() -> None:
     from typing import get_args
 
     from tankctl.config import FaultKind
-    from tankctl.faultkinds import FAULT_KINDS, HELP
+    from tankctl.core.faultkinds import FAULT_KINDS, HELP
 
     assert get_args(FaultKind) == FAULT_KINDS == tuple(HELP)
 
@@ -260,10 +260,10 @@ def test_mutated_config_files_plan_or_fail_with_one_line(
     files: dict[str, str], setpoint: float | None, tmp_path_factory: pytest.TempPathFactory
 ) -> None:
     """Never a traceback: a plan, or one line naming the file; a valid plan runs."""
-    from tankctl.app import build_runtime
-    from tankctl.clock import VirtualClock
-    from tankctl.errors import TankctlError
-    from tankctl.plan import plan_run
+    from tankctl.core.errors import TankctlError
+    from tankctl.runtime.assembly import build_runtime
+    from tankctl.runtime.clock import VirtualClock
+    from tankctl.runtime.plan import plan_run
 
     folder = tmp_path_factory.mktemp("mut")
     paths = {}

@@ -10,8 +10,8 @@ import pytest
 from mcap_check import read_validated
 
 from tankctl.console.commandfile import CommandFile, parse_line, prepare
-from tankctl.errors import UsageError
-from tankctl.runtime import Command, Commands
+from tankctl.core.errors import UsageError
+from tankctl.runtime.loop import Command, Commands
 
 RUN = ["run", "--setpoint", "40", "--no-console"]
 

@@ -16,13 +16,13 @@ from typing import Any
 import pytest
 from mcap_check import read_validated
 
-from tankctl.app import build_runtime
-from tankctl.clock import VirtualClock
 from tankctl.console.foxglove import FoxgloveStream, parse_address
-from tankctl.errors import UsageError
+from tankctl.core.errors import UsageError
 from tankctl.log.schema import EVENT_TOPIC, SAMPLE_TOPIC, STATS_TOPIC
-from tankctl.runtime import Runtime
-from tankctl.simulate import sim_plan
+from tankctl.runtime.assembly import build_runtime
+from tankctl.runtime.clock import VirtualClock
+from tankctl.runtime.lockstep import sim_plan
+from tankctl.runtime.loop import Runtime
 
 
 @pytest.mark.parametrize(

@@ -7,15 +7,15 @@ import io
 import pytest
 from rich.console import Console
 
-from tankctl.app import build_runtime
-from tankctl.clock import VirtualClock
 from tankctl.console.keys import Current, KeyHandler, Limits
 from tankctl.console.live import ConsoleDriver
 from tankctl.console.snapshot import observe, static_from, take
 from tankctl.console.terminal import decode
-from tankctl.plan import RunPlan
-from tankctl.runtime import Command, Runtime
-from tankctl.simulate import sim_plan
+from tankctl.runtime.assembly import build_runtime
+from tankctl.runtime.clock import VirtualClock
+from tankctl.runtime.lockstep import sim_plan
+from tankctl.runtime.loop import Command, Runtime
+from tankctl.runtime.plan import RunPlan
 
 LIMITS = Limits(0.0, 80.0, 0.0, 5.0, ("ntsmc", "tsmc", "smc", "pid"))
 AUTO = Current(setpoint_pct=40.0, manual_u_v=0.0, mode="AUTO")
@@ -204,7 +204,7 @@ def test_hardware_run_over_the_fake_driver_shows_the_hardware_banner() -> None:
     from fake_daqmx import FakeDriver
 
     from tankctl.config import FopdtPlant, load_rig
-    from tankctl.hal.daqmx import DaqmxRig
+    from tankctl.hal.daqmx.rig import DaqmxRig
 
     lab = load_rig("lab-tank")[0]
     plan = sim_plan(rig=lab, setpoint_pct=40.0, duration_s=10.0)

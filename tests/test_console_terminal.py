@@ -78,11 +78,11 @@ def test_a_terminal_that_is_not_ours_is_left_alone() -> None:
 
 
 def test_a_failing_render_never_reaches_the_run(monkeypatch: pytest.MonkeyPatch) -> None:
-    from tankctl.app import build_runtime
-    from tankctl.clock import VirtualClock
     from tankctl.console.live import ConsoleDriver
     from tankctl.console.snapshot import static_from
-    from tankctl.simulate import sim_plan
+    from tankctl.runtime.assembly import build_runtime
+    from tankctl.runtime.clock import VirtualClock
+    from tankctl.runtime.lockstep import sim_plan
 
     plan = sim_plan(setpoint_pct=40.0, duration_s=1.0)
     runtime, _ = build_runtime(plan, clock=VirtualClock())
@@ -127,11 +127,11 @@ def test_piped_output_gets_the_status_lines(
 def test_render_thread_alone_runs_at_a_lower_priority() -> None:
     import time
 
-    from tankctl.app import build_runtime
-    from tankctl.clock import VirtualClock
     from tankctl.console.live import RENDER_NICE, ConsoleDriver
     from tankctl.console.snapshot import static_from
-    from tankctl.simulate import sim_plan
+    from tankctl.runtime.assembly import build_runtime
+    from tankctl.runtime.clock import VirtualClock
+    from tankctl.runtime.lockstep import sim_plan
 
     plan = sim_plan(setpoint_pct=40.0, duration_s=1.0)
     runtime, _ = build_runtime(plan, clock=VirtualClock())
@@ -156,12 +156,12 @@ def test_render_thread_alone_runs_at_a_lower_priority() -> None:
 def test_a_dead_view_process_is_reported_and_the_run_goes_on(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    from tankctl.app import build_runtime
-    from tankctl.clock import VirtualClock
     from tankctl.console.live import ConsoleDriver
     from tankctl.console.snapshot import static_from
     from tankctl.console.view import ViewProcess
-    from tankctl.simulate import sim_plan
+    from tankctl.runtime.assembly import build_runtime
+    from tankctl.runtime.clock import VirtualClock
+    from tankctl.runtime.lockstep import sim_plan
 
     plan = sim_plan(setpoint_pct=40.0, duration_s=5.0)
     runtime, _ = build_runtime(plan, clock=VirtualClock())

@@ -11,9 +11,14 @@ import pytest
 from fake_daqmx import FakeDevice, FakeDriver, daq_error
 
 from tankctl.config import DaqmxHardware, RigConfig, load_file, load_rig
-from tankctl.errors import EXIT_FAULT, EXIT_USAGE, ConfigError, RigUnavailableError, WriteError
+from tankctl.core.errors import EXIT_FAULT, EXIT_USAGE, ConfigError, RigUnavailableError, WriteError
 from tankctl.hal import Status
-from tankctl.hal.daqmx import DaqmxRig, DaqmxUnavailableError, DaqmxWriteError, force_zero_output
+from tankctl.hal.daqmx.rig import (
+    DaqmxRig,
+    DaqmxUnavailableError,
+    DaqmxWriteError,
+    force_zero_output,
+)
 
 LAB = load_rig("lab-tank")[0]
 

@@ -16,7 +16,7 @@ import pytest
 
 nidaqmx = pytest.importorskip("nidaqmx")
 
-from tankctl.hal.daqmx_driver import DaqmxError, DriverMissingError, NidaqmxDriver  # noqa: E402
+from tankctl.hal.daqmx.driver import DaqmxError, DriverMissingError, NidaqmxDriver  # noqa: E402
 
 
 class RecordingInterpreter:
@@ -154,7 +154,7 @@ def test_a_missing_driver_is_driver_missing(monkeypatch: pytest.MonkeyPatch) -> 
 def test_our_error_codes_are_nidaqmx_codes() -> None:
     from nidaqmx.error_codes import DAQmxErrors
 
-    from tankctl.hal import daqmx
+    from tankctl.hal.daqmx import rig as daqmx
 
     for name in (
         "INVALID_DEVICE_ID",

@@ -31,16 +31,16 @@ from mcap.reader import NonSeekingReader
 from mcap_check import read_validated
 
 from tankctl import __version__
-from tankctl.app import build_runtime, make_rig
-from tankctl.clock import VirtualClock
 from tankctl.config import FaultSpec, RigConfig, load_rig
-from tankctl.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, ReadError
+from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, ReadError
 from tankctl.hal import Reading
-from tankctl.hal.register import read_register
-from tankctl.hal.sim import SimRig
+from tankctl.hal.sim.register import read_register
+from tankctl.hal.sim.rig import SimRig
 from tankctl.log.read import read_run
 from tankctl.log.writer import RunLog
-from tankctl.simulate import sim_plan
+from tankctl.runtime.assembly import build_runtime, make_rig
+from tankctl.runtime.clock import VirtualClock
+from tankctl.runtime.lockstep import sim_plan
 
 PERIOD_S = 0.1
 PERIOD_NS = 100_000_000
@@ -697,7 +697,7 @@ def test_bad_input_is_one_line_exit_2_and_nothing_is_opened(
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    from tankctl import cli
+    from tankctl.cli import main as cli
 
     opened: list[str] = []
     monkeypatch.setattr(SimRig, "open", lambda self: opened.append("open"))

@@ -27,7 +27,7 @@ RIG = os.environ.get("TANKCTL_HW_RIG", "lab-tank")
 def test_closed_loop_30_s(tmp_path: Path) -> None:
     import numpy as np
 
-    from tankctl.app import build_runtime, plan_run
+    from tankctl.runtime.assembly import build_runtime, plan_run
 
     log = tmp_path / "hw.mcap"
     plan = plan_run(rig=RIG, controller="ntsmc", setpoint_pct=40.0, duration_s=30.0, log=str(log))
@@ -53,14 +53,15 @@ def test_closed_loop_30_s(tmp_path: Path) -> None:
 
 def test_force_zero_output_after_a_killed_process() -> None:
     from tankctl.config import DaqmxHardware, load_rig
-    from tankctl.hal.daqmx import force_zero_output
+    from tankctl.hal.daqmx.rig import force_zero_output
 
     hw = load_rig(RIG)[0].hardware
     assert isinstance(hw, DaqmxHardware)
     # A process that drives 1 V and dies without cleaning up (the E Series keeps 1 V).
     killer = (
-        "import os; from tankctl.config import load_rig; from tankctl.hal.daqmx import DaqmxRig; "
-        "from tankctl.hal.daqmx_driver import load_driver; "
+        "import os; from tankctl.config import load_rig; "
+        "from tankctl.hal.daqmx.rig import DaqmxRig; "
+        "from tankctl.hal.daqmx.driver import load_driver; "
         f"r = DaqmxRig(load_rig({RIG!r})[0], load_driver()); r.open(); r.write(1.0); os._exit(9)"
     )
     assert subprocess.run([sys.executable, "-c", killer], timeout=60).returncode == 9

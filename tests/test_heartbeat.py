@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tankctl.heartbeat import (
+from tankctl.runtime.heartbeat import (
     DONE,
     NOT_STARTED,
     Heartbeat,

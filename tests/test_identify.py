@@ -11,15 +11,21 @@ import yaml
 from logged import run_logged
 from mcap_check import read_validated
 
-from tankctl import cli, typedload
-from tankctl.config import GainSet, LawModel, Profile, load_gains
-from tankctl.controller import Controller
-from tankctl.identify import Fopdt, least_squares, step_response, taylor_reduction, two_point
+from tankctl.analysis.identify import (
+    Fopdt,
+    least_squares,
+    step_response,
+    taylor_reduction,
+    two_point,
+)
+from tankctl.analysis.model_file import load_model
+from tankctl.cli import main as cli
+from tankctl.config import GainSet, LawModel, Profile, load_gains, typedload
 from tankctl.log.read import read_run
-from tankctl.model_file import load_model
-from tankctl.openloop import find_output_step
-from tankctl.runtime import Command
-from tankctl.simulate import sim_plan, simulate
+from tankctl.runtime.controller import Controller
+from tankctl.runtime.lockstep import sim_plan, simulate
+from tankctl.runtime.loop import Command
+from tankctl.runtime.steptest import find_output_step
 
 EQ29 = Fopdt(0.64, 35.0, 4.0)
 

@@ -11,12 +11,12 @@ import yaml
 from mcap.reader import make_reader
 from mcap_check import attachments, metadata, read_validated
 
-from tankctl.app import build_runtime
-from tankctl.clock import VirtualClock
 from tankctl.config import FaultSpec
 from tankctl.log.read import read_run
 from tankctl.log.schema import SAMPLE_FIELDS
-from tankctl.simulate import sim_plan
+from tankctl.runtime.assembly import build_runtime
+from tankctl.runtime.clock import VirtualClock
+from tankctl.runtime.lockstep import sim_plan
 
 
 def run_logged(tmp_path: Path, **kw: object) -> Path:
@@ -96,7 +96,7 @@ def test_read_run_gives_columns(tmp_path: Path) -> None:
 
 
 def test_refuses_to_overwrite(tmp_path: Path) -> None:
-    from tankctl.errors import LogPathError
+    from tankctl.core.errors import LogPathError
     from tankctl.log.writer import RunLog
 
     p = tmp_path / "x.mcap"

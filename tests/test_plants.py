@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from tankctl.analysis.identify import two_point
 from tankctl.config import FopdtPlant, SecondOrderPlant, SensorSim, TorricelliPlant
-from tankctl.hal.plants import Fopdt, SecondOrder, Torricelli, expm, torricelli_constants
-from tankctl.hal.sensor import LT_MAX_MA, NOISE_BLOCK, NoiseStream, Quantizer, SensorChain
-from tankctl.identify import two_point
-from tankctl.units import ma_to_v
+from tankctl.core.units import ma_to_v
+from tankctl.hal.sim.plants import Fopdt, SecondOrder, Torricelli, expm, torricelli_constants
+from tankctl.hal.sim.sensor import LT_MAX_MA, NOISE_BLOCK, NoiseStream, Quantizer, SensorChain
 
 
 def fopdt_step(k: float, tau: float, delay: float, u: float, t: float) -> float:

@@ -10,11 +10,11 @@ import pytest
 
 from tankctl.batch import simulate_batch
 from tankctl.config import LAWS, PredictorModel, load_gains, load_profile, load_rig
-from tankctl.errors import ConfigError, UsageError
-from tankctl.plan import plan_run
-from tankctl.predictor import SmithPredictor
-from tankctl.runtime import Command
-from tankctl.simulate import sim_plan, simulate
+from tankctl.core.errors import ConfigError, UsageError
+from tankctl.runtime.lockstep import sim_plan, simulate
+from tankctl.runtime.loop import Command
+from tankctl.runtime.plan import plan_run
+from tankctl.runtime.predictor import SmithPredictor
 
 RIG = load_rig("sim")[0]
 EQ29 = PredictorModel(gain=0.64, tau_s=35.0, dead_time_s=4.0)
@@ -67,9 +67,9 @@ def test_predictor_changes_what_the_law_sees() -> None:
 
 
 def test_manual_to_auto_restarts_the_models_without_a_bump() -> None:
-    from tankctl.app import build_runtime
-    from tankctl.clock import VirtualClock
-    from tankctl.runtime import Commands
+    from tankctl.runtime.assembly import build_runtime
+    from tankctl.runtime.clock import VirtualClock
+    from tankctl.runtime.loop import Commands
 
     class Script(Commands):
         def __init__(self, runtime_box: list[object]) -> None:

@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tankctl.analysis.model_file import load_model
 from tankctl.config import FopdtPlant, available, load_profile
-from tankctl.errors import ConfigError
-from tankctl.model_file import load_model
-from tankctl.plan import plan_run
-from tankctl.simulate import sim_plan, simulate
+from tankctl.core.errors import ConfigError
+from tankctl.runtime.lockstep import sim_plan, simulate
+from tankctl.runtime.plan import plan_run
 
 
 @pytest.mark.parametrize("name", ["paper", "paper-robust", "paper-ramp"])

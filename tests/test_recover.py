@@ -16,14 +16,14 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_check import attachments, metadata, read_validated
 
-from tankctl.app import build_runtime
-from tankctl.clock import VirtualClock
-from tankctl.errors import UsageError
+from tankctl.core.errors import UsageError
 from tankctl.log import writer as writer_module
 from tankctl.log.read import read_run
 from tankctl.log.recover import Note, RecoverError, Salvage, recover, salvage
 from tankctl.log.writer import Publisher, RunLog
-from tankctl.simulate import sim_plan
+from tankctl.runtime.assembly import build_runtime
+from tankctl.runtime.clock import VirtualClock
+from tankctl.runtime.lockstep import sim_plan
 
 
 @pytest.fixture(scope="module")

@@ -10,12 +10,12 @@ import pytest
 from logged import run_logged
 from mcap_check import read_validated
 
-from tankctl import cli, typedload
-from tankctl.config import FaultSpec, RunConfig, load_gains
-from tankctl.errors import UsageError
+from tankctl.cli import main as cli
+from tankctl.config import FaultSpec, RunConfig, load_gains, typedload
+from tankctl.core.errors import UsageError
 from tankctl.log.read import read_run
-from tankctl.replay import replay
-from tankctl.runtime import Command
+from tankctl.runtime.loop import Command
+from tankctl.runtime.replay import replay
 
 OPERATOR = [
     (100.0, Command("setpoint", 50.0)),

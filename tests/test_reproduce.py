@@ -11,7 +11,7 @@ import pytest
 from tankctl.analysis.render import markdown_table
 from tankctl.analysis.steps import RunMetrics
 from tankctl.analysis.tables import TABLES, Case, Results, Table, TableSpec, all_cases
-from tankctl.reproduce import reproduce
+from tankctl.experiments.reproduce import reproduce
 
 
 def test_reproduce_on_a_fresh_checkout(

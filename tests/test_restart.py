@@ -7,8 +7,8 @@ import pytest
 
 from tankctl.config import OutputLimits, load_gains
 from tankctl.laws import LawInput, make_law
-from tankctl.runtime import Command
-from tankctl.simulate import sim_plan
+from tankctl.runtime.lockstep import sim_plan
+from tankctl.runtime.loop import Command
 
 LIMITS = OutputLimits()
 
@@ -32,9 +32,9 @@ def test_a_reachable_output_inside_the_limits_is_still_matched(law_name: str) ->
 
 @pytest.mark.parametrize("law_name", ["ntsmc", "smcr", "pid"])
 def test_manual_at_zero_then_auto_recovers_the_setpoint(law_name: str) -> None:
-    from tankctl.app import build_runtime
-    from tankctl.clock import VirtualClock
-    from tankctl.runtime import Commands
+    from tankctl.runtime.assembly import build_runtime
+    from tankctl.runtime.clock import VirtualClock
+    from tankctl.runtime.loop import Commands
 
     class Timed(Commands):
         def __init__(self) -> None:

@@ -18,7 +18,6 @@ from typing import Any
 import pytest
 from fake_daqmx import FakeDriver, daq_error
 
-from tankctl.clock import VirtualClock
 from tankctl.config import (
     DaqmxHardware,
     FaultSpec,
@@ -29,11 +28,12 @@ from tankctl.config import (
     SimHardware,
     load_rig,
 )
-from tankctl.errors import EXIT_FAULT, EXIT_OK
+from tankctl.core.errors import EXIT_FAULT, EXIT_OK
+from tankctl.core.units import NE43_HIGH_V, NE43_LOW_V, ma_to_v
 from tankctl.hal import Reading, Rig, Status
-from tankctl.hal.faults import FaultSet
-from tankctl.hal.sim import SimRig
-from tankctl.units import NE43_HIGH_V, NE43_LOW_V, ma_to_v
+from tankctl.hal.sim.faults import FaultSet
+from tankctl.hal.sim.rig import SimRig
+from tankctl.runtime.clock import VirtualClock
 
 SCALING = Scaling(gain=1.02, offset_v=0.01)
 PERIOD_S = 0.1
@@ -82,7 +82,7 @@ class DaqmxFakeHarness:
     injects = True
 
     def __init__(self) -> None:
-        from tankctl.hal.daqmx import DaqmxRig
+        from tankctl.hal.daqmx.rig import DaqmxRig
 
         self.driver = FakeDriver(
             plant=FopdtPlant(initial_level_pct=40.0), period_s=PERIOD_S, sensor=SensorSim(0.0)
@@ -119,8 +119,8 @@ class DaqmxHardwareHarness:
     injects = False
 
     def __init__(self) -> None:
-        from tankctl.hal.daqmx import DaqmxRig
-        from tankctl.hal.daqmx_driver import load_driver
+        from tankctl.hal.daqmx.driver import load_driver
+        from tankctl.hal.daqmx.rig import DaqmxRig
 
         self.cfg = load_rig(os.environ.get("TANKCTL_HW_RIG", "lab-tank"))[0]
         self.rig = DaqmxRig(self.cfg, load_driver())
@@ -234,8 +234,8 @@ def test_ne43_statuses(h: Harness) -> None:
 
 
 def run_loop(h: Harness, duration_s: float, *, rig: Rig | None = None) -> Any:
-    from tankctl.app import build_runtime
-    from tankctl.simulate import sim_plan
+    from tankctl.runtime.assembly import build_runtime
+    from tankctl.runtime.lockstep import sim_plan
 
     plan = sim_plan(rig=h.cfg, setpoint_pct=40.0, duration_s=duration_s, period_s=PERIOD_S)
     runtime, _ = build_runtime(plan, clock=VirtualClock(), rig=rig or h.rig)

@@ -8,14 +8,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-from tankctl.app import build_runtime
-from tankctl.clock import VirtualClock
 from tankctl.config import FaultSpec
-from tankctl.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK
+from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK
 from tankctl.hal import Reading
-from tankctl.hal.sim import SimRig
-from tankctl.runtime import Command, Commands, Runtime
-from tankctl.simulate import sim_plan, simulate
+from tankctl.hal.sim.rig import SimRig
+from tankctl.runtime.assembly import build_runtime
+from tankctl.runtime.clock import VirtualClock
+from tankctl.runtime.lockstep import sim_plan, simulate
+from tankctl.runtime.loop import Command, Commands, Runtime
 
 TIMING = {"lateness_us", "cycle_us", "read_us", "law_us", "write_us", "publish_us"}
 
@@ -63,7 +63,7 @@ def make(
 ) -> tuple[Runtime, RecordingRig]:
     plan = sim_plan(setpoint_pct=kw.pop("setpoint_pct", 40.0), duration_s=duration_s, **kw)
     clock = VirtualClock()
-    from tankctl.app import make_rig
+    from tankctl.runtime.assembly import make_rig
 
     inner = make_rig(plan, clock)
     assert isinstance(inner, SimRig)

@@ -9,10 +9,10 @@ from typing import Any
 import pytest
 
 from tankctl.config import Alarms, RigConfig, Validation
+from tankctl.core.units import ma_to_v, pct_to_v
 from tankctl.hal import Reading, Status
 from tankctl.hal.scaling import to_reading
-from tankctl.safety import SafetyMonitor, Verdict
-from tankctl.units import ma_to_v, pct_to_v
+from tankctl.runtime.safety import SafetyMonitor, Verdict
 
 PERIOD_S = 0.1
 

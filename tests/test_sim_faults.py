@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 
 from tankctl.config import Disturbance, FaultSpec, RigConfig
 from tankctl.hal import Reading
-from tankctl.hal.faults import FaultSet
-from tankctl.hal.sim import SimRig
+from tankctl.hal.sim.faults import FaultSet
+from tankctl.hal.sim.rig import SimRig
 
 PERIOD_S = 0.1
 PERIOD_NS = 100_000_000
@@ -103,7 +103,7 @@ def test_the_fault_kinds_are_one_list() -> None:
     from typing import get_args
 
     from tankctl.config import LAWS, FaultKind, LawName
-    from tankctl.faultkinds import FAULT_KINDS
+    from tankctl.core.faultkinds import FAULT_KINDS
 
     assert get_args(FaultKind) == FAULT_KINDS
     assert get_args(LawName) == LAWS

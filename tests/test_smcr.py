@@ -84,8 +84,8 @@ def test_spec_ceo_check_on_the_paper_protocol() -> None:
 
 
 def test_smcr_section_is_optional_and_checked() -> None:
-    from tankctl import typedload
-    from tankctl.errors import ConfigError
+    from tankctl.config import typedload
+    from tankctl.core.errors import ConfigError
 
     gains = load_gains("paper")[0]
     assert gains.smcr is None

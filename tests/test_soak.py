@@ -23,13 +23,13 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
-from tankctl.app import build_runtime, make_rig
-from tankctl.clock import VirtualClock
 from tankctl.config import LAWS, FaultSpec, load_rig
 from tankctl.hal import Reading
-from tankctl.hal.sim import SimRig
-from tankctl.runtime import Command, Commands, Mode, Runtime
-from tankctl.simulate import sim_plan
+from tankctl.hal.sim.rig import SimRig
+from tankctl.runtime.assembly import build_runtime, make_rig
+from tankctl.runtime.clock import VirtualClock
+from tankctl.runtime.lockstep import sim_plan
+from tankctl.runtime.loop import Command, Commands, Mode, Runtime
 
 HOURS = float(os.environ.get("TANKCTL_SOAK_HOURS", "6"))
 SEED = 6

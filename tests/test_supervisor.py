@@ -22,9 +22,9 @@ from pathlib import Path
 import pytest
 
 from tankctl.config import RigConfig
-from tankctl.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK
-from tankctl.hal.register import OutputRegister, read_register
-from tankctl.supervisor import (
+from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK
+from tankctl.hal.sim.register import OutputRegister, read_register
+from tankctl.runtime.supervisor import (
     ZeroOutputError,
     run_supervised,
     supervise,
@@ -34,7 +34,7 @@ from tankctl.supervisor import (
 CHILD = textwrap.dedent(
     """
     import os, signal, sys, time
-    from tankctl.hal.register import OutputRegister
+    from tankctl.hal.sim.register import OutputRegister
     reg = OutputRegister.attach(sys.argv[1])
     reg.store(5.0)  # the pump runs
     mode = sys.argv[2]
@@ -59,7 +59,7 @@ CHILD = textwrap.dedent(
     if mode == "stubborn":
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
     if mode in ("hang", "done-then-slow"):
-        from tankctl.heartbeat import Heartbeat
+        from tankctl.runtime.heartbeat import Heartbeat
         beats = Heartbeat.attach(sys.argv[3])
         for k in range(5):
             beats.beat(k)
@@ -206,7 +206,7 @@ def test_an_unreadable_log_gets_a_note_beside_it(
 def test_zero_output_dispatch(monkeypatch: pytest.MonkeyPatch) -> None:
     from fake_daqmx import FakeDriver
 
-    import tankctl.hal.daqmx as daqmx
+    import tankctl.hal.daqmx.rig as daqmx
     from tankctl.config import load_rig
 
     with pytest.raises(ZeroOutputError, match="no output register"):
@@ -228,7 +228,7 @@ SUPERVISOR = textwrap.dedent(
     import runpy, sys
     from pathlib import Path
     from tankctl.config import RigConfig
-    from tankctl.supervisor import supervise
+    from tankctl.runtime.supervisor import supervise
     child, reg, mode, how = sys.argv[1:5]
 
     def body():
@@ -343,7 +343,7 @@ def test_run_supervised_forks_the_loop_with_the_register(tmp_path: Path) -> None
 
 @pytest.fixture
 def heartbeat(tmp_path: Path) -> Path:
-    from tankctl.heartbeat import Heartbeat
+    from tankctl.runtime.heartbeat import Heartbeat
 
     path = tmp_path / "hb"
     Heartbeat.create(path).close()

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from tankctl.cli import main
+from tankctl.cli.main import main
 from tankctl.config import load_gains
-from tankctl.simulate import sim_plan, simulate
+from tankctl.runtime.lockstep import sim_plan, simulate
 
 
 def test_small_tune_writes_a_gain_set_that_loads_and_runs(

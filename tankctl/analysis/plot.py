@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from tankctl.errors import UsageError
+from tankctl.core.errors import UsageError
 
 INSTALL_HINT = "plotting needs matplotlib: pip install 'tankctl[plot]' (or pip install matplotlib)"
 

@@ -8,8 +8,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from tankctl import __version__, typedload
-from tankctl.config import LAWS, GainSet
+from tankctl import __version__
+from tankctl.config import LAWS, GainSet, typedload
 
 
 def round_sig(value: float, digits: int = 4) -> float:
@@ -21,7 +21,7 @@ def round_sig(value: float, digits: int = 4) -> float:
 
 
 def git_commit() -> str:
-    from tankctl.app import git_commit as commit
+    from tankctl.runtime.assembly import git_commit as commit
 
     return commit()
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tankctl.batch.sim import BatchResult
-from tankctl.units import SPAN_V
+from tankctl.core.units import SPAN_V
 
 Array = np.ndarray
 

@@ -1,7 +1,7 @@
 """Plant models of the virtual tank over a batch of runs.
 
 Each group holds the runs (column indexes) that share one plant kind; its
-constants come from the scalar models in ``tankctl.hal.plants`` (so they are
+constants come from the scalar models in ``tankctl.hal.sim.plants`` (so they are
 the same numbers) and the arithmetic is written in the same order.
 """
 
@@ -12,8 +12,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from tankctl.config import FopdtPlant, Plant, SecondOrderPlant
-from tankctl.hal.plants import Fopdt, SecondOrder, Torricelli
-from tankctl.units import SPAN_V, pct_to_v
+from tankctl.core.units import SPAN_V, pct_to_v
+from tankctl.hal.sim.plants import Fopdt, SecondOrder, Torricelli
 
 Array = np.ndarray
 

@@ -10,7 +10,7 @@ from tankctl.config import (
     load_file,
     resolve,
 )
-from tankctl.errors import UsageError
+from tankctl.core.errors import UsageError
 
 NAMED_PLANTS: dict[str, tuple[Plant, str]] = {
     "eq29": (FopdtPlant(), "identified plant 0.64 e^-4s/(35s+1) (nominal)"),

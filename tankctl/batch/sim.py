@@ -31,10 +31,7 @@ from tankctl.config import (
     RigConfig,
     SimHardware,
 )
-from tankctl.hal.faults import FaultSet
-from tankctl.hal.sensor import LT_MAX_MA, LT_MIN_MA
-from tankctl.predictor import predictor_models
-from tankctl.units import (
+from tankctl.core.units import (
     LOOP_HIGH_MA,
     LOOP_LOW_MA,
     NE43_HIGH_V,
@@ -42,10 +39,13 @@ from tankctl.units import (
     SPAN_V,
     pct_to_v,
 )
+from tankctl.hal.sim.faults import FaultSet
+from tankctl.hal.sim.sensor import LT_MAX_MA, LT_MIN_MA
+from tankctl.runtime.predictor import predictor_models
 
 Array = np.ndarray
 
-# The unit conversions of tankctl.units, over arrays (same arithmetic).
+# The unit conversions of tankctl.core.units, over arrays (same arithmetic).
 _MA_PER_V = (LOOP_HIGH_MA - LOOP_LOW_MA) / SPAN_V
 _V_PER_MA = SPAN_V / (LOOP_HIGH_MA - LOOP_LOW_MA)
 _PCT_PER_V = 100.0 / SPAN_V
@@ -173,7 +173,7 @@ def simulate_batch(
     t_s, target = setpoint_schedule(setpoints, n_cycles, period_s)
     bump = disturbance_schedule(profile, n_cycles, period_s)
 
-    # Sensor chain (tankctl.hal.sensor.SensorChain, tankctl.hal.scaling.to_reading).
+    # Sensor chain (tankctl.hal.sim.sensor.SensorChain, tankctl.hal.scaling.to_reading).
     sensor = hw.sensor
     noise_rms = sensor.noise_rms_v
     noise = noise_matrix(list(seeds), n_cycles) if noise_rms > 0.0 else None

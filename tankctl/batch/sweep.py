@@ -17,7 +17,7 @@ from typing import Any
 from tankctl.batch.metrics import compute, disturbance_starts
 from tankctl.batch.sim import simulate_batch
 from tankctl.config import GainSet, Plant, Profile, RigConfig
-from tankctl.errors import UsageError
+from tankctl.core.errors import UsageError
 
 Row = dict[str, Any]
 
@@ -80,8 +80,8 @@ def grid_gain_sets(
             raise UsageError(
                 f"--grid {name}: {law} has no parameter {name!r} (parameters: {', '.join(names)})"
             )
-    from tankctl import typedload
-    from tankctl.errors import ConfigError
+    from tankctl.config import typedload
+    from tankctl.core.errors import ConfigError
 
     out = []
     keys = list(grid)

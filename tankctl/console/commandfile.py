@@ -21,8 +21,8 @@ import stat
 import threading
 from pathlib import Path
 
-from tankctl.errors import UsageError
-from tankctl.runtime import Command, Commands
+from tankctl.core.errors import UsageError
+from tankctl.runtime.loop import Command, Commands
 
 SOURCE = "file"
 MAX_LINE = 200

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import msgspec
 
-from tankctl.errors import UsageError
+from tankctl.core.errors import UsageError
 from tankctl.log.schema import (
     EVENT_TOPIC,
     SAMPLE_TOPIC,
@@ -33,7 +33,7 @@ from tankctl.log.schema import (
 )
 
 if TYPE_CHECKING:
-    from tankctl.runtime import Runtime
+    from tankctl.runtime.loop import Runtime
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765

@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from tankctl.runtime import Command
+from tankctl.runtime.loop import Command
 
 SOURCE = "console"
 SETPOINT_STEPS = {"up": 1.0, "+": 1.0, "=": 1.0, "down": -1.0, "-": -1.0}

@@ -41,10 +41,10 @@ from tankctl.console.snapshot import Snapshot, Static, observe, take, trend_poin
 from tankctl.console.terminal import KeyReader
 from tankctl.console.trend import TrendBuffer
 from tankctl.console.view import RENDER_NICE, Point, ViewProcess, update_message
-from tankctl.errors import EXIT_INTERRUPTED
+from tankctl.core.errors import EXIT_INTERRUPTED
 
 if TYPE_CHECKING:
-    from tankctl.runtime import Runtime
+    from tankctl.runtime.loop import Runtime
 
 MAX_HZ = 10.0
 SAMPLE_HZ = 20.0

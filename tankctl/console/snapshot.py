@@ -15,11 +15,11 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from tankctl.console.trend import TrendBuffer
+from tankctl.core.names import LAWS
 from tankctl.log.schema import SAMPLE_FIELDS, Event, Stats
-from tankctl.names import LAWS
 
 if TYPE_CHECKING:
-    from tankctl.runtime import Runtime
+    from tankctl.runtime.loop import Runtime
 
 _I = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
 _T, _SP, _LEVEL, _U, _U_RAW, _S, _E, _STATUS = (

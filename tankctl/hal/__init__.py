@@ -2,8 +2,8 @@
 
 The runtime calls, in this order every cycle: ``read(t_ns)`` then ``write(u_v)``.
 ``safe()`` drives the pump to 0 V and must work at any time, even after a
-failed read or write. Backends: ``sim`` (``tankctl.hal.sim``) and ``daqmx``
-(``tankctl.hal.daqmx``, NI-DAQmx through ``tankctl.hal.daqmx_driver``); both
+failed read or write. Backends: ``sim`` (``tankctl.hal.sim.rig``) and ``daqmx``
+(``tankctl.hal.daqmx.rig``, NI-DAQmx through ``tankctl.hal.daqmx.driver``); both
 pass the contract suite in tests/test_rig_contract.py.
 """
 

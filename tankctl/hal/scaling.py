@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 from tankctl.config import Scaling
+from tankctl.core.units import NE43_HIGH_V, NE43_LOW_V
 from tankctl.hal import Reading, Status
-from tankctl.units import NE43_HIGH_V, NE43_LOW_V
 
 
 def classify(ai_raw_v: float) -> Status:
@@ -23,7 +23,7 @@ def to_reading(ai_raw_v: float, scaling: Scaling) -> Reading:
 
 def two_point(ai_empty_v: float, ai_known_v: float, known_level_pct: float) -> Scaling:
     """Calibration from two measured points: empty tank and a known level."""
-    from tankctl.units import pct_to_v
+    from tankctl.core.units import pct_to_v
 
     if known_level_pct <= 0.0:
         raise ValueError("the known level must be above 0 %")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from tankctl.config import LAWS, GainSet, OutputLimits
-from tankctl.errors import ConfigError
+from tankctl.core.errors import ConfigError
 from tankctl.laws.base import Law, LawInput, LawOutput, clamp
 from tankctl.laws.ntsmc import Ntsmc
 from tankctl.laws.pid import Pid

@@ -25,8 +25,8 @@ clamped and e pushes further into the clamp (the NTSMC rule).
 from __future__ import annotations
 
 from tankctl.config import LawModel, OutputLimits, SmcrGains
+from tankctl.core.units import SPAN_V
 from tankctl.laws.base import LawInput, LawOutput, clamp, finite_or
-from tankctl.units import SPAN_V
 
 PCT_PER_V = 100.0 / SPAN_V
 """Level and output both span 0–5 V = 0–100 %."""

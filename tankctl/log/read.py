@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from tankctl.errors import TankctlError
+from tankctl.core.errors import TankctlError
 from tankctl.log.schema import EVENT_TOPIC, SAMPLE_FIELDS, SAMPLE_TOPIC, STATS_TOPIC
 
 _TEXT_FIELDS = ("mode", "controller", "status")
@@ -127,7 +127,7 @@ def _read_stream(f: Any, path: Path) -> RunData:
     mcap's stream reader, CRCs checked, stopping quietly at the first broken record)."""
     from mcap.records import Attachment, Channel, Message, Metadata
 
-    from tankctl.errors import UsageError
+    from tankctl.core.errors import UsageError
     from tankctl.log.recover import Salvage, salvage
 
     out = _Collector()

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from tankctl.errors import LogError, UsageError
+from tankctl.core.errors import LogError, UsageError
 from tankctl.log.schema import EVENT_TOPIC, SAMPLE_TOPIC, Event, schema_bytes
 
 

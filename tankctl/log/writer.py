@@ -27,8 +27,7 @@ from typing import IO, Any
 
 import msgspec
 
-from tankctl.clock import LoopPhase
-from tankctl.errors import LogError, LogPathError
+from tankctl.core.errors import LogError, LogPathError
 from tankctl.log.schema import (
     EVENT_TOPIC,
     SAMPLE_TOPIC,
@@ -39,6 +38,7 @@ from tankctl.log.schema import (
     Stats,
     schema_bytes,
 )
+from tankctl.runtime.clock import LoopPhase
 
 INLINE_BATCH = 4096
 

@@ -1,0 +1,256 @@
+"""``tankctl tune``: gain search on the batch simulator (CMA-ES), and the gains report."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from tankctl.core.names import LAWS
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "tune",
+        help="search a law's gains on the batch simulator (CMA-ES); --report: gains table",
+        description="Search the gains of one law with CMA-ES on the vectorized simulator, "
+        "robust over several plants and noise seeds, and write a gain set with its "
+        "provenance (usable as tankctl run --gains PATH). With --report, print the "
+        "paper-vs-tuned-vs-SMCr-vs-PID table instead.",
+    )
+    p.add_argument("--controller", choices=LAWS, help="law to tune")
+    p.add_argument("--profile", default="paper", metavar="NAME|PATH", help="(default paper)")
+    p.add_argument(
+        "--plants",
+        default="eq29,eq31,torricelli",
+        metavar="LIST",
+        help="plants to be robust over, NAME[:WEIGHT],...: eq29, eq31, torricelli, eq30, eq32 "
+        "or profile YAMLs with a plant (default eq29,eq31,torricelli, equal weights)",
+    )
+    p.add_argument("--seeds", default="1", metavar="LIST", help="noise seeds (default 1)")
+    p.add_argument("--budget", type=int, default=600, metavar="N", help="candidate evaluations")
+    p.add_argument("--seed", type=int, default=1, metavar="S", help="optimizer seed")
+    p.add_argument("--popsize", type=int, metavar="N", help="CMA-ES population (default cma's)")
+    p.add_argument(
+        "--gains", default="tuned", metavar="NAME|PATH", help="start point and the other laws"
+    )
+    p.add_argument("--rig", default="sim", metavar="NAME|PATH", help="sim rig (sensor chain)")
+    p.add_argument("--period", type=float, default=0.1, metavar="S", help="sample period")
+    p.add_argument("-o", "--output", metavar="PATH", help="write the gain set (YAML) here")
+    p.add_argument("--force", action="store_true", help="overwrite --output if it exists")
+    p.add_argument("--description", metavar="TEXT", help="description of the written gain set")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--report",
+        action="store_true",
+        help="print the gains comparison table (Markdown; -o writes it to a file)",
+    )
+    p.set_defaults(handler=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from tankctl.core.errors import UsageError
+
+    if args.report:
+        from tankctl.experiments.gains_table import main_report
+
+        return main_report(args)
+    if not args.controller:
+        raise UsageError("--controller: required (or --report)")
+    if args.budget < 1:
+        raise UsageError("--budget: must be at least 1")
+    if args.popsize is not None and args.popsize < 2:
+        raise UsageError("--popsize: must be at least 2")
+    return _run_tune(args)
+
+
+def _ints(text: str, flag: str) -> list[int]:
+    from tankctl.core.errors import UsageError
+
+    try:
+        out = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise UsageError(f"{flag}: expected comma-separated integers, got {text!r}") from None
+    if not out or any(x < 0 for x in out):
+        raise UsageError(f"{flag}: expected comma-separated integers >= 0, got {text!r}")
+    return out
+
+
+def _run_tune(args: argparse.Namespace) -> int:
+    import dataclasses
+    import math
+    from pathlib import Path
+
+    from tankctl.batch import gainfile
+    from tankctl.batch.plantset import parse_weighted_plants
+    from tankctl.batch.tune import Study, Weights, space_for, start_values, tune
+    from tankctl.config import SimHardware, load_gains, load_profile, load_rig
+    from tankctl.core.errors import UsageError
+
+    law = args.controller
+    weighted = parse_weighted_plants(args.plants)
+    plants = [(name, plant) for name, plant, _ in weighted]
+    plant_weights = [w for _, _, w in weighted]
+    seeds = _ints(args.seeds, "--seeds")
+    if not (math.isfinite(args.period) and args.period > 0):
+        raise UsageError("--period: expected a positive number")
+    out_path = Path(args.output) if args.output else None
+    if out_path is not None and out_path.exists() and not args.force:
+        raise UsageError(f"-o {out_path}: file exists (add --force to replace it)")
+    base, _ = load_gains(args.gains)
+    if getattr(base, law) is None:
+        raise UsageError(f"--gains {args.gains}: the gain set has no {law!r} section to start from")
+    rig, _ = load_rig(args.rig)
+    if not isinstance(rig.hardware, SimHardware):
+        raise UsageError(f"--rig {args.rig}: tuning needs a sim rig")
+    profile, _ = load_profile(args.profile)
+    if not profile.setpoints or profile.duration_s is None:
+        raise UsageError(f"--profile {args.profile}: needs setpoints and a duration")
+    weights = Weights()
+    study = Study(law, base, plants, seeds, rig, profile, args.period, weights, plant_weights)
+
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    err = Console(stderr=True)
+    with Progress(
+        TextColumn(f"tune {law}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("best cost {task.fields[best]:.4f}"),
+        TimeElapsedColumn(),
+        console=err,
+        disable=args.no_progress,
+        transient=False,
+    ) as bar:
+        task = bar.add_task("tune", total=args.budget, best=math.inf)
+
+        def progress(done: int, best: float) -> None:
+            bar.update(task, completed=done, best=best)
+
+        result = tune(
+            study, budget=args.budget, seed=args.seed, popsize=args.popsize, progress=progress
+        )
+
+    values = {k: gainfile.round_sig(v) for k, v in result.values.items()}
+    tuned = study.gain_set(values)
+    paper = load_gains("paper")[0]
+    compare = paper if getattr(paper, law) is not None else base
+    compare_label = "paper" if compare is paper else f"start ({base.name})"
+    costs, metrics = study.evaluate([tuned, compare])
+    names = [n for n, _ in plants]
+    record = {
+        "tool": "tankctl tune",
+        "tankctl": gainfile.__version__,
+        "git_commit": gainfile.git_commit(),
+        "date_utc": gainfile.now_utc(),
+        "command": f"tankctl tune --controller {law} --profile {args.profile} "
+        f"--plants {args.plants} --seeds {','.join(map(str, seeds))} "
+        f"--budget {args.budget} --seed {args.seed}"
+        + (f" --popsize {args.popsize}" if args.popsize else "")
+        + (f" --gains {args.gains}" if args.gains != "tuned" else ""),
+        "controller": law,
+        "profile": profile.name,
+        "plants": names,
+        "plant_weights": plant_weights,
+        "seeds": seeds,
+        "rig": rig.name,
+        "noise_rms_v": rig.hardware.sensor.noise_rms_v,
+        "period_s": args.period,
+        "budget": args.budget,
+        "seed": args.seed,
+        "popsize": args.popsize,
+        "optimizer": "CMA-ES (cma), log10 space, bounds "
+        + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in space_for(law).items()),
+        "evaluations": result.evaluations,
+        "generations": result.generations,
+        "start": {k: gainfile.round_sig(v) for k, v in start_values(study).items()},
+        "objective": {
+            "formula": "mean over seeds, weighted mean over plants, of IAE/iae_ref + tv*TV "
+            "+ clamp*t_clamp/T "
+            "+ settle*unsettled_steps + steady*max(0, dev - limit)/limit + fault*tripped",
+            "weights": {k: getattr(weights, k) for k in weights.__dataclass_fields__},
+            "value": float(costs[0]),
+            "start_value": result.start_cost,
+            f"{compare_label.split(' ')[0]}_value": float(costs[1]),
+        },
+        "metrics": _metrics_record(metrics, names, 0),
+    }
+    name = out_path.stem if out_path else f"tuned-{law}"
+    gain_set = gainfile.merged(base, law, values, record, name)
+    if args.description:
+        gain_set = dataclasses.replace(gain_set, description=args.description)
+    header = gainfile.header(gain_set)
+    text = gainfile.render(gain_set, header)
+    from tankctl.config import GainSet, read_yaml, typedload
+
+    if out_path is not None:
+        gainfile.write(out_path, text)
+        typedload.load(GainSet, read_yaml(out_path), file=str(out_path))  # it must load back
+    _print_comparison(law, study, compare, compare_label, values, metrics, names)
+    if out_path is not None:
+        print(f"wrote {out_path} (tankctl run --controller {law} --gains {out_path})")
+    else:
+        print(text)
+    return 0
+
+
+REPORTED = (
+    ("iae", "IAE V·s", "{:.1f}"),
+    ("tv_per_s", "TV u V/s", "{:.3f}"),
+    ("steady_dev_pct", "steady dev %", "{:.2f}"),
+    ("unsettled_steps", "unsettled", "{:.0f}"),
+    ("clamp_s", "at clamp s", "{:.1f}"),
+)
+
+
+def _metrics_record(metrics: dict[str, Any], names: list[str], j: int) -> dict[str, Any]:
+    from tankctl.batch.gainfile import round_sig
+
+    out: dict[str, Any] = {}
+    for i, name in enumerate(names):
+        row = {}
+        for key, values in metrics.items():
+            v = float(values[i, j].mean())
+            row[key] = None if v != v else round_sig(v)
+        out[name] = row
+    return out
+
+
+def _print_comparison(
+    law: str,
+    study: Any,
+    compare: Any,
+    compare_label: str,
+    values: dict[str, float],
+    metrics: dict[str, Any],
+    names: list[str],
+) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    gains = Table(title=f"{law} gains")
+    gains.add_column("parameter")
+    gains.add_column(compare_label, justify="right")
+    gains.add_column("tuned", justify="right")
+    section = compare.for_law(law)
+    for key, v in values.items():
+        old = (
+            compare.derivative_tau_for(law)
+            if key == "derivative_tau_s"
+            else getattr(section, key, None)
+        )
+        gains.add_row(key, "published" if old is None else f"{old:.4g}", f"{v:.4g}")
+    console.print(gains)
+    table = Table(
+        title=f"{law} on the {study.profile.name} profile (noise seeds {list(study.seeds)})"
+    )
+    table.add_column("plant")
+    table.add_column("gains")
+    for _, label, _ in REPORTED:
+        table.add_column(label, justify="right")
+    for i, name in enumerate(names):
+        for j, label in ((1, compare_label), (0, "tuned")):
+            cells = [fmt.format(float(metrics[key][i, j].mean())) for key, _, fmt in REPORTED]
+            table.add_row(name, label, *cells)
+    console.print(table)

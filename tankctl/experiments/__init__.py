@@ -1,0 +1,1 @@
+"""Experiments built on the runtime and the batch simulator: reproduce, studies, reports."""

@@ -1,0 +1,118 @@
+"""The virtual tank's analog output as a register outside the loop process.
+
+A DAQ's AO holds its last voltage when the process that wrote it dies. The sim
+backend models that with a small memory-mapped file: ``SimRig.write``/``safe``
+store every output there, the loop's supervisor owns the file and writes 0 V
+into it when the loop process dies, and a test (or an operator) can read what
+the "pump" sees at any time, from any process.
+
+Layout (48 bytes, little-endian): magic ``TKAO``, version, seqlock counter,
+number of writes, u_v (float64), writer (1 loop, 2 supervisor), writer pid,
+CLOCK_MONOTONIC time of the write in ns (system-wide, so comparable across
+processes). A store is a seqlock: odd counter while writing, readers retry.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import struct
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+from tankctl.core.mapped import map_existing
+
+MAGIC = b"TKAO"
+VERSION = 1
+_LAYOUT = struct.Struct("<4sIQQdIIQ")
+SIZE = _LAYOUT.size
+_SEQ = struct.Struct("<Q")
+_SEQ_AT = 8
+_BODY = struct.Struct("<QdIIQ")
+_BODY_AT = 16
+
+LOOP = 1
+SUPERVISOR = 2
+WRITERS = {0: "nobody", LOOP: "loop", SUPERVISOR: "supervisor"}
+
+
+class RegisterError(OSError):
+    pass
+
+
+class Snapshot(NamedTuple):
+    writes: int
+    u_v: float
+    writer: int
+    pid: int
+    t_ns: int
+    """time.monotonic_ns() of the store."""
+
+    @property
+    def writer_name(self) -> str:
+        return WRITERS.get(self.writer, str(self.writer))
+
+
+class OutputRegister:
+    """One mapped register file. ``create`` (the owner) or ``attach`` (the loop)."""
+
+    def __init__(self, path: Path, mapped: mmap.mmap, fd: int):
+        self.path = path
+        self._mm = mapped
+        self._fd = fd
+        self._pid = os.getpid()
+
+    @classmethod
+    def create(cls, path: Path) -> OutputRegister:
+        """A fresh register at 0 V. An existing file is replaced only if it is a register."""
+        path = Path(path)
+        if path.exists() and path.stat().st_size > 0:
+            with open(path, "rb") as f:
+                if f.read(4) != MAGIC:
+                    raise RegisterError(f"{path} exists and is not an output register")
+        with open(path, "wb") as f:
+            f.write(_LAYOUT.pack(MAGIC, VERSION, 0, 0, 0.0, 0, 0, 0))
+        return cls.attach(path)
+
+    @classmethod
+    def attach(cls, path: Path) -> OutputRegister:
+        """Map an existing register (the loop side)."""
+        path = Path(path)
+        mapped, fd = map_existing(path, SIZE, MAGIC, "output register", RegisterError)
+        return cls(path, mapped, fd)
+
+    def store(self, u_v: float, writer: int = LOOP) -> None:
+        mm = self._mm
+        # even base: a writer killed mid-store leaves the counter odd; the next store mends it
+        base = _SEQ.unpack_from(mm, _SEQ_AT)[0] & ~1
+        (writes,) = _SEQ.unpack_from(mm, _BODY_AT)
+        _SEQ.pack_into(mm, _SEQ_AT, base + 1)
+        _BODY.pack_into(mm, _BODY_AT, writes + 1, u_v, writer, self._pid, time.monotonic_ns())
+        _SEQ.pack_into(mm, _SEQ_AT, base + 2)
+
+    def read(self) -> Snapshot:
+        mm = self._mm
+        for _ in range(10_000):
+            (before,) = _SEQ.unpack_from(mm, _SEQ_AT)
+            body = _BODY.unpack_from(mm, _BODY_AT)
+            (after,) = _SEQ.unpack_from(mm, _SEQ_AT)
+            if before == after and not before & 1:
+                return Snapshot(*body)
+        return Snapshot(*body)  # a writer died mid-store: its torn value is all there is
+
+    def close(self) -> None:
+        if not self._mm.closed:
+            self._mm.close()
+            os.close(self._fd)
+
+    def __enter__(self) -> OutputRegister:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def read_register(path: Path) -> Snapshot:
+    with OutputRegister.attach(path) as reg:
+        return reg.read()

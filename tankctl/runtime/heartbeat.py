@@ -1,0 +1,116 @@
+"""The loop's heartbeat, for the supervisor's hung-loop watchdog.
+
+A loop process that is alive but no longer cycling (a driver call that never
+returns, a deadlock, a ``kill -STOP``) holds the pump at its last voltage, and
+its exit path never runs. The supervisor owns a 16-byte memory-mapped file; the
+loop stores its cycle number there after every write to the pump (one
+``pack_into``, ~0.1 µs) and ``DONE`` once its exit path has written 0 V. The
+supervisor reads it a few times a second; ``StallWatch`` decides when the
+number has stood still long enough to kill the loop process and drive 0 V from
+outside.
+
+Layout (little-endian): magic ``TKHB``, version (uint32), beat (int64):
+``NOT_STARTED`` until the first cycle, then the cycle number k, ``DONE`` at the end.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tankctl.core.mapped import map_existing
+
+MAGIC = b"TKHB"
+VERSION = 1
+_HEADER = struct.Struct("<4sI")
+_BEAT = struct.Struct("<q")
+_BEAT_AT = _HEADER.size
+SIZE = _HEADER.size + _BEAT.size
+
+NOT_STARTED = -2
+DONE = -1
+
+STALL_MIN_S = 2.0
+STALL_PERIODS = 10
+"""The loop is hung after max(STALL_MIN_S, STALL_PERIODS periods) without a cycle."""
+
+
+def stall_limit_s(period_s: float) -> float:
+    return max(STALL_MIN_S, STALL_PERIODS * period_s)
+
+
+class HeartbeatError(OSError):
+    pass
+
+
+class Heartbeat:
+    """One mapped heartbeat file: ``create`` (the supervisor) or ``attach`` (the loop)."""
+
+    def __init__(self, path: Path, mapped: mmap.mmap, fd: int):
+        self.path = path
+        self._mm = mapped
+        self._fd = fd
+
+    @classmethod
+    def create(cls, path: Path) -> Heartbeat:
+        path = Path(path)
+        with open(path, "wb") as f:
+            f.write(_HEADER.pack(MAGIC, VERSION) + _BEAT.pack(NOT_STARTED))
+        return cls.attach(path)
+
+    @classmethod
+    def attach(cls, path: Path) -> Heartbeat:
+        path = Path(path)
+        mapped, fd = map_existing(path, SIZE, MAGIC, "heartbeat file", HeartbeatError)
+        return cls(path, mapped, fd)
+
+    def beat(self, k: int) -> None:
+        _BEAT.pack_into(self._mm, _BEAT_AT, k)
+
+    def done(self) -> None:
+        _BEAT.pack_into(self._mm, _BEAT_AT, DONE)
+
+    def read(self) -> int:
+        value: int = _BEAT.unpack_from(self._mm, _BEAT_AT)[0]
+        return value
+
+    def close(self) -> None:
+        if not self._mm.closed:
+            self._mm.close()
+            os.close(self._fd)
+
+
+@dataclass
+class StallWatch:
+    """Successive heartbeat readings → "hung for S seconds" or None.
+
+    Armed by the first cycle, disarmed for good by ``DONE``. A gap between two
+    observations much longer than the polling interval means the supervisor was
+    not running either (the whole job suspended with Ctrl-Z, a frozen VM): the
+    count starts again rather than blaming the loop for it."""
+
+    stall_s: float
+    poll_s: float = 0.25
+    _beat: int = NOT_STARTED
+    _since_s: float = 0.0
+    _last_s: float | None = None
+    finished: bool = field(default=False)
+
+    def observe(self, beat: int, now_s: float) -> float | None:
+        last_s, self._last_s = self._last_s, now_s
+        if self.finished or beat == DONE:
+            self.finished = True
+            return None
+        if beat != self._beat:
+            self._beat, self._since_s = beat, now_s
+            return None
+        if last_s is not None and now_s - last_s > 3 * self.poll_s:
+            self._since_s = now_s  # we were stopped too: this gap says nothing about the loop
+            return None
+        if beat == NOT_STARTED:
+            return None
+        stalled_s = now_s - self._since_s
+        return stalled_s if stalled_s >= self.stall_s else None

@@ -1,0 +1,484 @@
+"""The control loop: one fixed-order cycle per period, the same for every backend.
+
+    wait for deadline k → read → safety checks → law → clamp → write → publish
+
+Deadlines are ``start + k·period``. A cycle that wakes a full period late skips
+to the newest deadline (no burst of catch-up cycles) and counts the missed ones;
+``max_consecutive_misses`` in a row trip the pump. Every way out of ``run`` —
+end of duration, stop command, signal, exception — drives the pump to 0 V, logs
+why and finishes the log.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import traceback
+from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+from queue import Empty, SimpleQueue
+from typing import Any
+
+from tankctl.config import LAWS, OutputLimits
+from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, ConfigError, TankctlError
+from tankctl.core.units import pct_to_v, v_to_pct
+from tankctl.hal import Rig
+from tankctl.hal.sim.faults import FaultSet
+from tankctl.laws import clamp
+from tankctl.log.writer import Publisher
+from tankctl.runtime.clock import Clock, RealTimeClock
+from tankctl.runtime.controller import Controller
+from tankctl.runtime.heartbeat import Heartbeat
+from tankctl.runtime.safety import SafetyMonitor, Verdict
+
+_STATUS_NAMES = ("OK", "SENSOR_FAULT", "READ_ERROR")
+_PCT_PER_V = v_to_pct(1.0)
+_NAN = math.nan
+
+
+class Mode(StrEnum):
+    AUTO = "AUTO"
+    MANUAL = "MANUAL"
+    TRIPPED = "TRIPPED"
+    STOPPED = "STOPPED"
+
+
+@dataclass(frozen=True)
+class Command:
+    """An operator action. kind: setpoint (pct), auto, manual (optional volts), output
+    (volts, in MANUAL), controller (law name), ack, stop; ``invalid`` (value: why)
+    records a refused console entry or command-file line."""
+
+    kind: str
+    value: float | str | None = None
+    source: str = "operator"
+
+
+class Commands:
+    """Thread-safe inbox from the console, a pipe or a test; the loop drains it each cycle."""
+
+    def __init__(self) -> None:
+        self._q: SimpleQueue[Command] = SimpleQueue()
+
+    def put(self, command: Command) -> None:
+        self._q.put(command)
+
+    def empty(self) -> bool:
+        return self._q.empty()
+
+    def drain(self) -> list[Command]:
+        out = []
+        while True:
+            try:
+                out.append(self._q.get_nowait())
+            except Empty:
+                return out
+
+
+@dataclass
+class RunResult:
+    exit_code: int
+    reason: str
+    samples: int
+    misses: int
+    dropped: int
+    final_level_pct: float
+    final_mode: str
+    trips: int
+
+
+class _LawFault(Exception):
+    pass
+
+
+def _no_beat(k: int) -> None:
+    pass
+
+
+class Runtime:
+    def __init__(
+        self,
+        *,
+        rig: Rig,
+        clock: Clock,
+        controller: Controller,
+        safety: SafetyMonitor,
+        publisher: Publisher,
+        limits: OutputLimits,
+        period_s: float,
+        duration_s: float | None,
+        setpoints: Sequence[tuple[float, float]],
+        faults: FaultSet | None = None,
+        commands: Commands | None = None,
+        max_consecutive_misses: int = 10,
+        realtime: bool = False,
+        heartbeat: Heartbeat | None = None,
+    ):
+        self.rig = rig
+        self.clock = clock
+        self.controller = controller
+        self.safety = safety
+        self.publisher = publisher
+        self.limits = limits
+        self.period_s = period_s
+        self.period_ns = round(period_s * 1e9)
+        self.end_k = None if duration_s is None else math.floor(duration_s / period_s + 1e-9)
+        self.setpoints = sorted(setpoints)
+        self.faults = faults or FaultSet()
+        self.commands = commands or Commands()
+        self.max_consecutive_misses = max_consecutive_misses
+        self.realtime = realtime
+        """--realtime: SCHED_FIFO, CPU pinning and gc off for the loop thread."""
+        self.heartbeat = heartbeat
+        """Beaten after every write; DONE once 0 V is written (the supervisor's watchdog)."""
+        self.mode = Mode.AUTO
+        self.u_v = 0.0
+        self.manual_u_v = 0.0
+        self.setpoint_pct = self.setpoints[0][1] if self.setpoints else 0.0
+        self.samples = 0
+        self.misses = 0
+        self.trips = 0
+        self.consecutive_misses = 0
+        self.t_s = 0.0
+        self.level_pct = _NAN
+        self._next_setpoint = 0
+        self._stop: tuple[str, int] | None = None
+        self._fatal: str | None = None
+
+    # --- control from outside (signals, console) -------------------------------------------
+
+    def request_stop(self, reason: str, exit_code: int = EXIT_OK) -> None:
+        if self._stop is None:
+            self._stop = (reason, exit_code)
+
+    # --- events and modes ----------------------------------------------------------------------
+
+    def _event(self, kind: str, message: str, **details: Any) -> None:
+        self.publisher.event(self.t_s, kind, message, details)
+
+    def _set_mode(self, mode: Mode, why: str) -> None:
+        if mode != self.mode:
+            old, self.mode = self.mode, mode
+            self._event("mode", f"{old} → {mode}: {why}", old=str(old), new=str(mode))
+
+    def _trip(self, why: str) -> None:
+        if self.mode != Mode.TRIPPED:
+            self.trips += 1
+            self._set_mode(Mode.TRIPPED, why)
+
+    def _apply_setpoint(self, pct: float, source: str) -> None:
+        refusal = self.safety.setpoint_refusal(pct)
+        if refusal:
+            self._event("operator", f"setpoint refused: {refusal}", source=source, value=pct)
+            return
+        old = self.setpoint_pct
+        self.setpoint_pct = pct
+        self.controller.path.set_target(pct_to_v(pct))
+        self._event("setpoint", f"setpoint {old:g} → {pct:g} %", source=source, old=old, new=pct)
+
+    def _apply_commands(self) -> None:
+        for cmd in self.commands.drain():
+            self._apply(cmd)
+
+    def _apply(self, cmd: Command) -> None:
+        src = cmd.source
+        if cmd.kind == "setpoint" and isinstance(cmd.value, int | float):
+            self._apply_setpoint(float(cmd.value), src)
+        elif cmd.kind == "stop":
+            self._event("operator", "stop requested", source=src)
+            self.request_stop(f"stopped by {src}")
+        elif cmd.kind == "ack":
+            self._acknowledge(src)
+        elif self.mode == Mode.TRIPPED and cmd.kind in ("auto", "manual", "output"):
+            self._event("operator", f"{cmd.kind} refused: TRIPPED, acknowledge first", source=src)
+        elif cmd.kind == "auto":
+            if self.mode == Mode.MANUAL:
+                self.controller.request_bumpless()
+                self._set_mode(Mode.AUTO, f"by {src}")
+        elif cmd.kind == "manual":
+            if isinstance(cmd.value, int | float):
+                self._set_manual_output(float(cmd.value), src)
+            else:
+                self.manual_u_v = self.u_v  # bumpless: hold what the law last applied
+            self._set_mode(Mode.MANUAL, f"by {src}")
+        elif cmd.kind == "output" and isinstance(cmd.value, int | float):
+            if self.mode != Mode.MANUAL:
+                self._event("operator", "output refused: not in MANUAL", source=src)
+            else:
+                self._set_manual_output(float(cmd.value), src)
+        elif cmd.kind == "controller" and isinstance(cmd.value, str):
+            self._switch_law(cmd.value, src)
+        elif cmd.kind == "invalid":  # a bad console entry or command-file line: log the refusal
+            self._event("operator", f"refused: {cmd.value}", source=src)
+        else:
+            self._event("operator", f"unknown command {cmd.kind!r} ignored", source=src)
+
+    def _set_manual_output(self, u_v: float, src: str) -> None:
+        lo, hi = self.limits.u_min_v, self.limits.u_max_v
+        if not (math.isfinite(u_v) and lo <= u_v <= hi):
+            self._event(
+                "operator", f"output {u_v:g} V refused: outside {lo:g}..{hi:g} V", source=src
+            )
+            return
+        self.manual_u_v = u_v
+        self._event("operator", f"manual output {u_v:.3f} V", source=src, value=u_v)
+
+    def _switch_law(self, name: str, src: str) -> None:
+        old = self.controller.name
+        if name == old:
+            return
+        if name not in LAWS:
+            self._event("operator", f"unknown controller {name!r} refused", source=src)
+            return
+        try:
+            self.controller.switch(name)
+        except ConfigError as exc:
+            self._event("operator", f"controller switch refused: {exc}", source=src)
+            return
+        self._event("controller", f"controller {old} → {name}", source=src, old=old, new=name)
+
+    def _acknowledge(self, src: str) -> None:
+        if self.mode != Mode.TRIPPED:
+            self._event("operator", "acknowledged (nothing latched)", source=src)
+            return
+        cause = self.safety.trip_cause()
+        if cause:
+            self._event("operator", f"acknowledge refused: {cause}", source=src)
+            return
+        self.consecutive_misses = 0
+        self.manual_u_v = 0.0
+        self._set_mode(Mode.MANUAL, f"trip acknowledged by {src}; output 0 V until AUTO")
+
+    # --- the loop ---------------------------------------------------------------------------------
+
+    def run(self) -> RunResult:
+        from tankctl.runtime import realtime
+
+        reason, code = "finished", EXIT_OK
+        rt_state = None
+        switch_interval = sys.getswitchinterval()
+        try:
+            self.rig.open()
+            self._event("run", f"rig opened ({self.rig.description}), output 0 V")
+            self.publisher.start()
+            if self.clock.realtime:
+                # A log/console thread holding the GIL must hand it back within 100 µs
+                # when the loop wakes (the default 5 ms would delay a cycle by that much).
+                sys.setswitchinterval(1e-4)
+            rt_state = realtime.enter(self.realtime)
+            for note in rt_state.notes:
+                self._event("run", note)
+            reason, code = self._loop()
+        except KeyboardInterrupt:
+            reason, code = "interrupted (Ctrl-C)", EXIT_INTERRUPTED
+        except TankctlError as exc:
+            reason, code = f"fault: {exc}", exc.exit_code
+            self._event("fault", reason)
+        except Exception as exc:
+            reason, code = f"fault: {type(exc).__name__}: {exc}", EXIT_FAULT
+            self._event("fault", reason, traceback=traceback.format_exc())
+        finally:
+            if rt_state is not None:
+                realtime.leave(rt_state)
+            sys.setswitchinterval(switch_interval)
+            code, reason = self._shutdown(code, reason)
+        return RunResult(
+            exit_code=code,
+            reason=reason,
+            samples=self.samples,
+            misses=self.misses,
+            dropped=self.publisher.dropped,
+            final_level_pct=self.level_pct,
+            final_mode=str(self.mode),
+            trips=self.trips,
+        )
+
+    def _shutdown(self, code: int, reason: str) -> tuple[int, str]:
+        try:
+            self.rig.safe()
+            safe_note = "output 0 V"
+        except Exception as exc:  # a dead device: say so, keep closing
+            safe_note = f"could not write 0 V: {exc}"
+            code = max(code, EXIT_FAULT)
+        if self.heartbeat is not None:
+            # The watchdog stops here: finishing the log may take longer than a cycle.
+            self.heartbeat.done()
+            self.heartbeat.close()
+        if code == EXIT_OK and self.mode == Mode.TRIPPED:
+            code, reason = EXIT_FAULT, f"{reason} while TRIPPED"
+        self.mode = Mode.STOPPED
+        self._event("mode", f"STOPPED: {reason}; {safe_note}", new="STOPPED", exit_code=code)
+        try:
+            self.rig.close()
+        except Exception as exc:
+            self._event("fault", f"closing the rig failed: {exc}")
+        try:
+            self.publisher.close()
+        except TankctlError as exc:
+            code = max(code, EXIT_FAULT)
+            reason = reason if str(exc) in reason else f"{reason}; {exc}"
+        if self.publisher.failed and code == EXIT_OK:
+            code, reason = EXIT_FAULT, self.publisher.failed
+        return code, reason
+
+    def _loop(self) -> tuple[str, int]:
+        # Hot path: everything it touches is bound to a local first (attribute and
+        # enum lookups cost ~50 ns each, at 100 Hz lock-step they add up).
+        clock, rig, ctl, safety, pub = (
+            self.clock,
+            self.rig,
+            self.controller,
+            self.safety,
+            self.publisher,
+        )
+        perf = time.perf_counter_ns
+        isfinite = math.isfinite
+        sleep_until, now_ns = clock.sleep_until, clock.now_ns
+        period_ns, period_s = self.period_ns, self.period_s
+        lo, hi = self.limits.u_min_v, self.limits.u_max_v
+        auto, manual, tripped = Mode.AUTO, Mode.MANUAL, Mode.TRIPPED
+        ok, hold, fatal = Verdict.OK, Verdict.HOLD, Verdict.FATAL
+        faults = self.faults
+        law_faults = "law_error" in faults.kinds
+        commands = self.commands
+        setpoints = self.setpoints
+        next_setpoint_s = setpoints[0][0] if setpoints else math.inf
+        end_k = self.end_k if self.end_k is not None else math.inf
+        beat = self.heartbeat.beat if self.heartbeat is not None else _no_beat
+        publish_us = 0.0
+        k = 0
+        last_k = -1
+        start = now_ns()
+        pub.wall0_ns = time.time_ns()  # log_time = this wall instant + k·period
+        if isinstance(clock, RealTimeClock):
+            pub.phase.lock(start, period_ns)
+        self._event("run", "loop started", period_s=period_s)
+        while True:
+            if self._stop is not None:
+                return self._stop
+            if pub.failed is not None:
+                self._event("fault", pub.failed)
+                return pub.failed, EXIT_FAULT
+            if k > end_k:
+                return "finished", EXIT_OK
+            deadline = start + k * period_ns
+            sleep_until(deadline)
+            late = now_ns() - deadline
+            if late >= period_ns:
+                k = self._missed(k, start)
+                continue
+            t_wake = perf()
+            t_ns = deadline - start
+            self.t_s = t_s = t_ns / 1e9
+            dt_s = (k - last_k) * period_s if last_k >= 0 else period_s
+            last_k = k
+
+            reading = rig.read(t_ns)
+            t_read = perf()
+
+            if not commands.empty():
+                self._apply_commands()
+            if t_s >= next_setpoint_s:
+                next_setpoint_s = self._profile_setpoints(t_s)
+
+            verdict, why = safety.check(reading, t_s, self.u_v)
+            if safety.events:
+                for kind, message, details in safety.events:
+                    self._event(kind, message, **details)
+                safety.events.clear()
+            if verdict is not ok:
+                if verdict is fatal:
+                    self._event("fault", why)
+                    return why, EXIT_FAULT
+                if verdict is not hold:
+                    self._trip(why)
+
+            level_v = reading.level_v
+            u_raw = s = _NAN
+            # A held (doubtful) reading never reaches the filter or the law.
+            x = ctl.inputs(level_v, dt_s) if verdict is not hold and isfinite(level_v) else None
+            r_v = x.r_v if x is not None else ctl.setpoint_v()
+            mode = self.mode
+            if mode is auto:
+                if x is None:
+                    u = self.u_v  # HOLD: keep the last output
+                else:
+                    try:
+                        if law_faults and faults.active("law_error", t_s) is not None:
+                            raise _LawFault("simulated law exception")
+                        out = ctl.update(x, self.u_v)
+                        u, u_raw, s = out
+                        if not isfinite(u_raw):
+                            raise _LawFault(f"law output is not finite ({u_raw})")
+                    except Exception as exc:
+                        self._event("fault", f"control law failed: {exc}", law=ctl.name)
+                        self._trip(f"control law failed: {exc}")
+                        u = 0.0
+            elif mode is manual:
+                u = self.manual_u_v
+            else:
+                u = 0.0
+            u = clamp(u, lo, hi) if self.mode is not tripped else 0.0
+            t_law = perf()
+
+            rig.write(u)
+            self.u_v = u
+            beat(k)  # ~0.1 µs, counted in write_us: part of the output path
+            t_write = perf()
+
+            self.level_pct = level_pct = level_v * _PCT_PER_V
+            self.samples += 1
+            pub.sample(
+                (
+                    t_s,
+                    k,
+                    r_v * _PCT_PER_V,
+                    level_pct,
+                    level_v,
+                    reading.ai_raw_v,
+                    u,
+                    u_raw,
+                    s,
+                    r_v - level_v,
+                    self.mode,
+                    ctl.name,
+                    _STATUS_NAMES[reading.status],
+                    late / 1000.0,
+                    (t_write - t_wake) / 1000.0,
+                    (t_read - t_wake) / 1000.0,
+                    (t_law - t_read) / 1000.0,
+                    (t_write - t_law) / 1000.0,
+                    publish_us,
+                )
+            )
+            publish_us = (perf() - t_write) / 1000.0
+            k += 1
+            if self.consecutive_misses and now_ns() < start + k * period_ns:
+                self.consecutive_misses = 0  # this cycle finished in time
+
+    def _missed(self, k: int, start: int) -> int:
+        """Deadline k passed a full period ago: count the misses, return the next future k
+        (the loop waits for it: no burst of catch-up cycles)."""
+        now = self.clock.now_ns() - start
+        self.t_s = now / 1e9  # the events below happen now, not at the last cycle's deadline
+        nxt = now // self.period_ns + 1
+        skipped = nxt - k
+        self.misses += skipped
+        self.consecutive_misses += skipped
+        self._event("overrun", f"{skipped} deadline(s) missed", missed=skipped, k=nxt)
+        if self.consecutive_misses >= self.max_consecutive_misses and self.mode != Mode.TRIPPED:
+            self._trip(f"{self.consecutive_misses} consecutive missed deadlines")
+            self.rig.safe()  # now, not after the next (slow) read
+            self.u_v = 0.0
+        return nxt
+
+    def _profile_setpoints(self, t_s: float) -> float:
+        """Apply the profile's setpoint changes due by t_s; return the time of the next one."""
+        setpoints = self.setpoints
+        while self._next_setpoint < len(setpoints) and setpoints[self._next_setpoint][0] <= t_s:
+            self._apply_setpoint(setpoints[self._next_setpoint][1], "profile")
+            self._next_setpoint += 1
+        i = self._next_setpoint
+        return setpoints[i][0] if i < len(setpoints) else math.inf

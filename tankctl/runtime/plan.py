@@ -1,0 +1,308 @@
+"""From flags and files to a validated run plan (SPEC §2 "Config", §8).
+
+``plan_run`` checks every input — files, flags, the log path — before any rig
+is opened: a bad one is a single ``UsageError``/``ConfigError`` line, exit 2.
+Flags override the run config; the resolved result goes into the log.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tankctl import __version__
+from tankctl.config import (
+    FaultSpec,
+    GainSet,
+    Plant,
+    PredictorModel,
+    Profile,
+    RigConfig,
+    RunConfig,
+    SimHardware,
+    load_gains,
+    load_profile,
+    load_rig,
+    load_run_config,
+    parse_speed,
+    typedload,
+)
+from tankctl.core.errors import ConfigError, LogPathError, UsageError
+
+
+@dataclass
+class RunPlan:
+    run: RunConfig
+    rig: RigConfig
+    rig_path: Path | None
+    gains: GainSet
+    gains_path: Path | None
+    profile: Profile | None
+    profile_path: Path | None
+    speed: float
+    setpoints: list[tuple[float, float]]
+    duration_s: float | None
+    faults: tuple[FaultSpec, ...]
+    plant: Plant | None
+    seed: int | None
+    log_path: Path | None
+    """None: no log (library use and tests only)."""
+    flags: dict[str, Any] = field(default_factory=dict)
+    sim_ao_path: Path | None = None
+    """Sim only: the file that holds the virtual analog output (``tankctl.hal.sim.register``)."""
+    predictor: PredictorModel | None = None
+    """The Smith predictor's model (``--predictor smith``), None without one."""
+    heartbeat_path: Path | None = None
+    """Set by the supervisor: the file the loop beats for its hung-loop watchdog."""
+
+    @property
+    def backend(self) -> str:
+        return self.rig.hardware.backend
+
+    def resolved(self) -> dict[str, Any]:
+        """The whole configuration as it was used, for the log."""
+        return {
+            "tankctl": __version__,
+            "run": typedload.to_plain(self.run),
+            "rig": {"file": str(self.rig_path or ""), **typedload.to_plain(self.rig)},
+            "gains": {"file": str(self.gains_path or ""), **typedload.to_plain(self.gains)},
+            "profile": None
+            if self.profile is None
+            else {"file": str(self.profile_path or ""), **typedload.to_plain(self.profile)},
+            "effective": {
+                "speed": self.run.speed,
+                "setpoints": self.setpoints,
+                "duration_s": self.duration_s,
+                "faults": typedload.to_plain(self.faults),
+                "plant": typedload.to_plain(self.plant),
+                "seed": self.seed,
+                "predictor": typedload.to_plain(self.predictor),
+            },
+            "flags": self.flags,
+        }
+
+
+_FLAG_NAMES = {
+    "controller": "--controller",
+    "setpoint_pct": "--setpoint",
+    "rig": "--rig",
+    "gains": "--gains",
+    "profile": "--profile",
+    "duration_s": "--duration",
+    "period_s": "--period",
+    "speed": "--speed",
+    "log": "--log",
+    "realtime": "--realtime",
+    "predictor": "--predictor",
+    "predictor_model": "--predictor-model",
+}
+
+
+def _override(run: RunConfig, flags: dict[str, Any]) -> RunConfig:
+    changes = {k: v for k, v in flags.items() if v is not None}
+    if not changes:
+        return run
+    try:
+        return typedload.replace(run, changes, source="command line")
+    except ConfigError as exc:
+        key = (exc.key or "").split(".")[0]
+        flag = _FLAG_NAMES.get(key)
+        raise UsageError(f"{flag}: {exc.detail}" if flag else str(exc)) from None
+
+
+def plan_run(
+    *,
+    config: str | None = None,
+    controller: str | None = None,
+    setpoint_pct: float | None = None,
+    rig: str | None = None,
+    gains: str | None = None,
+    profile: str | None = None,
+    duration_s: float | None = None,
+    period_s: float | None = None,
+    speed: str | None = None,
+    log: str | None = None,
+    realtime: bool | None = None,
+    seed: int | None = None,
+    faults: Sequence[FaultSpec] = (),
+    log_enabled: bool = True,
+    sim_ao: str | None = None,
+    predictor: str | None = None,
+    predictor_model: str | None = None,
+) -> RunPlan:
+    run, _ = load_run_config(config)
+    flags = {
+        "controller": controller,
+        "setpoint_pct": setpoint_pct,
+        "rig": rig or os.environ.get("TANKCTL_RIG") or None,
+        "gains": gains,
+        "profile": profile,
+        "duration_s": duration_s,
+        "period_s": period_s,
+        "speed": speed,
+        "log": log,
+        "realtime": realtime or None,
+        "predictor": predictor,
+        "predictor_model": predictor_model,
+    }
+    for name, value in (
+        ("--setpoint", setpoint_pct),
+        ("--duration", duration_s),
+        ("--period", period_s),
+    ):
+        if value is not None and not math.isfinite(value):
+            raise UsageError(f"{name}: expected a finite number, got {value}")
+    if speed is not None:
+        try:
+            parse_speed(speed)
+        except ValueError as exc:
+            raise UsageError(f"--speed: {exc}") from None
+    run = _override(run, flags)
+
+    rig_cfg, rig_path = load_rig(run.rig)
+    gain_set, gains_path = load_gains(run.gains)
+    try:
+        gain_set.for_law(run.controller)
+    except ConfigError as exc:
+        raise ConfigError(str(exc), file=str(gains_path)) from None
+
+    model = resolve_predictor(run, rig_cfg)
+
+    prof: Profile | None = None
+    prof_path: Path | None = None
+    if run.profile:
+        prof, prof_path = load_profile(run.profile)
+        run = prof.setpoint_path(run)
+
+    speed_factor = parse_speed(run.speed)
+    sim = isinstance(rig_cfg.hardware, SimHardware)
+    if not sim and speed_factor != 1.0:
+        raise UsageError(f"--speed {run.speed}: only the virtual tank runs faster than real time")
+    all_faults = tuple(prof.faults if prof else ()) + tuple(faults)
+    if all_faults and not sim:
+        raise UsageError("--fault: faults can only be injected into the virtual tank")
+    sim_ao_path = None
+    if sim_ao is not None:
+        if not sim:
+            raise UsageError("--sim-ao: only the virtual tank has a file for its output")
+        sim_ao_path = _check_register_path(Path(sim_ao))
+
+    setpoints = setpoint_schedule(run.setpoint_pct, prof)
+    for _, pct in setpoints:
+        if pct > rig_cfg.alarms.h_pct:
+            h_pct = rig_cfg.alarms.h_pct
+            raise UsageError(
+                f"--setpoint {pct:g}: above the H alarm of rig {rig_cfg.name!r} ({h_pct:g} %)"
+            )
+
+    duration = run.duration_s if run.duration_s is not None else (prof.duration_s if prof else None)
+    if duration is None and speed_factor == math.inf:
+        raise UsageError("--speed max needs --duration (or a profile with a duration)")
+
+    log_path: Path | None = None
+    if log_enabled:
+        if run.log:
+            log_path = Path(run.log)
+        else:
+            stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%dT%H%M%SZ")
+            log_path = _unique(Path(run.log_dir) / f"{stamp}-{run.controller}.mcap")
+        _check_log_path(log_path)
+
+    recorded_flags = {k: v for k, v in flags.items() if v is not None}
+    if faults:
+        recorded_flags["faults"] = typedload.to_plain(tuple(faults))
+    if seed is not None:
+        recorded_flags["seed"] = seed
+    return RunPlan(
+        run=run,
+        rig=rig_cfg,
+        rig_path=rig_path,
+        gains=gain_set,
+        gains_path=gains_path,
+        profile=prof,
+        profile_path=prof_path,
+        speed=speed_factor,
+        setpoints=setpoints,
+        duration_s=duration,
+        faults=all_faults,
+        plant=prof.plant if prof else None,
+        seed=seed,
+        log_path=log_path,
+        flags=recorded_flags,
+        sim_ao_path=sim_ao_path,
+        predictor=model,
+    )
+
+
+def setpoint_schedule(
+    setpoint_pct: float | None, profile: Profile | None
+) -> list[tuple[float, float]]:
+    """(t_s, pct) changes: a --setpoint replaces the profile's schedule (flags override)."""
+    if setpoint_pct is not None:
+        return [(0.0, setpoint_pct)]
+    if profile is not None and profile.setpoints:
+        return [(s.t_s, s.pct) for s in profile.setpoints]
+    raise UsageError("no setpoint: give --setpoint PCT or a --profile with setpoints")
+
+
+def resolve_predictor(run: RunConfig, rig: RigConfig) -> PredictorModel | None:
+    """The Smith predictor's model: --predictor-model FILE, else the rig file's."""
+    if run.predictor != "smith":
+        if run.predictor_model:
+            raise UsageError("--predictor-model: only with --predictor smith")
+        return None
+    # Imported only here: the predictor pulls in numpy, which a plain run's supervisor
+    # process never needs.
+    from tankctl.runtime.predictor import model_for_rig, model_from_file
+
+    if run.predictor_model:
+        return model_from_file(run.predictor_model)
+    model = model_for_rig(rig)
+    if model is None:
+        raise UsageError(
+            f"--predictor smith: rig {rig.name!r} has no 'predictor:' model; "
+            "give --predictor-model FILE"
+        )
+    return model
+
+
+def _unique(path: Path) -> Path:
+    n = 1
+    candidate = path
+    while candidate.exists():
+        candidate = path.with_name(f"{path.stem}-{n}{path.suffix}")
+        n += 1
+    return candidate
+
+
+def _check_register_path(path: Path) -> Path:
+    from tankctl.hal.sim.register import MAGIC
+
+    if path.exists():
+        try:
+            with open(path, "rb") as f:
+                ok = f.read(len(MAGIC)) == MAGIC
+        except OSError as exc:
+            raise UsageError(f"--sim-ao {path}: {exc.strerror}") from None
+        if not ok:
+            raise UsageError(f"--sim-ao {path}: exists and is not an output register")
+    elif not path.parent.is_dir() or not os.access(path.parent, os.W_OK):
+        raise UsageError(f"--sim-ao {path}: directory {path.parent} is not writable")
+    return path
+
+
+def _check_log_path(path: Path) -> None:
+    """Refuse an unusable log path before any rig is opened."""
+    if path.exists():
+        raise LogPathError(f"--log {path}: file already exists (refusing to overwrite)")
+    parent = path.parent
+    probe = parent
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK):
+        raise LogPathError(f"--log {path}: directory {probe} is not writable")
