@@ -1,3 +1,5 @@
 """tankctl: real-time control runtime for the level-tank rig."""
 
-__version__ = "0.1.0"
+from tankctl.core.provenance import __version__
+
+__all__ = ["__version__"]

@@ -184,13 +184,23 @@ def test_yaml_reader_never_raises_anything_but_config_error(
         typedload.load(RigConfig, data, file=str(p))
 
 
-def test_fault_kind_literal_matches_the_help_list() -> None:
-    from typing import get_args
+def test_a_config_file_takes_exactly_the_fault_kinds_and_laws_the_flags_take(
+    tmp_path: Path,
+) -> None:
+    """One list each (core/names.py): a profile or run config naming anything else is refused
+    with its key path, and every listed name loads."""
+    from tankctl.config import FaultSpec, RunConfig
+    from tankctl.core.names import FAULT_HELP, FAULT_KINDS, LAWS
 
-    from tankctl.config import FaultKind
-    from tankctl.core.faultkinds import FAULT_KINDS, HELP
-
-    assert get_args(FaultKind) == FAULT_KINDS == tuple(HELP)
+    assert tuple(FAULT_HELP) == FAULT_KINDS
+    for kind in FAULT_KINDS:
+        assert typedload.load(FaultSpec, {"kind": kind}).kind == kind
+    for law in LAWS:
+        assert typedload.load(RunConfig, {"controller": law}).controller == law
+    with pytest.raises(ConfigError, match=r"kind: expected one of open_wire, .*got 'leak'"):
+        typedload.load(FaultSpec, {"kind": "leak"}, file="p.yaml")
+    with pytest.raises(ConfigError, match=r"controller: expected one of ntsmc, .*got 'lqr'"):
+        typedload.load(RunConfig, {"controller": "lqr"}, file="run.yaml")
 
 
 # --- mutation fuzz: the shipped files, changed at random, through the whole plan ---------------

@@ -30,9 +30,9 @@ from mcap.exceptions import EndOfFile
 from mcap.reader import NonSeekingReader
 from mcap_check import read_validated
 
-from tankctl import __version__
 from tankctl.config import FaultSpec, RigConfig, load_rig
 from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, ReadError
+from tankctl.core.provenance import __version__
 from tankctl.hal import Reading
 from tankctl.hal.sim.register import read_register
 from tankctl.hal.sim.rig import SimRig

@@ -9,8 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tankctl.config import LAWS, OutputLimits, load_gains
+from tankctl.core.units import clamp
 from tankctl.laws import LawInput, make_law
-from tankctl.laws.base import clamp, sig
+from tankctl.laws.base import sig
 from tankctl.runtime.controller import DerivativeFilter, SetpointPath
 
 LIMITS = OutputLimits()

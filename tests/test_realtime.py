@@ -39,7 +39,7 @@ def test_realtime_is_applied_or_reported_then_undone() -> None:
 def test_loop_phase_waits_for_the_quiet_window() -> None:
     import time
 
-    from tankctl.runtime.clock import LoopPhase
+    from tankctl.core.phase import LoopPhase
 
     phase = LoopPhase()
     assert phase.delay_s(0.02) == 0.02  # not locked: plain interval

@@ -98,12 +98,14 @@ def test_quiet_until() -> None:
 
 
 def test_the_fault_kinds_are_one_list() -> None:
-    """``--fault`` checks against FAULT_KINDS, a config file against the FaultKind type:
-    a kind added to one only would be refused by the other."""
-    from typing import get_args
+    """``--fault`` and a profile's ``faults:`` both check against core.names.FAULT_KINDS, and
+    every kind has a help line and is known to the sim's fault set."""
+    from tankctl.config import FaultSpec
+    from tankctl.core.names import FAULT_HELP, FAULT_KINDS, FAULT_VALUES
+    from tankctl.hal.sim.faults import FaultSet
 
-    from tankctl.config import LAWS, FaultKind, LawName
-    from tankctl.core.faultkinds import FAULT_KINDS
-
-    assert get_args(FaultKind) == FAULT_KINDS
-    assert get_args(LawName) == LAWS
+    assert tuple(FAULT_HELP) == FAULT_KINDS
+    assert set(FAULT_VALUES) <= set(FAULT_KINDS)
+    for kind in FAULT_KINDS:
+        faults = FaultSet([FaultSpec(kind=kind, t_s=1.0)])
+        assert faults.active(kind, 2.0) is not None

@@ -20,7 +20,7 @@ import numpy as np
 
 from tankctl.analysis.metrics import crossing_time, smooth
 from tankctl.config import LawModel
-from tankctl.hal.sim.plants import F28, F63
+from tankctl.core.units import F28, F63
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from tankctl import __version__
 from tankctl.config import LAWS, GainSet, typedload
+from tankctl.core.provenance import __version__, git_commit
 
 
 def round_sig(value: float, digits: int = 4) -> float:
@@ -18,12 +18,6 @@ def round_sig(value: float, digits: int = 4) -> float:
     if value == 0.0 or not math.isfinite(value):
         return value
     return round(value, digits - 1 - math.floor(math.log10(abs(value))))
-
-
-def git_commit() -> str:
-    from tankctl.runtime.assembly import git_commit as commit
-
-    return commit()
 
 
 def merged(

@@ -14,8 +14,8 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import NoReturn
 
-from tankctl import __version__
 from tankctl.core.errors import EXIT_USAGE, TankctlError
+from tankctl.core.provenance import __version__
 
 COMMANDS = (
     "run",

@@ -2,7 +2,7 @@
 
 Unknown keys, wrong types and non-finite numbers are refused with the key's
 path, e.g. ``ntsmc.h1: expected a finite number, got nan``. Numeric bounds come
-from field metadata (``gt``, ``ge``, ``lt``, ``le``); a dataclass may add a
+from field metadata (``gt``, ``ge``, ``lt``, ``le``; ``one_of`` for strings); a dataclass may add a
 ``check()`` method for rules across fields (raise ``ValueError``).
 
 A union of dataclasses is told apart by a ``Literal`` tag field they share
@@ -158,6 +158,9 @@ def _convert(value: Any, tp: Any, path: str, meta: Mapping[str, Any]) -> Any:
     if tp is str:
         if not isinstance(value, str):
             raise _Fail(path, f"expected a string, got {_show(value)}")
+        one_of = meta.get("one_of")
+        if one_of is not None and value not in one_of:
+            raise _Fail(path, f"expected one of {', '.join(one_of)}, got {_show(value)}")
         return value
     raise TypeError(f"unsupported type {tp}")
 

@@ -22,6 +22,8 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+from tankctl.core.tty import is_foreground, tty_fd
+
 _CSI_KEYS = {
     "A": "up",
     "B": "down",
@@ -84,16 +86,6 @@ def decode(data: str) -> list[str]:
             keys.append(ch)
         i += 1
     return keys
-
-
-def is_foreground(fd: int) -> bool:
-    """True when this process may use the terminal on ``fd`` (always on Windows)."""
-    if not hasattr(os, "tcgetpgrp"):
-        return True
-    try:
-        return os.tcgetpgrp(fd) == os.getpgrp()
-    except OSError:
-        return False
 
 
 class KeyReader:
@@ -199,21 +191,13 @@ def _vdisable(fd: int) -> bytes:
     return bytes([value if 0 <= value < 256 else 0])
 
 
-def _tty_fd(stream: Any) -> int | None:
-    try:
-        fd = int(stream.fileno())
-    except (AttributeError, OSError, ValueError):
-        return None
-    return fd if os.isatty(fd) else None
-
-
 def console_possible(stdout: Any = None) -> bool:
     """The console can draw: stdout is a terminal this process may write to."""
-    fd = _tty_fd(stdout if stdout is not None else sys.stdout)
+    fd = tty_fd(stdout if stdout is not None else sys.stdout)
     return fd is not None and is_foreground(fd) and os.environ.get("TERM") != "dumb"
 
 
 def keys_possible(stdin: Any = None) -> bool:
     """Keys can be read: stdin is a terminal and we are in its foreground process group."""
-    fd = _tty_fd(stdin if stdin is not None else sys.stdin)
+    fd = tty_fd(stdin if stdin is not None else sys.stdin)
     return fd is not None and is_foreground(fd)

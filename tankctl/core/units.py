@@ -44,3 +44,17 @@ def s_to_ns(t_s: float) -> int:
 
 def ns_to_s(t_ns: int) -> float:
     return t_ns / 1e9
+
+
+def clamp(u_raw_v: float, u_min_v: float, u_max_v: float) -> float:
+    """Clamp to the output limits. NaN goes to u_min (pump off): never out of range."""
+    if u_raw_v >= u_max_v:
+        return u_max_v
+    if u_raw_v > u_min_v:
+        return u_raw_v
+    return u_min_v
+
+
+# Two-point identification: fractions of the final change at which t28 and t63 are read.
+F28 = 0.283
+F63 = 0.632

@@ -80,8 +80,7 @@ def write_report(
     command: str,
     figures_note: str = "",
 ) -> Path:
-    from tankctl import __version__
-    from tankctl.runtime.assembly import git_commit
+    from tankctl.core.provenance import __version__, git_commit
 
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "metrics.json").write_text(

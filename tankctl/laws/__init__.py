@@ -2,21 +2,37 @@
 
 from __future__ import annotations
 
-from tankctl.config import LAWS, GainSet, OutputLimits
 from tankctl.core.errors import ConfigError
-from tankctl.laws.base import Law, LawInput, LawOutput, clamp
-from tankctl.laws.ntsmc import Ntsmc
-from tankctl.laws.pid import Pid
-from tankctl.laws.smc import Smc
-from tankctl.laws.smcr import Smcr
-from tankctl.laws.tsmc import Tsmc
+from tankctl.core.names import LAWS
+from tankctl.core.units import clamp
+from tankctl.laws.base import GainSource, Law, LawInput, LawModel, LawOutput, OutputLimits
+from tankctl.laws.ntsmc import Ntsmc, NtsmcGains
+from tankctl.laws.pid import Pid, PidGains
+from tankctl.laws.smc import Smc, SmcGains
+from tankctl.laws.smcr import Smcr, SmcrGains
+from tankctl.laws.tsmc import Tsmc, TsmcGains
 
-__all__ = ["LAWS", "Law", "LawInput", "LawOutput", "clamp", "make_law"]
+__all__ = [
+    "LAWS",
+    "GainSource",
+    "Law",
+    "LawInput",
+    "LawModel",
+    "LawOutput",
+    "NtsmcGains",
+    "OutputLimits",
+    "PidGains",
+    "SmcGains",
+    "SmcrGains",
+    "TsmcGains",
+    "clamp",
+    "make_law",
+]
 
 _CLASSES = {"ntsmc": Ntsmc, "tsmc": Tsmc, "smc": Smc, "pid": Pid, "smcr": Smcr}
 
 
-def make_law(name: str, gains: GainSet, limits: OutputLimits) -> Law:
+def make_law(name: str, gains: GainSource, limits: OutputLimits) -> Law:
     if name not in _CLASSES:
         raise ConfigError(f"unknown controller {name!r} (choose from {', '.join(LAWS)})")
     cls = _CLASSES[name]

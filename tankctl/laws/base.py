@@ -9,7 +9,38 @@ no I/O and no globals; time comes in as ``dt_s``. Units are the paper's: level
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Protocol
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple, Protocol
+
+from tankctl.core.bounds import NONNEGATIVE, POSITIVE
+
+
+@dataclass(frozen=True)
+class LawModel:
+    """θ'' = −a·θ' − b·θ + c·u. Default: the paper's Eq 30 numbers."""
+
+    a: float = field(default=0.2744, metadata=NONNEGATIVE)
+    b: float = field(default=0.0061, metadata=NONNEGATIVE)
+    c: float = field(default=0.0049, metadata=POSITIVE)
+
+
+@dataclass(frozen=True)
+class OutputLimits:
+    u_min_v: float = field(default=0.0, metadata={"ge": 0.0, "le": 5.0})
+    u_max_v: float = field(default=5.0, metadata={"ge": 0.0, "le": 5.0})
+
+    def check(self) -> None:
+        if self.u_min_v >= self.u_max_v:
+            raise ValueError("output.u_min_v must be below output.u_max_v")
+
+
+class GainSource(Protocol):
+    """What a law is built from: a gain set (``tankctl.config.GainSet``) or alike."""
+
+    @property
+    def model(self) -> LawModel: ...
+
+    def for_law(self, law: str) -> Any: ...
 
 
 class LawInput(NamedTuple):
@@ -49,15 +80,6 @@ class Law(Protocol):
     def initialize(self, u_v: float, x: LawInput) -> None:
         """Bumpless start: set the internal state so that ``update(x)`` gives ``u_v``
         where the law has the freedom (its integral); laws without one do nothing."""
-
-
-def clamp(u_raw_v: float, u_min_v: float, u_max_v: float) -> float:
-    """Clamp to the output limits. NaN goes to u_min (pump off): never out of range."""
-    if u_raw_v >= u_max_v:
-        return u_max_v
-    if u_raw_v > u_min_v:
-        return u_raw_v
-    return u_min_v
 
 
 def sgn(x: float) -> float:

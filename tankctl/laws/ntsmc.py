@@ -12,9 +12,25 @@ during the first saturation and s never comes back to zero).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
-from tankctl.config import LawModel, NtsmcGains, OutputLimits
-from tankctl.laws.base import LawInput, LawOutput, clamp, finite_or, sig
+from tankctl.core.bounds import NONNEGATIVE, POSITIVE
+from tankctl.core.units import clamp
+from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or, sig
+
+
+@dataclass(frozen=True)
+class NtsmcGains:
+    alpha: float = field(default=0.1, metadata={"gt": 0.0, "lt": 1.0})
+    beta: float = field(default=0.35, metadata={"gt": 0.0, "lt": 1.0})
+    h1: float = field(default=3.8, metadata=NONNEGATIVE)
+    h2: float = field(default=2.068, metadata=NONNEGATIVE)
+    h3: float = field(default=0.5, metadata=NONNEGATIVE)
+    h4: float = field(default=2.75, metadata=NONNEGATIVE)
+    k: float = field(default=1.5, metadata=NONNEGATIVE)
+    omega: float = field(default=0.035, metadata=POSITIVE)
+    derivative_tau_s: float | None = field(default=None, metadata=POSITIVE)
+    """This law's derivative filter τ; None: the gain set's ``derivative_tau_s``."""
 
 
 class Ntsmc:

@@ -9,8 +9,24 @@ means setpoint steps do not kick.
 
 from __future__ import annotations
 
-from tankctl.config import LawModel, OutputLimits, PidGains
-from tankctl.laws.base import LawInput, LawOutput, clamp, finite_or
+from dataclasses import dataclass, field
+
+from tankctl.core.bounds import NONNEGATIVE, POSITIVE
+from tankctl.core.units import clamp
+from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or
+
+
+@dataclass(frozen=True)
+class PidGains:
+    """Parallel PID on e, derivative on the filtered measurement."""
+
+    kp: float = field(default=1.0, metadata=NONNEGATIVE)
+    ki: float = field(default=0.05, metadata=NONNEGATIVE)
+    """Integral gain, volts per (volt·second)."""
+    kd: float = field(default=0.0, metadata=NONNEGATIVE)
+    """Derivative gain, volts per (volt/second)."""
+    derivative_tau_s: float | None = field(default=None, metadata=POSITIVE)
+    """This law's derivative filter τ; None: the gain set's ``derivative_tau_s``."""
 
 
 class Pid:

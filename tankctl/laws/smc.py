@@ -6,8 +6,21 @@ u = (1/C)[r̈ + Aθ̇ + Bθ + γ ė + ρ sgn(s)]   (sat(s/φ) with a boundary la
 
 from __future__ import annotations
 
-from tankctl.config import LawModel, OutputLimits, SmcGains
-from tankctl.laws.base import LawInput, LawOutput, clamp, sat, sgn
+from dataclasses import dataclass, field
+
+from tankctl.core.bounds import NONNEGATIVE, POSITIVE
+from tankctl.core.units import clamp
+from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, sat, sgn
+
+
+@dataclass(frozen=True)
+class SmcGains:
+    gamma: float = field(default=0.2, metadata=POSITIVE)
+    rho: float = field(default=3.2, metadata=NONNEGATIVE)
+    phi: float = field(default=0.0, metadata=NONNEGATIVE)
+    """Boundary layer: sat(s/phi) instead of sgn(s); 0 keeps the paper's sgn."""
+    derivative_tau_s: float | None = field(default=None, metadata=POSITIVE)
+    """This law's derivative filter τ; None: the gain set's ``derivative_tau_s``."""
 
 
 class Smc:

@@ -24,12 +24,44 @@ clamped and e pushes further into the clamp (the NTSMC rule).
 
 from __future__ import annotations
 
-from tankctl.config import LawModel, OutputLimits, SmcrGains
-from tankctl.core.units import SPAN_V
-from tankctl.laws.base import LawInput, LawOutput, clamp, finite_or
+import math
+from dataclasses import dataclass, field
+
+from tankctl.core.bounds import NONNEGATIVE, POSITIVE
+from tankctl.core.units import SPAN_V, clamp
+from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or
 
 PCT_PER_V = 100.0 / SPAN_V
 """Level and output both span 0–5 V = 0–100 %."""
+
+
+@dataclass(frozen=True)
+class SmcrGains:
+    """SMCr (Camacho & Smith 2000) for an FOPDT model, in percent of span.
+
+    The model is the identified FOPDT (K in level % per output %, which equals
+    volts per volt on the 0–5 V spans). The tuning parameters left out (None)
+    take the published values: λ1 = (t0 + τ)/(t0·τ), λ0 = λ1²/4,
+    K_D = (0.51/|K|)(τ/t0)^0.76, δ = 0.68 + 0.12·|K|·K_D·λ1.
+    """
+
+    gain: float = 0.64
+    tau_s: float = field(default=35.0, metadata=POSITIVE)
+    dead_time_s: float = field(default=4.0, metadata=POSITIVE)
+    lambda1: float | None = field(default=None, metadata=POSITIVE)
+    """Surface weight on e (1/s)."""
+    lambda0: float | None = field(default=None, metadata=POSITIVE)
+    """Surface weight on ∫e (1/s²); stable for λ0 <= λ1²/4 (published: equal)."""
+    kd: float | None = field(default=None, metadata=NONNEGATIVE)
+    """Switching gain K_D (output %)."""
+    delta: float | None = field(default=None, metadata=POSITIVE)
+    """Smoothing δ of S/(|S| + δ) (level %/s)."""
+    derivative_tau_s: float | None = field(default=None, metadata=POSITIVE)
+    """This law's derivative filter τ; None: the gain set's ``derivative_tau_s``."""
+
+    def check(self) -> None:
+        if self.gain == 0.0 or not math.isfinite(self.gain):
+            raise ValueError("smcr.gain must be a non-zero finite number")
 
 
 class SmcrTuning:

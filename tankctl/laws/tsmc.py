@@ -9,8 +9,28 @@ e is often exactly 0.
 
 from __future__ import annotations
 
-from tankctl.config import LawModel, OutputLimits, TsmcGains
-from tankctl.laws.base import LawInput, LawOutput, clamp, sat, sig
+from dataclasses import dataclass, field
+
+from tankctl.core.bounds import NONNEGATIVE, POSITIVE
+from tankctl.core.units import clamp
+from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, sat, sig
+
+
+@dataclass(frozen=True)
+class TsmcGains:
+    p: int = field(default=3, metadata={"ge": 1})
+    q: int = field(default=1, metadata={"ge": 1})
+    beta: float = field(default=0.2, metadata=POSITIVE)
+    w: float = field(default=3.2, metadata=NONNEGATIVE)
+    omega: float = field(default=0.035, metadata=POSITIVE)
+    eps: float = field(default=1e-3, metadata=POSITIVE)
+    """Singularity guard on |e| in the (q/p − 1) power (1e-3 V works, 1e-6 does not)."""
+    derivative_tau_s: float | None = field(default=None, metadata=POSITIVE)
+    """This law's derivative filter τ; None: the gain set's ``derivative_tau_s``."""
+
+    def check(self) -> None:
+        if self.q >= self.p:
+            raise ValueError("tsmc needs q < p (0 < q/p < 1)")
 
 
 class Tsmc:

@@ -28,6 +28,7 @@ from typing import IO, Any
 import msgspec
 
 from tankctl.core.errors import LogError, LogPathError
+from tankctl.core.phase import LoopPhase
 from tankctl.log.schema import (
     EVENT_TOPIC,
     SAMPLE_TOPIC,
@@ -38,7 +39,6 @@ from tankctl.log.schema import (
     Stats,
     schema_bytes,
 )
-from tankctl.runtime.clock import LoopPhase
 
 INLINE_BATCH = 4096
 

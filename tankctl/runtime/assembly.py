@@ -1,35 +1,31 @@
-"""From a run plan to a running loop: build the rig, log, laws and runtime; run it
-with signal handling and plain status lines; always end at 0 V."""
+"""From a run plan to a runtime ready to run: build the rig, the log, the law and the
+loop, and the signal handlers that stop it safely (0 V on every exit path).
+
+The screen half of a run (console, status lines, summary) is ``tankctl.cli.session``."""
 
 from __future__ import annotations
 
 import datetime as dt
 import platform
 import signal
-import subprocess
-import sys
 import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
-from typing import TYPE_CHECKING
 
-from tankctl import __version__
 from tankctl.config import SimHardware, typedload
 from tankctl.core.errors import EXIT_INTERRUPTED, UsageError
+from tankctl.core.provenance import __version__, git_commit
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.log.writer import Publisher, RunLog
 from tankctl.runtime.clock import Clock, make_clock
 from tankctl.runtime.heartbeat import Heartbeat, HeartbeatError
-from tankctl.runtime.loop import Commands, RunResult, Runtime
+from tankctl.runtime.loop import Commands, Runtime
 from tankctl.runtime.plan import RunPlan, plan_run
 
-if TYPE_CHECKING:
-    from tankctl.console.live import ConsoleDriver
-
-__all__ = ["RunPlan", "build_runtime", "execute", "make_rig", "plan_run"]
+__all__ = ["RunPlan", "build_runtime", "install_signals", "make_rig", "plan_run"]
 
 
 def make_rig(plan: RunPlan, clock: Clock) -> Rig:
@@ -52,21 +48,6 @@ def make_rig(plan: RunPlan, clock: Clock) -> Rig:
 
     # Loaded here, before the log file exists: no driver is one line and exit 2.
     return DaqmxRig(plan.rig, load_driver())
-
-
-def git_commit() -> str:
-    root = Path(__file__).resolve().parents[2]
-    try:
-        out = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=2,
-            check=False,
-        )
-        return out.stdout.strip() if out.returncode == 0 else ""
-    except (OSError, subprocess.SubprocessError):
-        return ""
 
 
 def run_metadata(plan: RunPlan, rig: Rig, start_utc: str) -> dict[str, str]:
@@ -170,48 +151,6 @@ def _attach_heartbeat(path: Path | None) -> Heartbeat | None:
         raise UsageError(f"--heartbeat: {exc}") from None
 
 
-class StatusPrinter:
-    """Plain status lines about once a second, from the latest sample, off the loop thread."""
-
-    def __init__(self, runtime: Runtime, interval_s: float, out: Callable[[str], None]):
-        self.runtime = runtime
-        self.interval_s = interval_s
-        self.out = out
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="tankctl-status", daemon=True)
-
-    def start(self) -> None:
-        self._thread.start()
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=2)
-
-    def _run(self) -> None:
-        phase = self.runtime.publisher.phase
-        while not self._stop.wait(phase.delay_s(self.interval_s)):
-            line = status_line(self.runtime)
-            if line:
-                self.out(line)
-
-
-def status_line(runtime: Runtime) -> str:
-    s = runtime.publisher.latest
-    if s is None:
-        return ""
-    stats = runtime.publisher.latest_stats
-    if stats is not None and stats.lateness_us.max is not None:
-        p = stats.lateness_us
-        late = f"late p50/p99/max {p.p50:.0f}/{p.p99:.0f}/{p.max:.0f} µs"
-    else:
-        late = f"late {s[13]:.0f} µs"
-    return (
-        f"t={s[0]:8.1f} s  level {s[3]:6.2f} %  sp {s[2]:6.2f} %  u {s[6]:5.3f} V  "
-        f"{s[10]:<7} {s[11]:<5} {late}  misses {runtime.misses}  "
-        f"dropped {runtime.publisher.dropped}"
-    )
-
-
 def install_signals(runtime: Runtime) -> Callable[[], None]:
     """SIGINT/SIGTERM/SIGHUP ask the loop to stop (0 V, log finished); a second Ctrl-C is
     immediate. SIGHUP (terminal or SSH session closed) would otherwise end the process
@@ -241,105 +180,3 @@ def install_signals(runtime: Runtime) -> Callable[[], None]:
             signal.signal(signum, handler)
 
     return restore
-
-
-def summary(plan: RunPlan, runtime: Runtime, result: RunResult) -> str:
-    size = ""
-    if plan.log_path is not None and plan.log_path.exists():
-        size = f" ({plan.log_path.stat().st_size / 1024:.0f} KiB)"
-    return "\n".join(
-        [
-            f"run ended: {result.reason} (exit {result.exit_code})",
-            f"  samples {result.samples}  missed deadlines {result.misses}"
-            f"  dropped {result.dropped}  trips {result.trips}",
-            f"  final level {result.final_level_pct:.2f} %  setpoint {runtime.setpoint_pct:g} %"
-            f"  mode {result.final_mode}",
-            f"  log {plan.log_path}{size}" if plan.log_path else "  log: none",
-        ]
-    )
-
-
-def execute(
-    plan: RunPlan,
-    *,
-    console: bool = False,
-    commands_path: Path | None = None,
-    foxglove: tuple[str, int] | None = None,
-) -> int:
-    """Run the plan. ``console``: the operator console (the caller checked there is a
-    terminal); otherwise plain status lines. ``commands_path``: a file or FIFO of
-    operator command lines (tankctl.console.commandfile). ``foxglove``: (host, port)
-    to stream the topics live (tankctl.console.foxglove)."""
-    stream = None
-    if foxglove is not None:
-        from tankctl.console.foxglove import FoxgloveStream
-
-        stream = FoxgloveStream(host=foxglove[0], port=foxglove[1])
-        stream.open()  # a bad address fails here, before the log and the rig
-    try:
-        runtime, _ = build_runtime(plan)
-    except BaseException:
-        if stream is not None:
-            stream.stop()
-        raise
-    if stream is not None:
-        stream.runtime = runtime
-    restore = install_signals(runtime)
-    notes = (f"foxglove ws://{stream.host}:{stream.bound_port}",) if stream else ()
-    view = _console_view(plan, runtime, notes) if console else _status_view(plan, runtime)
-    feed = None
-    if commands_path is not None:
-        from tankctl.console.commandfile import CommandFile
-
-        feed = CommandFile(commands_path, runtime.commands)
-    try:
-        if feed is not None:
-            feed.start()
-        if stream is not None:
-            stream.start()
-            if not console:
-                print(f"foxglove ws://{stream.host}:{stream.bound_port}", flush=True)
-        view.start()
-        # Which view the operator had is part of the record (and of loop-timing figures).
-        runtime.publisher.event(0.0, "run", "console on" if console else "status lines")
-        result = runtime.run()
-    finally:
-        view.stop()
-        if feed is not None:
-            feed.stop()
-        if stream is not None:
-            stream.stop()
-        restore()
-    farewell = getattr(view, "farewell", None)
-    try:
-        if farewell is not None:
-            print(farewell(), flush=True)
-        print(summary(plan, runtime, result), file=sys.stdout, flush=True)
-    except OSError:
-        pass  # the terminal is gone (hangup): the run itself ended safely and is logged
-    return result.exit_code
-
-
-def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
-    print(
-        f"tankctl {__version__}: {runtime.rig.description} · {plan.run.controller} "
-        f"(gains {plan.gains.name})"
-        f"{' · Smith predictor' if plan.predictor is not None else ''}"
-        f" · period {plan.run.period_s:g} s · speed {plan.run.speed} · "
-        f"log {plan.log_path}",
-        flush=True,
-    )
-    return StatusPrinter(runtime, plan.run.status_interval_s, lambda line: print(line, flush=True))
-
-
-def _console_view(plan: RunPlan, runtime: Runtime, notes: tuple[str, ...]) -> ConsoleDriver:
-    from tankctl.console import live
-    from tankctl.console.snapshot import static_from
-    from tankctl.console.terminal import keys_possible
-
-    static = static_from(runtime, plan.gains.name, str(plan.log_path or ""), plan.speed, notes)
-    from tankctl.console.view import ViewProcess
-
-    # Frames are drawn by a separate process: rendering in this interpreter measurably
-    # delayed the loop (README, "Loop lateness with the console on and off").
-    return live.ConsoleDriver(runtime, static, keys=keys_possible(), view=ViewProcess())

@@ -23,10 +23,9 @@ from typing import Any
 
 from tankctl.config import LAWS, OutputLimits
 from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, ConfigError, TankctlError
-from tankctl.core.units import pct_to_v, v_to_pct
+from tankctl.core.units import clamp, pct_to_v, v_to_pct
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
-from tankctl.laws import clamp
 from tankctl.log.writer import Publisher
 from tankctl.runtime.clock import Clock, RealTimeClock
 from tankctl.runtime.controller import Controller

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tankctl import __version__
 from tankctl.config import (
     FaultSpec,
     GainSet,
@@ -33,6 +32,7 @@ from tankctl.config import (
     typedload,
 )
 from tankctl.core.errors import ConfigError, LogPathError, UsageError
+from tankctl.core.provenance import __version__
 
 
 @dataclass

@@ -198,7 +198,7 @@ def _terminal_mode() -> Callable[[], None]:
     if saved is None:
         return lambda: None
 
-    from tankctl.console.terminal import is_foreground
+    from tankctl.core.tty import is_foreground
 
     def restore() -> None:
         with contextlib.suppress(Exception):
@@ -465,9 +465,7 @@ def _note_in_log(
 
 def _child_env() -> dict[str, str]:
     """The child imports the same tankctl as this process, wherever that came from."""
-    import tankctl
-
-    root = str(Path(tankctl.__file__).resolve().parent.parent)
+    root = str(Path(__file__).resolve().parents[2])
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
     return env

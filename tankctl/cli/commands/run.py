@@ -10,9 +10,9 @@ from tankctl.core.names import LAWS
 
 
 def register(sub: Any) -> None:
-    from tankctl.core.faultkinds import HELP
+    from tankctl.core.names import FAULT_HELP
 
-    faults = "; ".join(f"{k}: {v}" for k, v in HELP.items())
+    faults = "; ".join(f"{k}: {v}" for k, v in FAULT_HELP.items())
     p = sub.add_parser(
         "run",
         help="run the control loop",
@@ -140,7 +140,7 @@ def main(args: argparse.Namespace) -> int:
         foxglove = parse_address(args.foxglove)
 
     def run_loop() -> int:
-        from tankctl.runtime.assembly import execute
+        from tankctl.cli.session import execute
 
         # The console runs in the loop process (a supervised child shares the terminal).
         console = not args.no_console and console_possible()

@@ -85,6 +85,7 @@ def _run_tune(args: argparse.Namespace) -> int:
     from tankctl.batch.tune import Study, Weights, space_for, start_values, tune
     from tankctl.config import SimHardware, load_gains, load_profile, load_rig
     from tankctl.core.errors import UsageError
+    from tankctl.core.provenance import git_commit
 
     law = args.controller
     weighted = parse_weighted_plants(args.plants)
@@ -141,7 +142,7 @@ def _run_tune(args: argparse.Namespace) -> int:
     record = {
         "tool": "tankctl tune",
         "tankctl": gainfile.__version__,
-        "git_commit": gainfile.git_commit(),
+        "git_commit": git_commit(),
         "date_utc": gainfile.now_utc(),
         "command": f"tankctl tune --controller {law} --profile {args.profile} "
         f"--plants {args.plants} --seeds {','.join(map(str, seeds))} "

@@ -31,6 +31,7 @@ from contextlib import suppress
 
 from tankctl.config import DaqmxHardware, RigConfig
 from tankctl.core.errors import RigUnavailableError, WriteError
+from tankctl.core.units import clamp  # NaN → u_min: nothing odd reaches the pump
 from tankctl.hal import Reading, Status
 from tankctl.hal.daqmx.driver import (
     AiChannel,
@@ -42,7 +43,6 @@ from tankctl.hal.daqmx.driver import (
     load_driver,
 )
 from tankctl.hal.scaling import to_reading
-from tankctl.laws.base import clamp  # NaN → u_min: nothing odd reaches the pump
 
 # DAQmx status codes (names as in nidaqmx.error_codes.DAQmxErrors).
 INVALID_DEVICE_ID = -200220

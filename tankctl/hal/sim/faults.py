@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from tankctl.config import Disturbance, FaultSpec
 from tankctl.core.errors import UsageError
-from tankctl.core.faultkinds import DEFAULT_VALUE, FAULT_KINDS
+from tankctl.core.names import FAULT_KINDS, FAULT_VALUES
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,7 +33,7 @@ class FaultSet:
                 s.kind,
                 s.t_s,
                 math.inf if s.duration_s is None else s.t_s + s.duration_s,
-                s.value if s.value is not None else DEFAULT_VALUE.get(s.kind, 0.0),
+                s.value if s.value is not None else FAULT_VALUES.get(s.kind, (0.0,))[0],
             )
             for s in specs
         ]
@@ -97,7 +97,7 @@ def parse_fault(text: str) -> FaultSpec:
             value = float(m["v"])
         except ValueError:
             raise UsageError(f"--fault {text!r}: value must be a number") from None
-    spec = FaultSpec(kind=kind, t_s=t_s, duration_s=duration, value=value)  # type: ignore[arg-type]
+    spec = FaultSpec(kind=kind, t_s=t_s, duration_s=duration, value=value)
     try:
         spec.check()
     except ValueError as exc:

@@ -17,7 +17,7 @@ from collections import deque
 import numpy as np
 
 from tankctl.config import FopdtPlant, Plant, SecondOrderPlant, TorricelliPlant
-from tankctl.core.units import SPAN_V, pct_to_v
+from tankctl.core.units import F28, F63, SPAN_V, pct_to_v
 
 
 class _DelayLine:
@@ -94,11 +94,6 @@ class SecondOrder:
         self.level_v = p[0][0] * x0 + p[0][1] * x1 + g[0] * u_v
         self.rate_v_s = p[1][0] * x0 + p[1][1] * x1 + g[1] * u_v
         return self.level_v
-
-
-# Two-point method: fractions of the final change at which t28 and t63 are read.
-F28 = 0.283
-F63 = 0.632
 
 
 def _empty_fill_shape(fraction: float) -> float:

@@ -1,0 +1,86 @@
+"""The profile (``config/profiles/NAME.yaml``): setpoints, disturbances, faults,
+duration and plant override of one experiment."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from tankctl.config import typedload
+from tankctl.config.rig import Plant
+from tankctl.config.run import RunConfig
+from tankctl.core.bounds import NONNEGATIVE, PERCENT, POSITIVE
+from tankctl.core.names import FAULT_KINDS, FAULT_VALUES
+
+__all__ = ["Disturbance", "FaultSpec", "Profile", "SetpointChange"]
+
+
+@dataclass(frozen=True)
+class SetpointChange:
+    t_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    pct: float = field(default=0.0, metadata=PERCENT)
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """A level disturbance in the sim: the tank level is raised by level_pct for duration_s."""
+
+    t_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    duration_s: float = field(default=10.0, metadata=POSITIVE)
+    level_pct: float = 1.2
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """A fault injected into the sim at t_s; without duration_s it lasts to the end."""
+
+    kind: str = field(default="nan", metadata={"one_of": FAULT_KINDS})
+    t_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    duration_s: float | None = field(default=None, metadata=POSITIVE)
+    value: float | None = None
+    """Kind-specific size: spike volts, slow_read seconds, disturbance percent, over_range mA."""
+
+    def check(self) -> None:
+        if self.value is None:
+            return
+        rule = FAULT_VALUES.get(self.kind)
+        if rule is None:
+            raise ValueError(f"fault {self.kind} takes no value")
+        _, lowest, what = rule
+        if not math.isfinite(self.value) or self.value < lowest:
+            raise ValueError(f"fault {self.kind}: the value ({what}) must be >= {lowest:g}")
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str = ""
+    description: str = ""
+    duration_s: float | None = field(default=None, metadata=POSITIVE)
+    setpoints: tuple[SetpointChange, ...] = ()
+    disturbances: tuple[Disturbance, ...] = ()
+    faults: tuple[FaultSpec, ...] = ()
+    plant: Plant | None = None
+    """Replaces the sim rig's plant for this experiment (e.g. the Eq 31 plant)."""
+    setpoint_ramp_pct_per_s: float | None = field(default=None, metadata=POSITIVE)
+    """Setpoint changes ramp at this rate (replaces the run config's setting)."""
+    setpoint_filter_tau_s: float | None = field(default=None, metadata=POSITIVE)
+    """Setpoint changes go through a first-order filter (replaces the run config's)."""
+
+    def check(self) -> None:
+        times = [s.t_s for s in self.setpoints]
+        if times != sorted(times):
+            raise ValueError("setpoints must be in time order")
+        if self.setpoint_ramp_pct_per_s is not None and self.setpoint_filter_tau_s is not None:
+            raise ValueError("choose either setpoint_ramp_pct_per_s or setpoint_filter_tau_s")
+
+    def setpoint_path(self, run: RunConfig) -> RunConfig:
+        """The run config with this profile's setpoint ramp or filter, if it has one."""
+        if self.setpoint_ramp_pct_per_s is not None:
+            changes = {"setpoint_ramp_pct_per_s": self.setpoint_ramp_pct_per_s}
+            changes["setpoint_filter_tau_s"] = 0.0
+        elif self.setpoint_filter_tau_s is not None:
+            changes = {"setpoint_filter_tau_s": self.setpoint_filter_tau_s}
+            changes["setpoint_ramp_pct_per_s"] = 0.0
+        else:
+            return run
+        return typedload.replace(run, changes, source=f"profile {self.name}")

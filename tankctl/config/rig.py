@@ -1,0 +1,220 @@
+"""The rig file (``hardware/NAME.yaml``): backend, plant (sim), sensor chain,
+scaling and calibration, output limits, alarms, sensor validation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from tankctl.config.gains import PredictorModel
+from tankctl.core.bounds import NONNEGATIVE, PERCENT, POSITIVE
+from tankctl.core.units import NE43_HIGH_V, ma_to_v
+from tankctl.laws.base import OutputLimits
+
+__all__ = [
+    "Alarms",
+    "DaqmxHardware",
+    "FopdtPlant",
+    "Hardware",
+    "OutputLimits",
+    "Plant",
+    "RigConfig",
+    "Scaling",
+    "SecondOrderPlant",
+    "SensorSim",
+    "SimHardware",
+    "TorricelliPlant",
+    "Validation",
+]
+
+
+@dataclass(frozen=True)
+class FopdtPlant:
+    """Eq 29: G(s) = gain·e^(−dead_time·s)/(tau·s + 1), level volts per pump volt."""
+
+    model: Literal["fopdt"] = "fopdt"
+    gain: float = field(default=0.64, metadata=POSITIVE)
+    tau_s: float = field(default=35.0, metadata=POSITIVE)
+    dead_time_s: float = field(default=4.0, metadata=NONNEGATIVE)
+    initial_level_pct: float = field(default=0.0, metadata=PERCENT)
+
+
+@dataclass(frozen=True)
+class SecondOrderPlant:
+    """Eq 30/32: θ'' = −a·θ' − b·θ + c·u (the Taylor reduction the laws are built on)."""
+
+    model: Literal["second_order"] = "second_order"
+    a: float = field(default=0.2744, metadata=NONNEGATIVE)
+    b: float = field(default=0.0061, metadata=POSITIVE)
+    c: float = field(default=0.0049, metadata=POSITIVE)
+    initial_level_pct: float = field(default=0.0, metadata=PERCENT)
+
+
+@dataclass(frozen=True)
+class TorricelliPlant:
+    """Nonlinear tank area·dh/dt = k_pump·u(t − L) − k_valve·√h, h in volts of span.
+
+    Its physical constants are derived so that a ``step_v`` step from empty, fitted
+    with the two-point method (Eq 28), gives back the identified gain, time constant
+    and dead time (SPEC §4): see ``tankctl.hal.sim.plants.torricelli_constants``.
+    """
+
+    model: Literal["torricelli"] = "torricelli"
+    identified_gain: float = field(default=0.64, metadata=POSITIVE)
+    identified_tau_s: float = field(default=35.0, metadata=POSITIVE)
+    identified_dead_time_s: float = field(default=4.0, metadata=NONNEGATIVE)
+    step_v: float = field(default=3.5, metadata={"gt": 0.0, "le": 5.0})
+    initial_level_pct: float = field(default=0.0, metadata=PERCENT)
+
+
+Plant = FopdtPlant | SecondOrderPlant | TorricelliPlant
+
+
+@dataclass(frozen=True)
+class SensorSim:
+    """The simulated level-transmitter chain: 4–20 mA → I/V → AI (SPEC §4)."""
+
+    noise_rms_v: float = field(default=0.002, metadata=NONNEGATIVE)
+    offset_v: float = 0.0
+    ai_min_v: float = -10.0
+    ai_max_v: float = 10.0
+    bits: int = field(default=12, metadata={"ge": 1, "le": 24})
+    latency_s: float = field(default=0.0, metadata={"ge": 0.0, "le": 10.0})
+
+    def check(self) -> None:
+        if self.ai_min_v >= self.ai_max_v:
+            raise ValueError("sensor.ai_min_v must be below sensor.ai_max_v")
+
+
+@dataclass(frozen=True)
+class SimHardware:
+    backend: Literal["sim"] = "sim"
+    plant: Plant = field(default_factory=FopdtPlant)
+    sensor: SensorSim = field(default_factory=SensorSim)
+    seed: int = field(default=1, metadata=NONNEGATIVE)
+
+
+@dataclass(frozen=True)
+class DaqmxHardware:
+    """The rig through NI-DAQmx: one AI voltage channel (level), one AO voltage channel (pump).
+
+    Physical channels are ``device/ai_channel`` and ``device/ao_channel``. The AI range
+    must see the NE43 fault signals (−1.25 V for a broken loop, > 5.31 V over-range),
+    hence ±10 V by default. Software-timed single-point I/O, paced by the runtime's clock.
+    """
+
+    backend: Literal["daqmx"] = "daqmx"
+    device: str = "Dev1"
+    """Device name as NI MAX shows it (``tankctl devices``)."""
+    product_type: str = ""
+    """Expected product (e.g. PCI-6024E); open refuses another one. Empty: any device."""
+    ai_channel: str = "ai0"
+    ao_channel: str = "ao0"
+    terminal: Literal["RSE", "NRSE", "DIFF"] = "RSE"
+    """AI terminal configuration (hardware/wiring.md says which one the wiring needs)."""
+    ai_min_v: float = -10.0
+    ai_max_v: float = 10.0
+    ao_min_v: float = 0.0
+    """AO range asked of the driver (an E Series AO is ±10 V whatever is asked)."""
+    ao_max_v: float = 5.0
+    timeout_s: float = field(default=0.5, metadata={"gt": 0.0, "le": 10.0})
+    """Timeout of one read or write call."""
+    watchdog: Literal["auto", "off", "required"] = "auto"
+    """DAQmx watchdog that sets the AO to 0 V if the loop stops: auto = use it where the
+    device has one (cDAQ), required = refuse to open without one, off = do not try."""
+    watchdog_timeout_s: float = field(default=1.0, metadata={"gt": 0.0, "le": 60.0})
+    watchdog_device: str = ""
+    """Device that owns the watchdog timer (a cDAQ chassis, e.g. cDAQ1); empty: ``device``."""
+
+    def check(self) -> None:
+        if not self.device.strip():
+            raise ValueError("hardware.device must name a device (see tankctl devices)")
+        if self.ai_min_v >= self.ai_max_v:
+            raise ValueError("hardware.ai_min_v must be below hardware.ai_max_v")
+        if self.ao_min_v >= self.ao_max_v:
+            raise ValueError("hardware.ao_min_v must be below hardware.ao_max_v")
+        if self.ai_min_v > ma_to_v(0.0) or self.ai_max_v <= NE43_HIGH_V:
+            raise ValueError(
+                f"AI range {self.ai_min_v:g}..{self.ai_max_v:g} V cannot see the NE43 fault "
+                f"signals ({ma_to_v(0.0):g} V for a broken loop, above {NE43_HIGH_V:g} V for "
+                "over-range): use ai_min_v: -10, ai_max_v: 10"
+            )
+
+    @property
+    def ai_physical(self) -> str:
+        return f"{self.device}/{self.ai_channel}"
+
+    @property
+    def ao_physical(self) -> str:
+        return f"{self.device}/{self.ao_channel}"
+
+
+Hardware = SimHardware | DaqmxHardware
+
+
+@dataclass(frozen=True)
+class Scaling:
+    """AI volts → level: level_v = gain·(ai_raw_v − offset_v). Nominal: gain 1, offset 0."""
+
+    gain: float = field(default=1.0, metadata=POSITIVE)
+    offset_v: float = 0.0
+
+
+@dataclass(frozen=True)
+class Alarms:
+    """Level alarms (percent). HH trips the pump; setpoints above H are refused."""
+
+    hh_pct: float = field(default=90.0, metadata=PERCENT)
+    h_pct: float = field(default=80.0, metadata=PERCENT)
+    l_pct: float = field(default=5.0, metadata=PERCENT)
+    ll_pct: float = field(default=2.0, metadata=PERCENT)
+    deadband_pct: float = field(default=1.0, metadata=NONNEGATIVE)
+    delay_s: float = field(default=2.0, metadata=NONNEGATIVE)
+
+    def check(self) -> None:
+        if not self.ll_pct <= self.l_pct < self.h_pct <= self.hh_pct:
+            raise ValueError("alarms must satisfy ll_pct <= l_pct < h_pct <= hh_pct")
+
+
+@dataclass(frozen=True)
+class Validation:
+    """Sensor validation (NAMUR NE43) and loop-health trips."""
+
+    persistence_s: float = field(default=0.5, metadata=NONNEGATIVE)
+    """An NE43 fault (below 3.6 mA, above 21 mA) trips once it lasts this long."""
+    stuck_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    """A reading that does not change for this long is a fault; 0 turns it off."""
+    no_response_s: float = field(default=20.0, metadata=NONNEGATIVE)
+    """Pump-failure check: how long the output must be high enough to raise the level
+    (see no_response_gain) while the level falls; 0 turns it off."""
+    no_response_gain: float = field(default=0.32, metadata={"gt": 0.0, "le": 10.0})
+    """The lowest plant gain (level V per pump V) the check assumes: the output u is
+    'high enough' when no_response_gain·u is above the level by no_response_drop_pct.
+    Half the identified 0.64 covers the nonlinear tank's lower gain at low level."""
+    no_response_drop_pct: float = field(default=2.0, metadata={"gt": 0.0, "le": 100.0})
+    """How far the level must fall below its highest value to count as no response
+    (above the paper's 1.2 % disturbance)."""
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    name: str = "sim"
+    description: str = ""
+    hardware: Hardware = field(default_factory=SimHardware)
+    scaling: Scaling = field(default_factory=Scaling)
+    output: OutputLimits = field(default_factory=OutputLimits)
+    alarms: Alarms = field(default_factory=Alarms)
+    validation: Validation = field(default_factory=Validation)
+    predictor: PredictorModel | None = None
+    """The identified model for ``--predictor smith`` (default: the sim plant's)."""
+
+    def check(self) -> None:
+        hw = self.hardware
+        out = self.output
+        if isinstance(hw, DaqmxHardware) and not (
+            hw.ao_min_v <= out.u_min_v and out.u_max_v <= hw.ao_max_v
+        ):
+            raise ValueError(
+                f"output limits {out.u_min_v:g}..{out.u_max_v:g} V are outside the AO range "
+                f"{hw.ao_min_v:g}..{hw.ao_max_v:g} V of hardware"
+            )
