@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from tankctl.core.units import s_to_ns  # no imports of its own: --help stays fast
+
 TARGETS = {
     "rt100_misses": "0",
     "rt100_p99_ratio": "≤ 1.25×",
@@ -107,7 +109,7 @@ def baseline_loop(period_s: float, duration_s: float) -> np.ndarray:
     from tankctl.runtime.clock import RealTimeClock
 
     clock = RealTimeClock()
-    period_ns = round(period_s * 1e9)
+    period_ns = s_to_ns(period_s)
     n = round(duration_s / period_s)
     late = np.full(n, np.nan)
     start = clock.now_ns()

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tankctl.core.provenance import __version__
+from tankctl.log.schema import SAMPLE_FIELDS
 from tankctl.runtime.assembly import build_runtime, install_signals
 from tankctl.runtime.loop import RunResult, Runtime
 from tankctl.runtime.plan import RunPlan
@@ -46,19 +47,21 @@ class StatusPrinter:
 
 
 def status_line(runtime: Runtime) -> str:
-    s = runtime.publisher.latest
-    if s is None:
+    st = runtime.status()
+    if st.sample is None:
         return ""
-    stats = runtime.publisher.latest_stats
+    row = dict(zip(SAMPLE_FIELDS, st.sample, strict=True))
+    stats = st.stats
     if stats is not None and stats.lateness_us.max is not None:
         p = stats.lateness_us
         late = f"late p50/p99/max {p.p50:.0f}/{p.p99:.0f}/{p.max:.0f} µs"
     else:
-        late = f"late {s[13]:.0f} µs"
+        late = f"late {row['lateness_us']:.0f} µs"
     return (
-        f"t={s[0]:8.1f} s  level {s[3]:6.2f} %  sp {s[2]:6.2f} %  u {s[6]:5.3f} V  "
-        f"{s[10]:<7} {s[11]:<5} {late}  misses {runtime.misses}  "
-        f"dropped {runtime.publisher.dropped}"
+        f"t={row['t_s']:8.1f} s  level {row['level_pct']:6.2f} %  "
+        f"sp {row['setpoint_pct']:6.2f} %  u {row['u_v']:5.3f} V  "
+        f"{row['mode']:<7} {row['controller']:<5} {late}  misses {st.misses}  "
+        f"dropped {st.dropped}"
     )
 
 

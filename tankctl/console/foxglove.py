@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import msgspec
 
 from tankctl.core.errors import UsageError
+from tankctl.core.units import s_to_ns
 from tankctl.log.schema import (
     EVENT_TOPIC,
     SAMPLE_TOPIC,
@@ -131,11 +132,11 @@ class FoxgloveStream:
             self._last_k = sample[1]
             self._log(SAMPLE_TOPIC, Sample(*sample), wall0 + sample[1] * period)
         for ev in self._new_events(list(pub.recent_events)):
-            self._log(EVENT_TOPIC, ev, wall0 + round(ev.t_s * 1e9))
+            self._log(EVENT_TOPIC, ev, wall0 + s_to_ns(ev.t_s))
         stats = pub.latest_stats
         if stats is not None and stats is not self._last_stats:
             self._last_stats = stats
-            self._log(STATS_TOPIC, stats, wall0 + round(stats.t_s * 1e9))
+            self._log(STATS_TOPIC, stats, wall0 + s_to_ns(stats.t_s))
 
     def _new_events(self, events: list[Event]) -> list[Event]:
         last = self._last_event

@@ -16,12 +16,13 @@ from typing import TYPE_CHECKING, Any
 
 from tankctl.console.trend import TrendBuffer
 from tankctl.core.names import LAWS
-from tankctl.log.schema import SAMPLE_FIELDS, Event, Stats
+from tankctl.log.schema import SAMPLE_INDEX, Event, Stats
 
 if TYPE_CHECKING:
+    from tankctl.config import GainSet
     from tankctl.runtime.loop import Runtime
 
-_I = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
+_I = SAMPLE_INDEX
 _T, _SP, _LEVEL, _U, _U_RAW, _S, _E, _STATUS = (
     _I["t_s"],
     _I["setpoint_pct"],
@@ -109,25 +110,25 @@ def _f(x: Any) -> float:
 def static_from(
     runtime: Runtime, gains_name: str, log_path: str, speed: float, notes: tuple[str, ...] = ()
 ) -> Static:
-    gains = runtime.controller.gains
-    laws = tuple(n for n in LAWS if getattr(gains, n, None))
+    st = runtime.status()
+    laws = tuple(n for n in LAWS if getattr(st.gains, n, None))
     return Static(
-        backend=runtime.rig.backend,
-        description=runtime.rig.description,
+        backend=st.backend,
+        description=st.description,
         gains_name=gains_name,
         log_path=log_path,
-        period_s=runtime.period_s,
+        period_s=st.period_s,
         speed=speed,
-        setpoint_max_pct=runtime.safety.alarms_cfg.h_pct,
-        u_min_v=runtime.limits.u_min_v,
-        u_max_v=runtime.limits.u_max_v,
+        setpoint_max_pct=st.setpoint_max_pct,
+        u_min_v=st.u_min_v,
+        u_max_v=st.u_max_v,
         laws=laws,
         notes=notes,
     )
 
 
-def gains_of(runtime: Runtime, law: str) -> dict[str, Any]:
-    params = runtime.controller.gains.for_law(law)
+def gains_of(gains: GainSet, law: str) -> dict[str, Any]:
+    params = gains.for_law(law)
     if dataclasses.is_dataclass(params) and not isinstance(params, type):
         return dataclasses.asdict(params)
     return {}
@@ -135,11 +136,12 @@ def gains_of(runtime: Runtime, law: str) -> dict[str, Any]:
 
 def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
     """Copy what is shown. Runs on the render thread; reads, never writes, the runtime."""
+    st = runtime.status()
     pub = runtime.publisher
-    sample: Sequence[Any] | None = pub.latest
+    sample: Sequence[Any] | None = st.sample
     events = _recent(pub.recent_events)
     log = pub.log
-    law = runtime.controller.name
+    law = st.controller
     if sample is None:
         values = dict.fromkeys(("t", "sp", "lvl", "u", "raw", "s", "e"), math.nan)
         status = "—"
@@ -158,10 +160,10 @@ def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
         static=static,
         t_s=values["t"] if sample is not None else 0.0,
         started=sample is not None,
-        mode=str(runtime.mode),
+        mode=st.mode,
         controller=law,
-        gains=gains_of(runtime, law),
-        setpoint_pct=runtime.setpoint_pct,
+        gains=gains_of(st.gains, law),
+        setpoint_pct=st.setpoint_pct,
         path_pct=values["sp"],
         level_pct=values["lvl"],
         u_v=values["u"],
@@ -169,12 +171,12 @@ def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
         e_v=values["e"],
         s=values["s"],
         status=status,
-        manual_u_v=runtime.manual_u_v,
-        alarms=tuple(runtime.safety.active_alarms()),
+        manual_u_v=st.manual_u_v,
+        alarms=st.alarms,
         events=events,
-        stats=pub.latest_stats,
-        misses=runtime.misses,
-        dropped=pub.dropped,
+        stats=st.stats,
+        misses=st.misses,
+        dropped=st.dropped,
         log_bytes=log.size_bytes() if log is not None else 0,
         trend=trend,
     )

@@ -30,6 +30,6 @@ class LoopPhase:
             return min_delay_s
         now = time.perf_counter_ns()
         offset = period // 4
-        earliest = now + round(min_delay_s * 1e9)
+        earliest = now + round(min_delay_s * 1e9)  # core/units.s_to_ns: same rounding
         n = -(-(earliest - origin - offset) // period)  # ceiling division
         return max(0.0, (origin + n * period + offset - now) / 1e9)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from tankctl.core.errors import LogError, UsageError
+from tankctl.core.units import s_to_ns
 from tankctl.log.schema import EVENT_TOPIC, SAMPLE_TOPIC, Event, schema_bytes
 
 
@@ -105,7 +106,7 @@ def salvage(f: IO[bytes], report: Salvage) -> Iterator[Any]:
                     if report.first_t_s is None:
                         report.first_t_s = _t_s(record.data)
                         if report.first_t_s is not None:
-                            report.wall0_ns = record.log_time - round(report.first_t_s * 1e9)
+                            report.wall0_ns = record.log_time - s_to_ns(report.first_t_s)
             elif isinstance(record, Channel) and record.topic == SAMPLE_TOPIC:
                 sample_channels.add(record.id)
             elif isinstance(record, Footer):

@@ -57,6 +57,9 @@ class Sample(msgspec.Struct):
 
 
 SAMPLE_FIELDS: tuple[str, ...] = Sample.__struct_fields__
+SAMPLE_INDEX: dict[str, int] = {name: i for i, name in enumerate(SAMPLE_FIELDS)}
+"""Position of each field in the tuple the loop publishes (the loop builds a plain tuple:
+no object per sample on its thread). Readers index by name through this, never by number."""
 
 
 class Event(msgspec.Struct):

@@ -29,8 +29,10 @@ import msgspec
 
 from tankctl.core.errors import LogError, LogPathError
 from tankctl.core.phase import LoopPhase
+from tankctl.core.units import s_to_ns
 from tankctl.log.schema import (
     EVENT_TOPIC,
+    SAMPLE_INDEX,
     SAMPLE_TOPIC,
     STATS_TOPIC,
     Event,
@@ -138,6 +140,14 @@ class RunLog:
             self._file.close()
 
 
+_T_S, _K = SAMPLE_INDEX["t_s"], SAMPLE_INDEX["k"]
+_TIMING = tuple(
+    (name, SAMPLE_INDEX[name])
+    for name in ("lateness_us", "cycle_us", "read_us", "law_us", "write_us", "publish_us")
+)
+"""The per-cycle timings summarised in /tank/stats, with their place in a sample tuple."""
+
+
 class Publisher:
     """The loop's only way to the log and the console. Never blocks in real time."""
 
@@ -180,8 +190,7 @@ class Publisher:
         """Monotonic time the oldest message not yet flushed entered the chunk."""
         self._misses = 0
         self._last_k = -1
-        phases = ("lateness_us", "read_us", "law_us", "write_us", "cycle_us", "publish_us")
-        self._win: dict[str, list[float]] = {k: [] for k in phases}
+        self._win: dict[str, list[float]] = {name: [] for name, _ in _TIMING}
         self._win_start_s = 0.0
         self._win_samples = 0
         self._dropping = False
@@ -238,7 +247,7 @@ class Publisher:
                 item = buf.popleft()
                 if isinstance(item, Event):
                     if log is not None:
-                        log.event(self.wall0_ns + round(item.t_s * 1e9), item)
+                        log.event(self.wall0_ns + s_to_ns(item.t_s), item)
                     continue
                 self._account(item)
                 if self.kept is not None:
@@ -259,20 +268,16 @@ class Publisher:
 
     def _account(self, item: tuple[Any, ...]) -> None:
         """Per-second loop statistics, computed here so the loop does not pay for them."""
-        k = item[1]
+        k = item[_K]
         if self._last_k >= 0 and k > self._last_k + 1:
             self._misses += k - self._last_k - 1
         self._last_k = k
-        t_s = item[0]
+        t_s = item[_T_S]
         if t_s - self._win_start_s >= self.stats_interval_s and self._win_samples:
             self._emit_stats(t_s)
         win = self._win
-        win["lateness_us"].append(item[13])
-        win["cycle_us"].append(item[14])
-        win["read_us"].append(item[15])
-        win["law_us"].append(item[16])
-        win["write_us"].append(item[17])
-        win["publish_us"].append(item[18])
+        for name, i in _TIMING:
+            win[name].append(item[i])
         self._win_samples += 1
 
     def _emit_stats(self, t_s: float) -> None:
@@ -293,7 +298,7 @@ class Publisher:
         )
         self.latest_stats = stats
         if self.log is not None:
-            self.log.stats(self.wall0_ns + round(t_s * 1e9), stats)
+            self.log.stats(self.wall0_ns + s_to_ns(t_s), stats)
         for values in win.values():
             values.clear()
         self._win_start_s = t_s
@@ -320,4 +325,4 @@ class Publisher:
                 raise LogError(self.failed) from None
 
     def _last_t_s(self) -> float:
-        return self.latest[0] + self.period_ns / 1e9 if self.latest else self._win_start_s
+        return self.latest[_T_S] + self.period_ns / 1e9 if self.latest else self._win_start_s

@@ -17,6 +17,7 @@ from types import FrameType
 from tankctl.config import SimHardware, typedload
 from tankctl.core.errors import EXIT_INTERRUPTED, UsageError
 from tankctl.core.provenance import __version__, git_commit
+from tankctl.core.units import s_to_ns
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.log.writer import Publisher, RunLog
@@ -113,11 +114,10 @@ def build_runtime(
         predictor=plan.predictor,
         period_s=run.period_s,
     )
-    controller.path.set_target(pct_to_v(plan.setpoints[0][1]))
     publisher = Publisher(
         log,
         wall0_ns=wall0,
-        period_ns=round(run.period_s * 1e9),
+        period_ns=s_to_ns(run.period_s),
         capacity=run.queue_capacity,
         threaded=clock.realtime,
         interval_s=run.writer_interval_s,

@@ -15,17 +15,18 @@ import math
 import sys
 import time
 import traceback
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from queue import Empty, SimpleQueue
 from typing import Any
 
-from tankctl.config import LAWS, OutputLimits
+from tankctl.config import LAWS, GainSet, OutputLimits
 from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, ConfigError, TankctlError
-from tankctl.core.units import clamp, pct_to_v, v_to_pct
+from tankctl.core.units import clamp, pct_to_v, s_to_ns, v_to_pct
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
+from tankctl.log.schema import Stats
 from tankctl.log.writer import Publisher
 from tankctl.runtime.clock import Clock, RealTimeClock
 from tankctl.runtime.controller import Controller
@@ -42,6 +43,22 @@ class Mode(StrEnum):
     MANUAL = "MANUAL"
     TRIPPED = "TRIPPED"
     STOPPED = "STOPPED"
+
+
+class CommandKind(StrEnum):
+    """The operator actions (a StrEnum: producers may pass the plain string)."""
+
+    SETPOINT = "setpoint"
+    AUTO = "auto"
+    MANUAL = "manual"
+    OUTPUT = "output"
+    CONTROLLER = "controller"
+    ACK = "ack"
+    STOP = "stop"
+    INVALID = "invalid"
+
+
+_REFUSED_WHEN_TRIPPED = frozenset({CommandKind.AUTO, CommandKind.MANUAL, CommandKind.OUTPUT})
 
 
 @dataclass(frozen=True)
@@ -74,6 +91,31 @@ class Commands:
                 out.append(self._q.get_nowait())
             except Empty:
                 return out
+
+
+@dataclass(frozen=True)
+class RuntimeStatus:
+    """What the runtime shows the operator at one instant (``Runtime.status()``)."""
+
+    mode: str
+    controller: str
+    gains: GainSet
+    setpoint_pct: float
+    manual_u_v: float
+    alarms: tuple[str, ...]
+    """Names of the active level alarms (HH, H, L, LL)."""
+    misses: int
+    dropped: int
+    sample: tuple[Any, ...] | None
+    """The newest sample tuple (fields: ``log.schema.SAMPLE_INDEX``), None before the first."""
+    stats: Stats | None
+    backend: str
+    description: str
+    period_s: float
+    setpoint_max_pct: float
+    """The H alarm: setpoints above it are refused."""
+    u_min_v: float
+    u_max_v: float
 
 
 @dataclass
@@ -122,7 +164,7 @@ class Runtime:
         self.publisher = publisher
         self.limits = limits
         self.period_s = period_s
-        self.period_ns = round(period_s * 1e9)
+        self.period_ns = s_to_ns(period_s)
         self.end_k = None if duration_s is None else math.floor(duration_s / period_s + 1e-9)
         self.setpoints = sorted(setpoints)
         self.faults = faults or FaultSet()
@@ -136,6 +178,7 @@ class Runtime:
         self.u_v = 0.0
         self.manual_u_v = 0.0
         self.setpoint_pct = self.setpoints[0][1] if self.setpoints else 0.0
+        self.controller.path.set_target(pct_to_v(self.setpoint_pct))
         self.samples = 0
         self.misses = 0
         self.trips = 0
@@ -147,6 +190,28 @@ class Runtime:
         self._fatal: str | None = None
 
     # --- control from outside (signals, console) -------------------------------------------
+
+    def status(self) -> RuntimeStatus:
+        """A read-only snapshot for the console, status lines and summary (any thread)."""
+        pub = self.publisher
+        return RuntimeStatus(
+            mode=str(self.mode),
+            controller=self.controller.name,
+            gains=self.controller.gains,
+            setpoint_pct=self.setpoint_pct,
+            manual_u_v=self.manual_u_v,
+            alarms=tuple(self.safety.active_alarms()),
+            misses=self.misses,
+            dropped=pub.dropped,
+            sample=pub.latest,
+            stats=pub.latest_stats,
+            backend=self.rig.backend,
+            description=self.rig.description,
+            period_s=self.period_s,
+            setpoint_max_pct=self.safety.alarms_cfg.h_pct,
+            u_min_v=self.limits.u_min_v,
+            u_max_v=self.limits.u_max_v,
+        )
 
     def request_stop(self, reason: str, exit_code: int = EXIT_OK) -> None:
         if self._stop is None:
@@ -182,37 +247,63 @@ class Runtime:
             self._apply(cmd)
 
     def _apply(self, cmd: Command) -> None:
-        src = cmd.source
-        if cmd.kind == "setpoint" and isinstance(cmd.value, int | float):
-            self._apply_setpoint(float(cmd.value), src)
-        elif cmd.kind == "stop":
-            self._event("operator", "stop requested", source=src)
-            self.request_stop(f"stopped by {src}")
-        elif cmd.kind == "ack":
-            self._acknowledge(src)
-        elif self.mode == Mode.TRIPPED and cmd.kind in ("auto", "manual", "output"):
-            self._event("operator", f"{cmd.kind} refused: TRIPPED, acknowledge first", source=src)
-        elif cmd.kind == "auto":
-            if self.mode == Mode.MANUAL:
-                self.controller.request_bumpless()
-                self._set_mode(Mode.AUTO, f"by {src}")
-        elif cmd.kind == "manual":
-            if isinstance(cmd.value, int | float):
-                self._set_manual_output(float(cmd.value), src)
-            else:
-                self.manual_u_v = self.u_v  # bumpless: hold what the law last applied
-            self._set_mode(Mode.MANUAL, f"by {src}")
-        elif cmd.kind == "output" and isinstance(cmd.value, int | float):
-            if self.mode != Mode.MANUAL:
-                self._event("operator", "output refused: not in MANUAL", source=src)
-            else:
-                self._set_manual_output(float(cmd.value), src)
-        elif cmd.kind == "controller" and isinstance(cmd.value, str):
-            self._switch_law(cmd.value, src)
-        elif cmd.kind == "invalid":  # a bad console entry or command-file line: log the refusal
-            self._event("operator", f"refused: {cmd.value}", source=src)
+        try:
+            kind = CommandKind(cmd.kind)
+        except ValueError:
+            self._unknown(cmd)
+            return
+        if self.mode == Mode.TRIPPED and kind in _REFUSED_WHEN_TRIPPED:
+            self._event(
+                "operator", f"{kind} refused: TRIPPED, acknowledge first", source=cmd.source
+            )
+            return
+        _HANDLERS[kind](self, cmd)
+
+    def _unknown(self, cmd: Command) -> None:
+        self._event("operator", f"unknown command {cmd.kind!r} ignored", source=cmd.source)
+
+    def _on_setpoint(self, cmd: Command) -> None:
+        if isinstance(cmd.value, int | float):
+            self._apply_setpoint(float(cmd.value), cmd.source)
         else:
-            self._event("operator", f"unknown command {cmd.kind!r} ignored", source=src)
+            self._unknown(cmd)
+
+    def _on_stop(self, cmd: Command) -> None:
+        self._event("operator", "stop requested", source=cmd.source)
+        self.request_stop(f"stopped by {cmd.source}")
+
+    def _on_ack(self, cmd: Command) -> None:
+        self._acknowledge(cmd.source)
+
+    def _on_auto(self, cmd: Command) -> None:
+        if self.mode == Mode.MANUAL:
+            self.controller.request_bumpless()
+            self._set_mode(Mode.AUTO, f"by {cmd.source}")
+
+    def _on_manual(self, cmd: Command) -> None:
+        if isinstance(cmd.value, int | float):
+            self._set_manual_output(float(cmd.value), cmd.source)
+        else:
+            self.manual_u_v = self.u_v  # bumpless: hold what the law last applied
+        self._set_mode(Mode.MANUAL, f"by {cmd.source}")
+
+    def _on_output(self, cmd: Command) -> None:
+        if not isinstance(cmd.value, int | float):
+            self._unknown(cmd)
+        elif self.mode != Mode.MANUAL:
+            self._event("operator", "output refused: not in MANUAL", source=cmd.source)
+        else:
+            self._set_manual_output(float(cmd.value), cmd.source)
+
+    def _on_controller(self, cmd: Command) -> None:
+        if isinstance(cmd.value, str):
+            self._switch_law(cmd.value, cmd.source)
+        else:
+            self._unknown(cmd)
+
+    def _on_invalid(self, cmd: Command) -> None:
+        # A bad console entry or command-file line: log the refusal.
+        self._event("operator", f"refused: {cmd.value}", source=cmd.source)
 
     def _set_manual_output(self, u_v: float, src: str) -> None:
         lo, hi = self.limits.u_min_v, self.limits.u_max_v
@@ -481,3 +572,16 @@ class Runtime:
             self._next_setpoint += 1
         i = self._next_setpoint
         return setpoints[i][0] if i < len(setpoints) else math.inf
+
+
+_HANDLERS: dict[CommandKind, Callable[[Runtime, Command], None]] = {
+    CommandKind.SETPOINT: Runtime._on_setpoint,
+    CommandKind.AUTO: Runtime._on_auto,
+    CommandKind.MANUAL: Runtime._on_manual,
+    CommandKind.OUTPUT: Runtime._on_output,
+    CommandKind.CONTROLLER: Runtime._on_controller,
+    CommandKind.ACK: Runtime._on_ack,
+    CommandKind.STOP: Runtime._on_stop,
+    CommandKind.INVALID: Runtime._on_invalid,
+}
+"""What each operator action does: one handler per kind (the loop's only dispatch)."""

@@ -33,6 +33,7 @@ from tankctl.config import (
 )
 from tankctl.core.errors import ConfigError, LogPathError, UsageError
 from tankctl.core.provenance import __version__
+from tankctl.runtime.safety import setpoint_refusal
 
 
 @dataclass
@@ -194,11 +195,9 @@ def plan_run(
 
     setpoints = setpoint_schedule(run.setpoint_pct, prof)
     for _, pct in setpoints:
-        if pct > rig_cfg.alarms.h_pct:
-            h_pct = rig_cfg.alarms.h_pct
-            raise UsageError(
-                f"--setpoint {pct:g}: above the H alarm of rig {rig_cfg.name!r} ({h_pct:g} %)"
-            )
+        refusal = setpoint_refusal(pct, rig_cfg.alarms, f" of rig {rig_cfg.name!r}")
+        if refusal is not None:
+            raise UsageError(f"--setpoint {pct:g}: {refusal}")
 
     duration = run.duration_s if run.duration_s is not None else (prof.duration_s if prof else None)
     if duration is None and speed_factor == math.inf:

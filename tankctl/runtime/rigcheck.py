@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from tankctl.core.errors import RigError
-from tankctl.core.units import v_to_ma, v_to_pct
+from tankctl.core.units import s_to_ns, v_to_ma, v_to_pct
 from tankctl.hal import Reading, Rig, Status
 from tankctl.runtime.clock import Clock
 
@@ -60,7 +60,7 @@ def measure(rig: Rig, clock: Clock, n: int, interval_s: float, start_ns: int = 0
     """Read ``n`` times, ``interval_s`` apart on ``clock``; statistics of the AI volts."""
     import time
 
-    period_ns = round(interval_s * 1e9)
+    period_ns = s_to_ns(interval_s)
     t0 = clock.now_ns()
     values: list[float] = []
     levels: list[float] = []
@@ -119,7 +119,7 @@ def output_test(
     """
     if not (math.isfinite(u_v) and 0.0 < u_v <= MAX_TEST_V):
         raise ValueError(f"output test voltage must be in (0, {MAX_TEST_V:g}] V, got {u_v:g}")
-    period_ns = round(interval_s * 1e9)
+    period_ns = s_to_ns(interval_s)
     steps = max(1, round(hold_s / interval_s))
     every = max(1, round(show_every_s / interval_s))
     t0 = clock.now_ns()

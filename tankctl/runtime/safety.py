@@ -263,8 +263,17 @@ class SafetyMonitor:
         return [a.name for a in self.alarms if a.active]
 
     def setpoint_refusal(self, setpoint_pct: float) -> str | None:
-        if not math.isfinite(setpoint_pct) or not 0.0 <= setpoint_pct <= 100.0:
-            return f"setpoint {setpoint_pct:g} % is outside 0..100 %"
-        if setpoint_pct > self.alarms_cfg.h_pct:
-            return f"setpoint {setpoint_pct:g} % is above the H alarm ({self.alarms_cfg.h_pct:g} %)"
-        return None
+        reason = setpoint_refusal(setpoint_pct, self.alarms_cfg)
+        return None if reason is None else f"setpoint {setpoint_pct:g} % is {reason}"
+
+
+def setpoint_refusal(setpoint_pct: float, alarms: Alarms, where: str = "") -> str | None:
+    """Why a setpoint may not be used (outside 0..100 %, above the H alarm), or None.
+
+    The one check for every source: flags and profiles before the run, the operator during it.
+    """
+    if not math.isfinite(setpoint_pct) or not 0.0 <= setpoint_pct <= 100.0:
+        return "outside 0..100 %"
+    if setpoint_pct > alarms.h_pct:
+        return f"above the H alarm{where} ({alarms.h_pct:g} %)"
+    return None

@@ -14,6 +14,7 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, UsageError
+from tankctl.core.units import s_to_ns  # no imports of its own: --help stays fast
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -172,7 +173,7 @@ def _session(
         for line in _stats_lines(stats, rig_cfg):
             print(line, flush=True)
         code = EXIT_OK if stats.status == "OK" else EXIT_FAULT
-        t_ns = args.reads * round(args.interval * 1e9)
+        t_ns = args.reads * s_to_ns(args.interval)
         if args.output_test is not None:
             print(
                 f"  output test: {args.output_test:.3f} V for {args.hold:g} s "
@@ -252,7 +253,7 @@ def _calibrate_interactive(
         if not sys.stdin.readline():
             raise UsageError("--calibrate: no answer on stdin (give --empty-v and --known-v)")
         stats = measure(rig, clock, args.reads, args.interval, start_ns=t_ns)
-        t_ns += args.reads * round(args.interval * 1e9)
+        t_ns += args.reads * s_to_ns(args.interval)
         if stats.status != "OK":
             raise UsageError(f"--calibrate: point {i} is not a good signal ({stats.ne43_line()})")
         print(

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from tankctl.config import Plant, RigConfig, SimHardware
 from tankctl.core.errors import WriteError
-from tankctl.core.units import SPAN_V, pct_to_v
+from tankctl.core.units import SPAN_V, pct_to_v, s_to_ns
 from tankctl.hal import Reading, Status
 from tankctl.hal.scaling import to_reading
 from tankctl.hal.sim.faults import FaultSet
@@ -59,7 +59,7 @@ class SimRig:
         self.hw = hw
         self.plant_cfg = plant or hw.plant
         self.period_s = period_s
-        self.period_ns = round(period_s * 1e9)
+        self.period_ns = s_to_ns(period_s)
         self.faults = faults or FaultSet()
         # Once: the per-cycle checks below look only for kinds this run has.
         self._pump_faults = "pump_failure" in self.faults.kinds
@@ -80,7 +80,7 @@ class SimRig:
         ``open``."""
         self._last_ai_v = 0.0
         self.is_open = False
-        self._latency_ns = round(hw.sensor.latency_s * 1e9)
+        self._latency_ns = s_to_ns(hw.sensor.latency_s)
         self.register_path = output_register
         self._register: OutputRegister | None = None
 
@@ -136,7 +136,7 @@ class SimRig:
             _hang_forever()
         slow = faults.active("slow_read", t_s)
         if slow is not None:
-            self.spend(round(slow * 1e9))
+            self.spend(s_to_ns(slow))
         if faults.active("read_error", t_s) is not None:
             return Reading(math.nan, math.nan, Status.READ_ERROR, "simulated read error")
         current_ma = self.sensor.transmitter_ma(self.true_level_v)
