@@ -31,6 +31,15 @@ class Reading(NamedTuple):
 
 
 class Rig(Protocol):
+    """One tank behind the loop: the virtual tank or the NI-DAQmx rig.
+
+    The runtime calls ``open()`` once, then every cycle ``read(t_ns)`` and ``write(u_v)``
+    in that order, and ``safe()`` then ``close()`` on every exit path.
+
+    :ivar backend: ``"sim"`` or ``"daqmx"``, shown in the console and stored in the log.
+    :ivar description: a one-line banner for the operator.
+    """
+
     backend: str
     """'sim' or 'daqmx'."""
     description: str
@@ -40,10 +49,21 @@ class Rig(Protocol):
         """Open the channels and write 0 V."""
 
     def read(self, t_ns: int) -> Reading:
-        """Read the level for the cycle whose deadline is ``t_ns`` after the start."""
+        """Read the level for one cycle.
+
+        :param t_ns: the cycle's deadline in ns since the start of the run (the sim
+            advances its plant to it; hardware reads now).
+        :returns: raw AI volts, calibrated level volts and a status; never raises for a
+            bad signal (that is ``Status.SENSOR_FAULT``), raises ``ReadError`` when the
+            read itself fails.
+        """
 
     def write(self, u_v: float) -> None:
-        """Drive the pump (volts, the backend clamps to its limits again)."""
+        """Drive the pump.
+
+        :param u_v: pump command in volts; the backend clamps to its output limits
+            again, so nothing outside them reaches the pump.
+        """
 
     def safe(self) -> None:
         """Drive the pump to 0 V; a no-op before open. Raises ``WriteError`` only when

@@ -33,6 +33,15 @@ _CLASSES = {"ntsmc": Ntsmc, "tsmc": Tsmc, "smc": Smc, "pid": Pid, "smcr": Smcr}
 
 
 def make_law(name: str, gains: GainSource, limits: OutputLimits) -> Law:
+    """Build a control law by name.
+
+    :param name: one of ``LAWS`` (``ntsmc``, ``tsmc``, ``smc``, ``pid``, ``smcr``).
+    :param gains: a gain set (``tankctl.config.GainSet``): the law model and the law's own
+        section (``gains.for_law(name)``).
+    :param limits: the output clamp (``u_min_v``..``u_max_v``) the law saturates to.
+    :returns: a fresh law with zeroed state; call ``update(LawInput)`` once a cycle.
+    :raises ConfigError: for an unknown name or a gain set without that law's section.
+    """
     if name not in _CLASSES:
         raise ConfigError(f"unknown controller {name!r} (choose from {', '.join(LAWS)})")
     cls = _CLASSES[name]

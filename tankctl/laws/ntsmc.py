@@ -34,6 +34,17 @@ class NtsmcGains:
 
 
 class Ntsmc:
+    """Non-singular terminal sliding mode (the paper's NTSMC, docs/laws.md).
+
+    s = ė + I, I = ∫ g, g = h₁|e|^α sgn e + h₂e + h₃e³ + h₄|ė|^β sgn ė;
+    u = (1/C)[r̈ + Aθ̇ + Bθ + g + K tanh(s/Ω)], clamped. The integral is frozen while the
+    output is clamped and g pushes further into the clamp (anti-windup).
+
+    :param gains: this law's parameters (``NtsmcGains``).
+    :param model: the law model θ̈ = −Aθ̇ − Bθ + Cu the equations use.
+    :param limits: the output clamp.
+    """
+
     name = "ntsmc"
 
     def __init__(self, gains: NtsmcGains, model: LawModel, limits: OutputLimits):

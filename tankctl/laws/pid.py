@@ -30,6 +30,14 @@ class PidGains:
 
 
 class Pid:
+    """Parallel PID on e with the derivative on the filtered measurement, conditional
+    integration (no integration while clamped and pushing further) and a bumpless start.
+
+    :param gains: this law's parameters (``PidGains``).
+    :param model: the law model θ̈ = −Aθ̇ − Bθ + Cu the equations use.
+    :param limits: the output clamp.
+    """
+
     name = "pid"
 
     def __init__(self, gains: PidGains, model: LawModel, limits: OutputLimits):

@@ -24,6 +24,16 @@ class SmcGains:
 
 
 class Smc:
+    """Conventional sliding mode (the paper's SMC, docs/laws.md).
+
+    s = ė + γe; u = (1/C)[r̈ + Aθ̇ + Bθ + γė + ρ sgn(s)] (sat(s/φ) with a boundary
+    layer φ > 0), clamped.
+
+    :param gains: this law's parameters (``SmcGains``).
+    :param model: the law model θ̈ = −Aθ̇ − Bθ + Cu the equations use.
+    :param limits: the output clamp.
+    """
+
     name = "smc"
 
     def __init__(self, gains: SmcGains, model: LawModel, limits: OutputLimits):

@@ -83,6 +83,14 @@ class SmcrTuning:
 
 
 class Smcr:
+    """SMCr (Camacho & Smith 2000) for an FOPDT model, computed in percent of span
+    (docs/laws.md); its integral state gives a bumpless start.
+
+    :param gains: this law's parameters (``SmcrGains``).
+    :param model: the law model θ̈ = −Aθ̇ − Bθ + Cu the equations use.
+    :param limits: the output clamp.
+    """
+
     name = "smcr"
 
     def __init__(self, gains: SmcrGains, model: LawModel, limits: OutputLimits):

@@ -34,6 +34,16 @@ class TsmcGains:
 
 
 class Tsmc:
+    """Terminal sliding mode (the paper's TSMC, docs/laws.md).
+
+    s = ė + β|e|^(q/p) sgn e; u = (1/C)[r̈ + Aθ̇ + Bθ + β(q/p) max(|e|, ε)^(q/p−1) ė
+    + w sat(s/Ω)], clamped. ε guards the singular power at e = 0.
+
+    :param gains: this law's parameters (``TsmcGains``).
+    :param model: the law model θ̈ = −Aθ̇ − Bθ + Cu the equations use.
+    :param limits: the output clamp.
+    """
+
     name = "tsmc"
 
     def __init__(self, gains: TsmcGains, model: LawModel, limits: OutputLimits):

@@ -61,6 +61,13 @@ def sample_columns(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
 
 
 def read_run(path: str | Path) -> RunData:
+    """Read a run log (finished, or left by a killed writer) into numpy columns.
+
+    :param path: an MCAP file written by ``tankctl run``.
+    :returns: the ``/tank/sample`` fields as arrays, the events, the ``run`` metadata and
+        the attached resolved config.
+    :raises TankctlError: when the file is missing or holds no readable run.
+    """
     from mcap.exceptions import McapError
     from mcap.reader import SeekingReader
 

@@ -88,6 +88,13 @@ def sim_plan(
 
 
 def simulate(plan: RunPlan, commands: Commands | None = None) -> SimRun:
+    """Run a plan lock-step on the virtual clock, in this process, keeping every sample.
+
+    :param plan: a validated run plan (``sim_plan(...)`` or ``plan_run(...)``) on the virtual
+        tank; bit-identical results for the same plan and seed.
+    :param commands: operator actions to feed the loop (e.g. ``scripted`` ones).
+    :returns: the samples as numpy columns by field name, the events and the run result.
+    """
     runtime, _ = build_runtime(plan, clock=VirtualClock(), commands=commands)
     runtime.publisher.kept = []
     result = runtime.run()

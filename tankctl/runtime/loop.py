@@ -139,6 +139,28 @@ def _no_beat(k: int) -> None:
 
 
 class Runtime:
+    """The control loop: one fixed-order cycle per period on absolute deadlines
+    (read → safety checks → law → clamp → write → publish), the same for every backend.
+
+    Build one with ``tankctl.runtime.assembly.build_runtime(plan)``; ``run()`` runs it to the
+    end and always leaves the pump at 0 V.
+
+    :param rig: the tank (``tankctl.hal.Rig``).
+    :param clock: real-time, scaled or virtual (lock-step) clock.
+    :param controller: the law with its derivative filter and setpoint path.
+    :param safety: NE43 validation, alarms and trips.
+    :param publisher: where samples and events go (the log writer); never blocks the loop.
+    :param limits: the output clamp.
+    :param period_s: sample period.
+    :param duration_s: run length, or None to run until stopped.
+    :param setpoints: ``(t_s, pct)`` changes; the first is the initial setpoint.
+    :param faults: faults injected into the virtual tank.
+    :param commands: the operator inbox (console, command file, tests).
+    :param max_consecutive_misses: that many missed deadlines in a row trip the loop.
+    :param realtime: SCHED_FIFO, CPU pinning and gc off for the loop thread.
+    :param heartbeat: beaten every cycle for the supervisor's hung-loop watchdog.
+    """
+
     def __init__(
         self,
         *,
