@@ -1,4 +1,4 @@
-# The lab rig: NI PCI-6024E on a BNC-2120 (SPEC §1). Wiring, ground reference and
+# The lab rig: NI PCI-6024E on a BNC-2120 (docs/lab-pc.md). Wiring, ground reference and
 # the meter checks are in hardware/wiring.md. Check it with: tankctl check --rig lab-tank
 name: lab-tank
 description: level tank, PCI-6024E + BNC-2120, LT 4-20 mA via I/V to AI0, pump VFD from AO0

@@ -341,5 +341,5 @@ def _console_view(plan: RunPlan, runtime: Runtime, notes: tuple[str, ...]) -> Co
     from tankctl.console.view import ViewProcess
 
     # Frames are drawn by a separate process: rendering in this interpreter measurably
-    # delayed the loop (README, "Loop lateness with the console on and off").
+    # delayed the loop (docs/performance.md, "Loop lateness with the console on and off").
     return live.ConsoleDriver(runtime, static, keys=keys_possible(), view=ViewProcess())

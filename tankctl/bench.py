@@ -408,7 +408,7 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
 
 
 def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
-    """(figure, measured, baseline, target) for printing and the README."""
+    """(figure, measured, baseline, target) for printing and docs/performance.md."""
     r, k = res["rt100"], res["rt1k"]
     laws = res["law_update_us"]
     steal: dict[str, float] = {}  # the worst slice of each kind

@@ -1,4 +1,4 @@
-"""Clocks the loop sleeps through (SPEC §2 "Clock").
+"""Clocks the loop sleeps through (docs/architecture.md, "The cycle").
 
 All times are integer nanoseconds on the clock's own monotonic axis. Deadlines
 are ``start + k·period`` and are computed by the loop, never accumulated, so

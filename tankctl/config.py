@@ -1,4 +1,4 @@
-"""Typed, frozen configuration and where its files live (SPEC §2 "Config").
+"""Typed, frozen configuration and where its files live (docs/configuration.md).
 
 Each file owns its part:
 
@@ -63,7 +63,7 @@ class TorricelliPlant:
 
     Its physical constants are derived so that a ``step_v`` step from empty, fitted
     with the two-point method (Eq 28), gives back the identified gain, time constant
-    and dead time (SPEC §4): see ``tankctl.hal.plants.torricelli_constants``.
+    and dead time (docs/configuration.md): see ``tankctl.hal.plants.torricelli_constants``.
     """
 
     model: Literal["torricelli"] = "torricelli"
@@ -79,7 +79,7 @@ Plant = FopdtPlant | SecondOrderPlant | TorricelliPlant
 
 @dataclass(frozen=True)
 class SensorSim:
-    """The simulated level-transmitter chain: 4–20 mA → I/V → AI (SPEC §4)."""
+    """The simulated level-transmitter chain: 4–20 mA → I/V → AI (docs/units.md)."""
 
     noise_rms_v: float = field(default=0.002, metadata=_NONNEG)
     offset_v: float = 0.0
@@ -484,7 +484,7 @@ class RunConfig:
     setpoint_ramp_pct_per_s: float = field(default=0.0, metadata=_NONNEG)
     """Setpoint ramp rate; 0 applies steps as steps."""
     predictor: Literal["none", "smith"] = "none"
-    """Dead-time compensation in front of the law (SPEC §3): none or a Smith predictor."""
+    """Dead-time compensation in front of the law (docs/laws.md): none or a Smith predictor."""
     predictor_model: str | None = None
     """File with a ``predictor:`` FOPDT section (gain, tau_s, dead_time_s), e.g. from
     ``tankctl identify``; default: the rig file's ``predictor:``, else the sim plant's."""

@@ -1,5 +1,5 @@
 """What sits between the measurement and a law: the filtered derivative, the setpoint
-path, and the active law with bumpless switching (SPEC §3).
+path, and the active law with bumpless switching (docs/laws.md).
 
 The derivative filter and the setpoint path run every cycle whatever the mode,
 so a switch (law to law, MANUAL to AUTO) starts from current values.

@@ -1,6 +1,6 @@
 """Every error tankctl raises on purpose. Each carries the exit code it ends with.
 
-Exit codes (SPEC §8): 0 done, 1 runtime fault, 2 usage or config error,
+Exit codes (docs/cli.md): 0 done, 1 runtime fault, 2 usage or config error,
 130 interrupted.
 """
 

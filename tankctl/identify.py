@@ -1,6 +1,6 @@
 """FOPDT identification from a step response, and the law model it implies.
 
-- Two-point method II (paper Eq 28, SPEC §1): K = Δy∞/Δu, T = 1.5·(t63 − t28),
+- Two-point method II (paper Eq 28, docs/experiments.md): K = Δy∞/Δu, T = 1.5·(t63 − t28),
   t_d = t63 − T, with t28/t63 the times at which the response reaches 28.3 % and
   63.2 % of its final change, measured from the step.
 - Least squares: K, T, t_d minimising Σ(y − ŷ)² of the FOPDT step response
@@ -8,7 +8,7 @@
   started from the two-point fit).
 - The law model θ̈ = −Aθ̇ − Bθ + Cu by the paper's reduction e^{−Ls} ≈ 1/(1 + Ls):
   A = (T + L)/(TL), B = 1/(TL), C = K/(TL). (Eq 32 is exactly this reduction of
-  Eq 31; Eq 30 is not that of Eq 29 — SPEC §3.1.)
+  Eq 31; Eq 30 is not that of Eq 29 — docs/laws.md.)
 """
 
 from __future__ import annotations

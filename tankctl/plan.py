@@ -1,4 +1,4 @@
-"""From flags and files to a validated run plan (SPEC §2 "Config", §8).
+"""From flags and files to a validated run plan (docs/configuration.md, docs/cli.md).
 
 ``plan_run`` checks every input — files, flags, the log path — before any rig
 is opened: a bad one is a single ``UsageError``/``ConfigError`` line, exit 2.

@@ -1,4 +1,4 @@
-"""Smith predictor: dead-time compensation in front of any law (SPEC §3, issue 8).
+"""Smith predictor: dead-time compensation in front of any law (docs/laws.md, issue 8).
 
 The law sees the model's undelayed prediction corrected by the measured mismatch:
 

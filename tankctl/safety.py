@@ -1,4 +1,4 @@
-"""Safety checks run every cycle between the read and the law (SPEC §5).
+"""Safety checks run every cycle between the read and the law (docs/safety.md).
 
 A reading gets one verdict:
 

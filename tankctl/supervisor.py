@@ -1,5 +1,5 @@
 """Crash-safe output: the loop runs in a child process; this small parent drives the
-pump to 0 V if the child dies without running its own exit path (SPEC §5).
+pump to 0 V if the child dies without running its own exit path (docs/safety.md).
 
 An NI E-Series analog output keeps its last voltage when the process that wrote
 it dies (SIGKILL, segfault, the OOM killer), so a pump left at 5 V would keep
@@ -29,8 +29,8 @@ terminal's process group so a console in it can read the keyboard.
 Not covered here: the supervisor itself killed with SIGKILL together with the
 child (``kill -9 -PGID``), a dead PC, a hung driver that keeps the device
 reserved. Those need hardware: a relay in the VFD enable circuit held by a
-heartbeat, or the DAQmx watchdog where the device has one (README, "What is and
-is not covered").
+heartbeat, or the DAQmx watchdog where the device has one (docs/safety.md, "What
+software does not cover").
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Unit conversions, in one place (SPEC §1).
+"""Unit conversions, in one place (docs/units.md).
 
 Inside the laws the level θ and setpoint r are volts of the 0–5 V span and the
 pump command is volts. Operators see percent. The level transmitter gives

@@ -46,7 +46,7 @@ def test_analyze_json_finds_the_protocol(
     assert second["band_pct"] == pytest.approx(0.2, abs=0.01)
     assert 0 < first["rise_time_s"] < 60 and first["settling_time_s"] is not None
     assert [d["t_start_s"] for d in doc["disturbances"]] == [800.0]  # from the log's config
-    assert 40.0 < doc["errors"]["iae_v_s"] < 70.0  # SPEC §3: ≈ 50 V·s, the floor is ≈ 43
+    assert 40.0 < doc["errors"]["iae_v_s"] < 70.0  # docs/laws.md: ≈ 50 V·s, the floor is ≈ 43
     assert doc["errors"]["duration_s"] == pytest.approx(1000.0)
     assert doc["chattering"]["window_start_s"] == 500.0
     assert doc["timing"]["misses"] == 0 and doc["timing"]["dropped"] == 0

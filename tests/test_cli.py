@@ -70,7 +70,7 @@ def test_paper_gains_run_bounded_in_a_limit_cycle(
     samples = read_validated(log)["/tank/sample"]
     levels = last_100_s(samples)
     amplitude = (levels.max() - levels.min()) / 2
-    assert 2.0 < amplitude < 8.0  # the limit cycle SPEC §3 describes (±4–5 %)
+    assert 2.0 < amplitude < 8.0  # the limit cycle docs/laws.md describes (±4–5 %)
     u = np.array([s["u_v"] for s in samples if s["t_s"] >= 500.0])
     assert u.min() == 0.0 and u.max() == 5.0  # the pump switches rail to rail
 

@@ -642,7 +642,7 @@ def test_fault_matrix(
         assert 2.0 <= seen.extra["stalled_s"] < 30.0, seen.extra  # never before the limit
         assert "supervisor: virtual output register at 0 V" in seen.extra["stderr"]
     elif "lost_s" in seen.extra:  # SIGKILL: the supervisor's 0 V and the log's loss
-        assert 0 <= seen.extra["lost_s"] <= 1.0, seen.extra  # SPEC §6: at most 1 s of samples
+        assert 0 <= seen.extra["lost_s"] <= 1.0, seen.extra  # docs/log-format.md: <= 1 s lost
         assert "tankctl run: the loop process" in seen.extra["stderr"]
 
 

@@ -44,7 +44,7 @@ def test_the_reduction_is_eq32_for_eq31_but_eq30_is_not_that_of_eq29() -> None:
     assert (eq32.a, eq32.b, eq32.c) == pytest.approx((0.379, 0.00785, 0.00653), rel=2e-3)
     eq29 = taylor_reduction(EQ29)
     assert (eq29.a, eq29.b, eq29.c) == pytest.approx((0.2786, 0.00714, 0.00457), rel=1e-3)
-    assert eq29.b != pytest.approx(0.0061, rel=0.05)  # the paper's Eq 30 (SPEC §3.1)
+    assert eq29.b != pytest.approx(0.0061, rel=0.05)  # the paper's Eq 30 (docs/laws.md)
     with pytest.raises(ValueError, match="dead time"):
         taylor_reduction(Fopdt(0.64, 35.0, 0.0))
 

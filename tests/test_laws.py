@@ -1,4 +1,4 @@
-"""Control-law properties (SPEC §3): bounded finite output, guards, anti-windup, bumpless."""
+"""Control-law properties (docs/laws.md): bounded finite output, guards, anti-windup, bumpless."""
 
 from __future__ import annotations
 

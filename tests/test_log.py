@@ -1,4 +1,4 @@
-"""The MCAP run log, read back with the standard mcap reader and validated (SPEC §6)."""
+"""The MCAP run log, read back with the standard mcap reader and validated (docs/log-format.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Each metric on hand-built signals with known answers (SPEC §7)."""
+"""Each metric on hand-built signals with known answers (docs/experiments.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Virtual-tank plant models and the sensor chain (SPEC §4)."""
+"""Virtual-tank plant models and the sensor chain (docs/configuration.md, "The virtual tank")."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """Crash-safe log: what a killed writer leaves is readable, and ``tankctl log recover``
-turns it into a finished, indexed file (SPEC §6)."""
+turns it into a finished, indexed file (docs/log-format.md)."""
 
 from __future__ import annotations
 

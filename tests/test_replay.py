@@ -1,4 +1,4 @@
-"""replay: the recorded measurements through the control code open-loop (SPEC §8)."""
+"""replay: the recorded measurements through the control code open-loop (docs/experiments.md)."""
 
 from __future__ import annotations
 

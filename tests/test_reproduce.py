@@ -49,7 +49,7 @@ def test_reproduce_on_a_fresh_checkout(
 
 
 def test_paper_gains_limit_cycle_and_tuned_gains_regulate() -> None:
-    """What the tables say, checked on the metrics (SPEC §3: the paper's gains do not
+    """What the tables say, checked on the metrics (docs/laws.md: the paper's gains do not
     regulate Eq 29)."""
     only = [Case(law, g, "nominal") for law in ("ntsmc",) for g in ("paper", "tuned")]
     repro = reproduce([TableSpec("t", tuple(only), lambda r: [])])

@@ -1,4 +1,4 @@
-"""Every transition of the safety checks, each with its one event (SPEC §5)."""
+"""Every transition of the safety checks, each with its one event (docs/safety.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""SMCr (Camacho & Smith 2000): tuning, units, anti-windup, bumpless, the SPEC §3 check."""
+"""SMCr (Camacho & Smith 2000): tuning, units, anti-windup, bumpless, the docs/laws.md check."""
 
 from __future__ import annotations
 
@@ -65,7 +65,7 @@ def test_bumpless_start_reproduces_the_last_output(
 
 
 def test_spec_ceo_check_on_the_paper_protocol() -> None:
-    """SPEC §3: K 0.64, τ 35 s, t0 4 s, λ0 = λ1²/4, 100 ms, τ_f 1 s regulates Eq 29 with
+    """docs/laws.md: K 0.64, τ 35 s, t0 4 s, λ0 = λ1²/4, 100 ms, τ_f 1 s regulates Eq 29 with
     IAE ≈ 54 V·s; on Eq 31 a slow deviation of ±2.7–3.6 % remains."""
     rig = load_rig("sim")[0]
     profile = load_profile("paper")[0]

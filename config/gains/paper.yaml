@@ -1,6 +1,6 @@
 # Table 1 of Laware et al. 2023, for reproduction. These gains do NOT regulate the
 # identified plant (Eq 29, 4 s dead time): every law settles into a limit cycle of
-# about ±4-5 % level with the pump switching hard. See README "Paper gains vs tuned".
+# about ±4-5 % level with the pump switching hard. See docs/laws.md.
 name: paper
 description: Table 1 gains (Laware et al. 2023); limit-cycles on the Eq 29 plant
 provenance:

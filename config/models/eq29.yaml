@@ -1,7 +1,7 @@
 # Model file: the paper's identified plant (Eq 29), and the law model it implies by
 # the paper's reduction e^-Ls ~ 1/(1+Ls): A = (T+L)/(T·L), B = 1/(T·L), C = K/(T·L).
 # The paper's Eq 30 (A = 0.2744, B = 0.0061, C = 0.0049) is NOT this reduction of Eq 29
-# (SPEC §3.1); config/gains/paper.yaml keeps the paper's numbers, tuned.yaml uses these.
+# (docs/laws.md); config/gains/paper.yaml keeps the paper's numbers, tuned.yaml uses these.
 # `plant` loads as the virtual tank's plant (a profile's plant: block), `model` as a
 # gain set's model: block. `tankctl identify -o FILE` writes files of this form.
 name: eq29

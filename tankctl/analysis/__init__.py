@@ -1,4 +1,4 @@
-"""Metrics of a run (SPEC §7), the tables of the paper and reports.
+"""Metrics of a run (docs/experiments.md), the tables of the paper and reports.
 
 - ``metrics``: pure functions on numpy arrays (step response, disturbance,
   error indices, chattering, loop timing);

@@ -1,4 +1,4 @@
-"""Metrics of one run on numpy arrays (SPEC §7). Pure functions, no I/O.
+"""Metrics of one run on numpy arrays (docs/experiments.md). Pure functions, no I/O.
 
 Levels and setpoints are percent of span, errors and outputs volts, times
 seconds. Sampled signals are taken as held between samples (zero-order hold):

@@ -31,13 +31,13 @@ DIFFERENCES = """\
   regulate; the paper's own Fig 4–12 traces cannot be reproduced with its gains on its
   model.
 - **Sample period and derivative.** We sample at 0.1 s and take θ̇ from a first-order
-  filtered difference (τ = 1 s, SPEC §3). The paper gives neither its Simulink step nor
+  filtered difference (τ = 1 s, docs/laws.md). The paper gives neither its Simulink step nor
   how θ̇ was obtained; both change the laws' behaviour near the switching surface.
 - **Law model.** The paper's gains run with its Eq 30 (A, B, C), which is not the
-  reduction of Eq 29 (SPEC §3.1); the tuned sets use the consistent reduction. On the
+  reduction of Eq 29 (docs/laws.md); the tuned sets use the consistent reduction. On the
   Eq 31 plant the laws keep their nominal model: that is what a robustness test is.
 - **Units of the error indices.** The paper gives none; volts (0–5 V span) and seconds
-  fit (SPEC §3.1). Its ISE for NTSMC (49.93) and TSMC (52.12) are below the ~53.8 V²·s
+  fit (docs/laws.md). Its ISE for NTSMC (49.93) and TSMC (52.12) are below the ~53.8 V²·s
   that any 0–5 V input can reach on Eq 29, and its MSE is not ISE over a fixed time.
 - **Disturbance.** The virtual tank adds the +1.2 % to the measured level for 10 s; the
   paper does not say how its disturbance entered the process.
@@ -99,7 +99,7 @@ def write_report(
         "Setup: " + "; ".join(f"{k}: {v}" for k, v in repro.setup.items()) + ".",
         "",
         f"Metric definitions: {repro.options.describe()}. The paper's numbers are in "
-        "italics; they are references, not targets (SPEC §7).",
+        "italics; they are references, not targets (docs/experiments.md).",
         "",
     ]
     for table in repro.tables:

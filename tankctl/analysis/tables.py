@@ -5,7 +5,7 @@ builder that turns their metrics into ``Table`` objects; ``tankctl reproduce``
 runs the union of the cases of ``TABLES`` and prints every table. Adding a
 table is appending a ``TableSpec`` (with any new cases) to ``TABLES``.
 
-The paper's numbers are references printed beside ours, not targets (SPEC §7).
+The paper's numbers are references printed beside ours, not targets (docs/experiments.md).
 """
 
 from __future__ import annotations
@@ -186,7 +186,7 @@ def table3(results: Results) -> list[Table]:
         results,
         [
             "Over the whole 1000 s run, e = r − θ in volts of the 0–5 V span; the paper gives "
-            "no units (SPEC §3.1: volts and seconds fit). Its ISE for NTSMC and TSMC are below "
+            "no units (docs/laws.md: volts and seconds fit). Its ISE for NTSMC and TSMC are below "
             "the ~53.8 V²·s any 0–5 V input can reach on Eq 29, and its MSE is not ISE/1000 s."
         ],
     )

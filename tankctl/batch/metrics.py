@@ -1,4 +1,4 @@
-"""Vectorized run metrics over a batch (SPEC §7), one value per run.
+"""Vectorized run metrics over a batch (docs/experiments.md), one value per run.
 
 - Error indices over the run, e = r − θ on the measured level: IAE = Σ|e|·T,
   ISE = Σe²·T (V·s, V²·s; the rectangle rule on the samples).

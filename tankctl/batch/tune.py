@@ -10,7 +10,7 @@ in one batch; its cost is the mean over those runs of
 
 with IAE in V·s (iae_ref = 43 V·s, what any 0–5 V input can reach on Eq 29),
 TV the total variation of u per second (V/s), the steady deviation the largest
-|e| in the last 100 s before each event, % of span (SPEC §7).
+|e| in the last 100 s before each event, % of span (docs/experiments.md).
 """
 
 from __future__ import annotations

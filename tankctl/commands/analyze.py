@@ -1,4 +1,4 @@
-"""``tankctl analyze``: the metrics of one run log (SPEC §7)."""
+"""``tankctl analyze``: the metrics of one run log (docs/experiments.md)."""
 
 from __future__ import annotations
 

@@ -28,7 +28,7 @@ def render(driver: Driver) -> list[str]:
     if not devices:
         lines.append(
             "  none found: check NI MAX (Devices and Interfaces), or create a simulated "
-            "device there (README, On the lab PC)"
+            "device there (docs/lab-pc.md)"
         )
     for d in devices:
         serial = f"serial {d.serial:X}" if d.serial else "no serial"

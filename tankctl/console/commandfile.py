@@ -1,4 +1,4 @@
-"""Operator commands as lines of text from a file or a FIFO (SPEC §5): ``--commands PATH``.
+"""Operator commands as lines of text from a file or a FIFO (docs/console.md): ``--commands PATH``.
 
     setpoint 45        manual            manual 2.5       output 3.1
     auto               controller pid    ack              stop

@@ -17,7 +17,7 @@ the CPU to the loop (at nice 0 a 3 ms burst could hold a CPU the loop needs on a
 busy 2-core machine). Rendering also holds the GIL: with Python's default 5 ms
 switch interval a frame could make the loop wait that long for it after its
 wake-up; the runtime lowers the interval to 0.1 ms for every real-time run
-(SPEC §2), which bounds that wait.
+(docs/performance.md), which bounds that wait.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ nidaqmx 1.7 does not expose WaitForNextSampleClock. Scaling and NE43
 classification are the shared ``tankctl.hal.scaling`` code, so both backends
 read identically.
 
-Safe output (SPEC §5):
+Safe output (docs/safety.md):
 
 - ``open`` writes 0 V to the AO before it opens the AI (an E Series AO keeps the
   last voltage of a dead process, even across a device reset);

@@ -25,7 +25,7 @@ NI_EXTRA_MISSING = (
 )
 DRIVER_MISSING = (
     "the NI-DAQmx driver is not installed: install NI-DAQmx from ni.com/downloads "
-    "(or run: python -m nidaqmx installdriver); see README, On the lab PC"
+    "(or run: python -m nidaqmx installdriver); see docs/lab-pc.md"
 )
 PLATFORM_UNSUPPORTED = "NI-DAQmx does not run on this platform ({}): use Windows or Linux"
 

@@ -1,4 +1,4 @@
-"""Faults injected into the virtual tank at given times (SPEC §4).
+"""Faults injected into the virtual tank at given times (docs/safety.md).
 
 From a profile's ``faults`` and ``disturbances`` or ``--fault KIND@TIME[:DURATION]``.
 A fault without a duration lasts to the end of the run.

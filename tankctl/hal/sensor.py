@@ -1,4 +1,4 @@
-"""The simulated level-transmitter chain: level → 4–20 mA → I/V → AI volts (SPEC §4).
+"""The simulated level-transmitter chain: level → 4–20 mA → I/V → AI volts (docs/units.md).
 
 Noise is drawn in blocks from a seeded numpy generator, so the same seed gives
 the same sequence whatever the block size (tested), and the batch simulator can

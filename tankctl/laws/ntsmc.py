@@ -1,4 +1,4 @@
-"""Non-singular terminal sliding-mode control (paper §3.3, errata per SPEC §3.1).
+"""Non-singular terminal sliding-mode control (paper §3.3, errata per docs/laws.md).
 
 g = h1 |e|^α sgn(e) + h2 e + h3 e³ + h4 |ė|^β sgn(ė)
 s = ė + I,   I = ∫ g dt

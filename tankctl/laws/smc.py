@@ -1,4 +1,4 @@
-"""Classical sliding-mode control (paper §3.1, signs as corrected in SPEC §3).
+"""Classical sliding-mode control (paper §3.1, signs as corrected in docs/laws.md).
 
 s = ė + γ e
 u = (1/C)[r̈ + Aθ̇ + Bθ + γ ė + ρ sgn(s)]   (sat(s/φ) with a boundary layer φ > 0)

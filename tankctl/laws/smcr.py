@@ -10,12 +10,12 @@ approximation) the paper gives
 
 with the tuning  λ1 = (t0 + τ)/(t0·τ),  λ0 <= λ1²/4 (critically damped surface),
 K_D = (0.51/|K|)(τ/t0)^0.76,  δ = 0.68 + 0.12·|K|·K_D·λ1.
-The formulas here are the ones the issue and SPEC §3 quote; the paper text itself
+The formulas here are the ones the issue and docs/laws.md quote; the paper text itself
 was not available in this workplace (its tuning is also restated in Camacho,
 Rojas and García-Gabín, ISA Transactions 46 (2007) 95–101).
 
 Units are the paper's percent of span (level %, controller output %), not volts:
-δ is an empirical constant and does not scale (SPEC §3). The law converts at its
+δ is an empirical constant and does not scale (docs/laws.md). The law converts at its
 edges: θ, r and θ̇ come in as volts, u goes out as volts.
 
 ∫e integrates after the output is computed and freezes while the output is

@@ -1,4 +1,4 @@
-"""Terminal sliding-mode control (paper §3.2; surface of its Eq 17, signs per SPEC §3).
+"""Terminal sliding-mode control (paper §3.2; surface of its Eq 17, signs per docs/laws.md).
 
 s = ė + β |e|^(q/p) sgn(e)
 u = (1/C)[r̈ + Aθ̇ + Bθ + β (q/p) max(|e|, ε)^(q/p − 1) ė + w sat(s/Ω)]

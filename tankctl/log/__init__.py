@@ -1,1 +1,1 @@
-"""The MCAP run log (SPEC §6): schemas, the writer, reading runs back."""
+"""The MCAP run log (docs/log-format.md): schemas, the writer, reading runs back."""

@@ -1,4 +1,4 @@
-"""Finish a log whose writer was killed (SPEC §6 "Crash safety").
+"""Finish a log whose writer was killed (docs/log-format.md, "Recovering a killed log").
 
 A killed writer leaves the header, the metadata, the attachment and every chunk
 it flushed, then possibly a partial chunk, and no summary: the seeking reader

@@ -1,4 +1,4 @@
-"""Message types of the run log and their JSON Schemas (SPEC §6).
+"""Message types of the run log and their JSON Schemas (docs/log-format.md).
 
 Messages are JSON objects with a ``jsonschema`` schema per channel, so Foxglove
 and any MCAP reader open them without tankctl. Non-finite numbers are written

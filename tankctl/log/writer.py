@@ -1,4 +1,4 @@
-"""Writing the run log without stalling the loop (SPEC §2 "Publish", §6).
+"""Writing the run log without stalling the loop (docs/architecture.md, docs/log-format.md).
 
 The loop hands each sample (a plain tuple) to ``Publisher.sample``: an append to
 a deque, ~0.1 µs, no lock, no wake-up. In real time a writer thread drains the

@@ -1,1 +1,1 @@
-"""Studies built on the batch simulator: tables for the README and ``tankctl reproduce``."""
+"""Studies built on the batch simulator: tables for docs/tuning.md and ``tankctl reproduce``."""
