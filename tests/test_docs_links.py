@@ -94,25 +94,25 @@ def test_every_relative_link_resolves(path: Path) -> None:
 
 
 def test_the_checker_finds_a_missing_file_a_bad_anchor_and_an_escape(tmp_path: Path) -> None:
-    (tmp_path / "docs").mkdir()
-    (tmp_path / "docs" / "a.md").write_text(
+    repo = tmp_path / "repo"
+    (repo / "docs").mkdir(parents=True)
+    (repo / "docs" / "a.md").write_text(
         "# Page A\n\n## The `run` flags: all of them\n", encoding="utf-8"
     )
-    readme = tmp_path / "README.md"
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "elsewhere" / "notes.md").write_text("# x\n", encoding="utf-8")
+    readme = repo / "README.md"
     readme.write_text(
         "[ok](docs/a.md) [ok too](docs/a.md#the-run-flags-all-of-them) [web](https://x.org)\n"
         "`[not a link](nowhere.md)`\n"
         "```\n[in a fence](nowhere.md)\n```\n"
-        "[gone](docs/b.md) [bad anchor](docs/a.md#flags) [out](../elsewhere/SPEC.md)\n",
+        "[gone](docs/b.md) [bad anchor](docs/a.md#flags) [out](../elsewhere/notes.md)\n",
         encoding="utf-8",
     )
-    (tmp_path.parent / "elsewhere").mkdir(exist_ok=True)
-    (tmp_path.parent / "elsewhere" / "SPEC.md").write_text("# x\n", encoding="utf-8")
-    problems = broken_links(readme, root=tmp_path)
-    assert problems == [
+    assert broken_links(readme, root=repo) == [
         "README.md:6: docs/b.md: no such file",
         "README.md:6: docs/a.md#flags: no heading with that anchor",
-        "README.md:6: ../elsewhere/SPEC.md: outside the repository",
+        "README.md:6: ../elsewhere/notes.md: outside the repository",
     ]
 
 
