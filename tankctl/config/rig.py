@@ -56,7 +56,8 @@ class TorricelliPlant:
 
     Its physical constants are derived so that a ``step_v`` step from empty, fitted
     with the two-point method (Eq 28), gives back the identified gain, time constant
-    and dead time (SPEC §4): see ``tankctl.hal.sim.plants.torricelli_constants``.
+    and dead time (docs/configuration.md): see
+    ``tankctl.hal.sim.plants.torricelli_constants``.
     """
 
     model: Literal["torricelli"] = "torricelli"
@@ -72,7 +73,7 @@ Plant = FopdtPlant | SecondOrderPlant | TorricelliPlant
 
 @dataclass(frozen=True)
 class SensorSim:
-    """The simulated level-transmitter chain: 4–20 mA → I/V → AI (SPEC §4)."""
+    """The simulated level-transmitter chain: 4–20 mA → I/V → AI (docs/units.md)."""
 
     noise_rms_v: float = field(default=0.002, metadata=NONNEGATIVE)
     offset_v: float = 0.0
