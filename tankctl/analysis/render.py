@@ -47,9 +47,10 @@ def summary_rows(m: RunMetrics) -> list[tuple[str, str]]:
         )
     e, c = m.errors, m.chattering
     rows += [
-        ("IAE", f"{e.iae_v_s:.2f} V·s"),
-        ("ISE", f"{e.ise_v2_s:.2f} V²·s"),
-        ("MSE", f"{e.mse_v2:.4f} V²"),
+        ("IAE (target)", f"{e.iae_v_s:.2f} V·s"),
+        ("ISE (target)", f"{e.ise_v2_s:.2f} V²·s"),
+        ("MSE (target)", f"{e.mse_v2:.4f} V²"),
+        ("IAE (setpoint path)", _path_iae(m, 2)),
         (
             f"chattering {c.window_start_s:g}–{c.window_end_s:g} s",
             "—" if c.amplitude_v is None else f"±{c.amplitude_v:.3f} V about {c.centre_v:.2f} V",
@@ -61,6 +62,15 @@ def summary_rows(m: RunMetrics) -> list[tuple[str, str]]:
         ("lateness p50/p99/max", _pct(m.timing.lateness_us)),
     ]
     return rows
+
+
+def _path_iae(m: RunMetrics, digits: int) -> str:
+    """IAE against the ramp/filter path; marked when it is the target (plain steps)."""
+    p = m.path_errors
+    if p is None:
+        return "—"
+    same = abs(p.iae_v_s - m.errors.iae_v_s) <= 1e-9 * max(1.0, abs(p.iae_v_s))
+    return f"{p.iae_v_s:.{digits}f} V·s" + (" (no ramp/filter: = target)" if same else "")
 
 
 def _settling(x: float | None) -> str:
@@ -125,9 +135,10 @@ def print_metrics(m: RunMetrics, console: Any = None) -> None:
     other.add_column("metric")
     other.add_column("value", justify="right")
     for name, value in (
-        ("IAE = ∫|e|dt", f"{e.iae_v_s:.3f} V·s"),
+        ("IAE = ∫|e|dt, e = target − level", f"{e.iae_v_s:.3f} V·s"),
         ("ISE = ∫e²dt", f"{e.ise_v2_s:.3f} V²·s"),
         ("MSE = mean e²", f"{e.mse_v2:.5f} V²"),
+        ("IAE on the setpoint path the law sees (ramp/filter)", _path_iae(m, 3)),
         (
             f"u amplitude (half p-p), {c.window_start_s:g}–{c.window_end_s:g} s",
             "—" if c.amplitude_v is None else f"±{c.amplitude_v:.3f} V about {c.centre_v:.3f} V",

@@ -32,6 +32,7 @@ from tankctl.analysis.metrics import (
     loop_timing,
     step_metrics,
 )
+from tankctl.units import SPAN_V
 
 if TYPE_CHECKING:
     from tankctl.log.read import RunData
@@ -75,9 +76,13 @@ class RunMetrics:
     steps: tuple[StepMetrics, ...]
     disturbances: tuple[DisturbanceMetrics, ...]
     errors: ErrorIndices
+    """Against the operator's target (the setpoint schedule and commands): the headline."""
     chattering: Chattering
     timing: LoopTiming
     notes: tuple[str, ...] = field(default=())
+    path_errors: ErrorIndices | None = None
+    """Against the setpoint path the law sees (after a setpoint ramp or filter); the same
+    as ``errors`` for plain steps."""
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -125,6 +130,19 @@ def disturbances_from_config(config: dict[str, Any] | None) -> list[tuple[float,
     return sorted(set(found))
 
 
+def target_pct(
+    t: np.ndarray, path_pct: np.ndarray, steps: Sequence[tuple[float, float]]
+) -> np.ndarray:
+    """The operator's target per sample: the last setpoint applied at or before it (the
+    logged ``setpoint_pct`` is the ramp/filter path the law sees; before the first
+    setpoint, the path)."""
+    out = np.asarray(path_pct, dtype=float).copy()
+    t = np.asarray(t, dtype=float)
+    for t_step, pct in sorted(steps):
+        out[t >= t_step - 1e-9] = pct
+    return out
+
+
 def limits_from_config(config: dict[str, Any] | None) -> tuple[float, float]:
     out = ((config or {}).get("rig") or {}).get("output") or {}
     return float(out.get("u_min_v", 0.0)), float(out.get("u_max_v", 5.0))
@@ -158,6 +176,10 @@ def analyze(
                 f"{int(bad.sum())} sample(s) with a sensor fault left out of the step "
                 "metrics and error indices"
             )
+    # e against the target: the logged e_v is r − θ on the path, so shift it by the
+    # target − path difference (NaN where e_v is: the same samples left out).
+    path_pct = samples["setpoint_pct"]
+    e_target_v = e_v + (target_pct(t, path_pct, steps) - path_pct) * (SPAN_V / 100.0)
     period = float(np.median(np.diff(t)))
     t_after = float(t[-1]) + period
     events = sorted(
@@ -218,7 +240,7 @@ def analyze(
         options=opts,
         steps=tuple(step_results),
         disturbances=tuple(dist_results),
-        errors=error_indices(t, e_v),
+        errors=error_indices(t, e_target_v),
         chattering=chattering(
             t, samples["u_v"], window_s=chat_window, u_min_v=limits[0], u_max_v=limits[1]
         ),
@@ -230,6 +252,7 @@ def analyze(
             dropped=dropped,
         ),
         notes=tuple(notes),
+        path_errors=error_indices(t, e_v),
     )
 
 

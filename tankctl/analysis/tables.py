@@ -185,7 +185,7 @@ def table3(results: Results) -> list[Table]:
         ],
         results,
         [
-            "Over the whole 1000 s run, e = r − θ in volts of the 0–5 V span; the paper gives "
+            "Over the whole 1000 s run, e = target − θ in volts of the 0–5 V span; the paper gives "
             "no units (SPEC §3.1: volts and seconds fit). Its ISE for NTSMC and TSMC are below "
             "the ~53.8 V²·s any 0–5 V input can reach on Eq 29, and its MSE is not ISE/1000 s."
         ],

@@ -14,7 +14,9 @@ def register(sub: Any) -> None:
         help="step metrics, error indices, chattering and loop timing of a run log",
         description="Per setpoint step: rise time (10→90 % of the step), settling time "
         "(into ±2 % of the step size), overshoot, all measured from the level at the step; "
-        "disturbance peak deviation; IAE, ISE, MSE (volts, seconds); chattering of u; "
+        "disturbance peak deviation; IAE, ISE, MSE (volts, seconds) against the operator's "
+        "target, and IAE against the setpoint path the law sees (a profile's ramp or "
+        "filter) as a second figure; chattering of u; "
         "loop timing. A table for people, --json for scripts.",
     )
     p.add_argument("log", metavar="RUN.mcap", help="a run log")
