@@ -17,21 +17,42 @@ def register(sub: Any) -> None:
         "provenance (usable as tankctl run --gains PATH). With --report, print the "
         "paper-vs-tuned-vs-SMCr-vs-PID table instead.",
     )
-    p.add_argument("--controller", choices=LAWS, help="law to tune")
+    p.add_argument(
+        "--controller", choices=LAWS, help="law to tune (default: the run config's, ntsmc)"
+    )
     p.add_argument("--profile", default="paper", metavar="NAME|PATH", help="(default paper)")
     p.add_argument(
         "--plants",
         default="eq29,eq31,torricelli",
         metavar="LIST",
-        help="plants to be robust over, NAME[:WEIGHT],...: eq29, eq31, torricelli, eq30, eq32 "
-        "or profile YAMLs with a plant (default eq29,eq31,torricelli, equal weights)",
+        help="plants to be robust over, NAME[:WEIGHT],...: eq29, eq31, torricelli, eq30, eq32, "
+        "a model file from tankctl identify -o (its law model goes into the gain set, and "
+        "--uncertainty adds plants around it) or profile YAMLs with a plant (default "
+        "eq29,eq31,torricelli, equal weights)",
+    )
+    p.add_argument(
+        "--uncertainty",
+        metavar="paper|none|K,T,LLO:LHI",
+        help="plants added around a model file: the model and corners of K·(1±K), "
+        "T·(1±T), L·(1+LLO…1+LHI); default paper = 0.3,0.3,-0.3:1 (±30 %% K and T, dead "
+        "time -30 %%…+100 %%), none: the model alone",
+    )
+    p.add_argument(
+        "--from-model",
+        metavar="MODEL.yaml",
+        help="no search: write gains for every law from the model by formula (SMCr's "
+        "published tuning, a lambda-PI, the default NTSMC/TSMC/SMC scaled to the model) "
+        "to -o; seconds",
     )
     p.add_argument("--seeds", default="1", metavar="LIST", help="noise seeds (default 1)")
     p.add_argument("--budget", type=int, default=600, metavar="N", help="candidate evaluations")
     p.add_argument("--seed", type=int, default=1, metavar="S", help="optimizer seed")
     p.add_argument("--popsize", type=int, metavar="N", help="CMA-ES population (default cma's)")
     p.add_argument(
-        "--gains", default="tuned", metavar="NAME|PATH", help="start point and the other laws"
+        "--gains",
+        metavar="NAME|PATH",
+        help="start point and the other laws (default tuned; with a model file or "
+        "--from-model: the run config's default set, scaled to the model)",
     )
     p.add_argument("--rig", default="sim", metavar="NAME|PATH", help="sim rig (sensor chain)")
     p.add_argument("--period", type=float, default=0.1, metavar="S", help="sample period")
@@ -54,8 +75,14 @@ def main(args: argparse.Namespace) -> int:
         from tankctl.studies.gains_table import main_report
 
         return main_report(args)
+    if args.from_model:
+        from tankctl.commissioning import main_from_model
+
+        return main_from_model(args)
     if not args.controller:
-        raise UsageError("--controller: required (or --report)")
+        from tankctl.config import load_run_config
+
+        args.controller = load_run_config(None)[0].controller
     if args.budget < 1:
         raise UsageError("--budget: must be at least 1")
     if args.popsize is not None and args.popsize < 2:
@@ -83,11 +110,12 @@ def _run_tune(args: argparse.Namespace) -> int:
     from tankctl.batch import gainfile
     from tankctl.batch.plantset import parse_weighted_plants
     from tankctl.batch.tune import Study, Weights, space_for, start_values, tune
+    from tankctl.commissioning import around_models
     from tankctl.config import SimHardware, load_gains, load_profile, load_rig
     from tankctl.errors import UsageError
 
     law = args.controller
-    weighted = parse_weighted_plants(args.plants)
+    weighted, around = around_models(parse_weighted_plants(args.plants), args)
     plants = [(name, plant) for name, plant, _ in weighted]
     plant_weights = [w for _, _, w in weighted]
     seeds = _ints(args.seeds, "--seeds")
@@ -96,7 +124,9 @@ def _run_tune(args: argparse.Namespace) -> int:
     out_path = Path(args.output) if args.output else None
     if out_path is not None and out_path.exists() and not args.force:
         raise UsageError(f"-o {out_path}: file exists (add --force to replace it)")
-    base, _ = load_gains(args.gains)
+    base = around.base if around is not None else load_gains(args.gains or "tuned")[0]
+    if args.popsize is None and around is not None:
+        args.popsize = around.popsize
     if getattr(base, law) is None:
         raise UsageError(f"--gains {args.gains}: the gain set has no {law!r} section to start from")
     rig, _ = load_rig(args.rig)
@@ -134,7 +164,8 @@ def _run_tune(args: argparse.Namespace) -> int:
     values = {k: gainfile.round_sig(v) for k, v in result.values.items()}
     tuned = study.gain_set(values)
     paper = load_gains("paper")[0]
-    compare = paper if getattr(paper, law) is not None else base
+    # Around a model the start is the formula path's gains: the fair comparison.
+    compare = paper if around is None and getattr(paper, law) is not None else base
     compare_label = "paper" if compare is paper else f"start ({base.name})"
     costs, metrics = study.evaluate([tuned, compare])
     names = [n for n, _ in plants]
@@ -147,7 +178,8 @@ def _run_tune(args: argparse.Namespace) -> int:
         f"--plants {args.plants} --seeds {','.join(map(str, seeds))} "
         f"--budget {args.budget} --seed {args.seed}"
         + (f" --popsize {args.popsize}" if args.popsize else "")
-        + (f" --gains {args.gains}" if args.gains != "tuned" else ""),
+        + (f" --gains {args.gains}" if args.gains not in (None, "tuned") else "")
+        + (f" --uncertainty {args.uncertainty}" if args.uncertainty else ""),
         "controller": law,
         "profile": profile.name,
         "plants": names,
@@ -175,6 +207,10 @@ def _run_tune(args: argparse.Namespace) -> int:
         },
         "metrics": _metrics_record(metrics, names, 0),
     }
+    if around is not None:
+        record["model_file"] = around.source
+        record["uncertainty"] = around.uncertainty
+        record["start_gains"] = around.start
     name = out_path.stem if out_path else f"tuned-{law}"
     gain_set = gainfile.merged(base, law, values, record, name)
     if args.description:
