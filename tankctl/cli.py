@@ -29,6 +29,7 @@ COMMANDS = (
     "replay",
     "tune",
     "sweep",
+    "study",
     "log",
     "bench",
 )

@@ -183,10 +183,12 @@ def run_controller(
     setpoints = sorted((s.t_s, s.pct) for s in profile.setpoints)
     second = setpoints[1] if len(setpoints) > 1 else None
     u_max = rig.output.u_max_v
-    for start in range(0, len(plants), chunk):
-        group = list(plants[start : start + chunk])
-        gain_sets = [ctl.gains(p) for p in group]
-        fixed = all(g is gain_sets[0] for g in gain_sets)
+    every = [ctl.gains(p) for p in plants]
+    fixed = all(g is every[0] for g in every)
+    size = len(plants) if fixed else chunk  # one gain set: every plant in one batch
+    for start in range(0, len(plants), size):
+        group = list(plants[start : start + size])
+        gain_sets = every[start : start + size]
         res = simulate_batch(
             ctl.law,
             gain_sets[:1] if fixed else gain_sets,
@@ -227,3 +229,170 @@ def run_controller(
                 )
             )
     return result
+
+
+# --- the study: controllers, run, tables ------------------------------------------------------
+
+
+def pi_gain_set(name: str, description: str, pid: Any) -> GainSet:
+    return GainSet(name=name, description=description, pid=pid)
+
+
+def _fixed(gains: GainSet) -> Callable[[GridPlant], GainSet]:
+    return lambda _p: gains
+
+
+def _per_plant_pi(label: str, make: Callable[[Fopdt], Any]) -> Callable[[GridPlant], GainSet]:
+    cache: dict[str, GainSet] = {}
+
+    def gains(p: GridPlant) -> GainSet:
+        if p.key not in cache:
+            cache[p.key] = pi_gain_set(label, f"from {p.key}", make(p.model))
+        return cache[p.key]
+
+    return gains
+
+
+def controllers(
+    default: GainSet,
+    *,
+    laws: Sequence[str] = ("ntsmc",),
+    model: Fopdt = NOMINAL,
+    per_plant: bool = False,
+) -> list[Controller]:
+    """The default set's laws and the SIMC and λ-PI references, fixed (from ``model``)
+    or computed from each plant's own model (``per_plant``: the formula path)."""
+    from tankctl.model_gains import from_model, lambda_pi, simc_pi
+
+    out: list[Controller] = []
+    cache: dict[str, GainSet] = {}
+
+    def formula(p: GridPlant) -> GainSet:
+        if p.key not in cache:
+            cache[p.key] = from_model(default, p.model, name=p.key, source=p.key)
+        return cache[p.key]
+
+    for law in laws:
+        if getattr(default, law) is None:
+            continue
+        label = f"{law.upper()} {default.name}" + (" scaled to the plant" if per_plant else "")
+        out.append(Controller(label, law, formula if per_plant else _fixed(default)))
+    for label, make in (("SIMC PI", simc_pi), ("λ-PI (λ = 3θ)", lambda_pi)):
+        if per_plant:
+            out.append(Controller(f"{label} per plant", "pid", _per_plant_pi(label, make)))
+        else:
+            fixed = pi_gain_set(label, f"from K {model.gain:g}, T {model.tau_s:g} s, "
+                                f"L {model.dead_time_s:g} s", make(model))  # fmt: skip
+            out.append(Controller(label, "pid", _fixed(fixed)))
+    return out
+
+
+@dataclass
+class Study:
+    summaries: list[LawSummary]
+    setup: dict[str, Any]
+    seconds: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "setup": self.setup,
+            "seconds": self.seconds,
+            "controllers": [
+                {**s.summary(), "per_plant": [vars(p) for p in s.plants]} for s in self.summaries
+            ],
+        }
+
+
+def run_study(
+    default: GainSet,
+    *,
+    rig: RigConfig,
+    profile: Profile,
+    laws: Sequence[str] = ("ntsmc",),
+    model: Fopdt = NOMINAL,
+    per_plant: bool = False,
+    seed: int = 1,
+    plants: Sequence[GridPlant] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Study:
+    import time
+
+    start = time.perf_counter()
+    grid_plants = list(plants) if plants is not None else grid()
+    summaries = []
+    for ctl in controllers(default, laws=laws, model=model, per_plant=per_plant):
+        if progress:
+            progress(ctl.label)
+        summaries.append(run_controller(ctl, grid_plants, rig=rig, profile=profile, seed=seed))
+    setup = {
+        "plants": len(grid_plants),
+        "profile": profile.name,
+        "rig": rig.name,
+        "seed": seed,
+        "default_gains": default.name,
+        "reference_model": None
+        if per_plant
+        else {"gain": model.gain, "tau_s": model.tau_s, "dead_time_s": model.dead_time_s},
+        "per_plant": per_plant,
+        "limit_cycle_pct": LIMIT_CYCLE_PCT,
+    }
+    return Study(summaries, setup, time.perf_counter() - start)
+
+
+def _cell(x: float | None, digits: int = 1) -> str:
+    return "—" if x is None else f"{x:.{digits}f}"
+
+
+COLUMNS = (
+    "controller",
+    "limit cycles",
+    "worst ±%",
+    "Ov step 1 med / max %",
+    "Ov step 2 med / max %",
+    "Ts step 1 med / max s",
+    "Ts step 2 med / max s",
+    "IAE med / max V·s",
+    "TV med V/s",
+)
+
+
+def table_rows(study: Study) -> list[list[str]]:
+    rows = []
+    for s in study.summaries:
+        d = s.summary()
+        cells = [d["controller"], f"{d['limit_cycles']} / {d['plants']}",
+                 _cell(d["worst_limit_cycle_pct"], 2)]  # fmt: skip
+        for n in (1, 2):
+            st = d.get(f"step{n}")
+            cells.append("—" if st is None else f"{_cell(st['overshoot_median_pct'])} / "
+                         f"{_cell(st['overshoot_max_pct'])} ({st['judged']})")  # fmt: skip
+        for n in (1, 2):
+            st = d.get(f"step{n}")
+            if st is None:
+                cells.append("—")
+            elif st["unsettled"]:
+                cells.append(f"{st['unsettled']} not settled")
+            else:
+                cells.append(f"{_cell(st['settling_median_s'], 0)} / "
+                             f"{_cell(st['settling_max_s'], 0)}")  # fmt: skip
+        cells.append(f"{_cell(d['iae_median_v_s'])} / {_cell(d['iae_max_v_s'])}")
+        cells.append(_cell(d["tv_median_v_per_s"], 3))
+        rows.append(cells)
+    return rows
+
+
+NOTES = (
+    "44 plants: FOPDT K {0.45, 0.64, 0.85} × T {25, 35, 50} s × dead time {2, 4, 6, 8} s and "
+    "8 √h tanks calibrated by the 3.5 V step; paper protocol (0→40 % at 0 s, 40→50 % at "
+    "600 s, +1.2 % level for 10 s at 800 s, 1000 s), 100 ms, 2 mV noise, 12-bit AI, batch "
+    "simulator. Limit cycle: half peak-to-peak of the level over the 200 s before the "
+    "second step or the last 100 s, above 0.5 % of span. Ov in % of the step, (n) plants "
+    "judged: where K·5 V cannot reach 50 % only the first step counts. Ts into ±2 % of the "
+    "step. IAE against the target over the run, every plant."
+)
+
+
+def markdown(study: Study) -> str:
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|---|" + "---:|" * (len(COLUMNS) - 1)]
+    lines += ["| " + " | ".join(r) + " |" for r in table_rows(study)]
+    return "\n".join(lines) + "\n\n" + NOTES + "\n"

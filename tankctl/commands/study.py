@@ -1,0 +1,122 @@
+"""``tankctl study robustness``: fixed gains over a grid of 44 plants (paper protocol)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from tankctl.names import LAWS
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "study",
+        help="studies on the batch simulator: robustness (44 plants, default gains vs PI)",
+        description="robustness: the default gain set (the run config's) and two textbook "
+        "PI tunings computed from the model (SIMC, lambda = 3 dead times) on 36 FOPDT "
+        "plants and 8 sqrt(h) tanks around Eq 29, paper protocol; a table per controller "
+        "of limit cycles, overshoot, settling and IAE (see docs/commissioning.md).",
+    )
+    p.add_argument("name", choices=("robustness",), help="which study")
+    p.add_argument(
+        "--gains", metavar="NAME|PATH", help="gain set (default: the run config's default set)"
+    )
+    p.add_argument(
+        "--laws",
+        default="ntsmc",
+        metavar="LIST",
+        help=f"laws of the gain set to include ({', '.join(LAWS)}; default ntsmc)",
+    )
+    p.add_argument(
+        "--model",
+        default="eq29",
+        metavar="NAME|PATH",
+        help="model file the PI references are computed from (default eq29)",
+    )
+    p.add_argument(
+        "--per-plant",
+        action="store_true",
+        help="compute every controller from each plant's own model instead (tune "
+        "--from-model on every plant: the commissioning path)",
+    )
+    p.add_argument("--profile", default="paper", metavar="NAME|PATH", help="(default paper)")
+    p.add_argument("--seed", type=int, default=1, metavar="N", help="noise seed (default 1)")
+    p.add_argument("--json", action="store_true", help="print the study as JSON")
+    p.add_argument("--out", metavar="DIR", help="write robustness.json and robustness.md here")
+    p.set_defaults(handler=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    import json
+    import sys
+    from pathlib import Path
+
+    from tankctl.commissioning import default_gains_name
+    from tankctl.config import FopdtPlant, load_gains, load_profile, load_rig
+    from tankctl.errors import LogPathError, UsageError
+    from tankctl.identify import Fopdt
+    from tankctl.model_file import load_model
+    from tankctl.studies.robustness import COLUMNS, NOTES, markdown, run_study, table_rows
+
+    laws = [x.strip() for x in args.laws.split(",") if x.strip()]
+    bad = [x for x in laws if x not in LAWS]
+    if bad or not laws:
+        raise UsageError(f"--laws {args.laws!r}: expected names from {', '.join(LAWS)}")
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise LogPathError(f"--out {out}: cannot create ({exc.strerror})") from None
+    gains, _ = load_gains(args.gains or default_gains_name())
+    missing = [x for x in laws if getattr(gains, x) is None]
+    if missing:
+        raise UsageError(f"--gains {gains.name}: no {', '.join(missing)} section")
+    model_file, _ = load_model(args.model)
+    if not isinstance(model_file.plant, FopdtPlant):
+        raise UsageError(f"--model {args.model}: needs an FOPDT plant")
+    mp = model_file.plant
+    profile, _ = load_profile(args.profile)
+    if len(profile.setpoints) < 1 or profile.duration_s is None:
+        raise UsageError(f"--profile {args.profile}: needs setpoints and a duration")
+    rig, _ = load_rig("sim")
+    err = sys.stderr
+
+    def progress(label: str) -> None:
+        print(f"study robustness: {label} on 44 plants", file=err)
+
+    study = run_study(
+        gains,
+        rig=rig,
+        profile=profile,
+        laws=laws,
+        model=Fopdt(mp.gain, mp.tau_s, mp.dead_time_s),
+        per_plant=args.per_plant,
+        seed=args.seed,
+        progress=progress,
+    )
+    doc = study.to_dict()
+    if args.json:
+        print(json.dumps(doc, indent=2))
+    else:
+        from rich.console import Console
+        from rich.table import Table
+
+        console = Console(highlight=False)
+        if not console.is_terminal:
+            console.width = 160
+        table = Table(title=f"robustness over 44 plants — gains {gains.name}", title_justify="left")
+        for n, col in enumerate(COLUMNS):
+            table.add_column(col, justify="left" if n == 0 else "right")
+        for row in table_rows(study):
+            table.add_row(*row)
+        console.print(table)
+        console.print(f"[dim]{NOTES}[/]")
+    if out is not None:
+        (out / "robustness.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+        (out / "robustness.md").write_text(
+            f"# Robustness study — gains {gains.name}\n\n" + markdown(study), encoding="utf-8"
+        )
+        print(f"wrote {out}/robustness.json, robustness.md", file=err)
+    print(f"{len(study.summaries)} controllers × 44 plants in {study.seconds:.1f} s", file=err)
+    return 0
