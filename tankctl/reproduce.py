@@ -20,8 +20,16 @@ from tankctl.analysis.steps import (
     limits_from_config,
     plant_name,
 )
-from tankctl.analysis.tables import PLANTS, TABLES, Case, Table, TableSpec, all_cases
-from tankctl.config import SimHardware
+from tankctl.analysis.tables import (
+    PLANTS,
+    REFERENCE_PI,
+    TABLES,
+    Case,
+    Table,
+    TableSpec,
+    all_cases,
+)
+from tankctl.config import GainSet, SimHardware
 
 
 @dataclass
@@ -50,7 +58,8 @@ def run_case(case: Case, options: Options, *, seed: int | None = None) -> CaseRu
 
     start = time.perf_counter()
     plant = PLANTS[case.plant]
-    plan = sim_plan(controller=case.law, gains=case.gains, profile=plant.profile, seed=seed)
+    gains = reference_pi(case.gains) if case.gains in REFERENCE_PI else case.gains
+    plan = sim_plan(controller=case.law, gains=gains, profile=plant.profile, seed=seed)
     sim = simulate(plan)
     # From the resolved config, as `tankctl analyze` reads it from a run's log.
     config = plan.resolved()
@@ -73,6 +82,19 @@ def run_case(case: Case, options: Options, *, seed: int | None = None) -> CaseRu
         dropped=sim.result.dropped,
     )
     return CaseRun(case, metrics, sim.samples, time.perf_counter() - start)
+
+
+def reference_pi(name: str) -> GainSet:
+    """The SIMC or λ PI computed from the nominal model file (config/models/eq29.yaml)."""
+    from tankctl.identify import Fopdt
+    from tankctl.model_file import load_model
+    from tankctl.model_gains import lambda_pi, simc_pi
+
+    model, _ = load_model("eq29")
+    p = model.plant
+    fopdt = Fopdt(p.gain, p.tau_s, p.dead_time_s)
+    pid = simc_pi(fopdt) if name == "simc-pi" else lambda_pi(fopdt)
+    return GainSet(name=name, description=f"{REFERENCE_PI[name]} from {model.name}", pid=pid)
 
 
 def reproduce(

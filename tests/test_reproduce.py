@@ -31,13 +31,13 @@ def test_reproduce_on_a_fresh_checkout(
     for needle in ("Table 2", "Table 3", "Table 4", "Eq 29 plant", "Eq 31 plant",
                    "Laware 2023", "59.8", "79.92", "±1.064", "not settled"):  # fmt: skip
         assert needle in text, needle
-    assert "18 lock-step runs" in text
+    assert "22 lock-step runs" in text
     assert "Gains that regulate the dead time" in text
     report = (out_dir / "report.md").read_text()
     assert "| *NTSMC* | *Laware 2023* | *59.8* |" in report
     assert "Why our numbers differ" in report
     metrics = json.loads((out_dir / "metrics.json").read_text())
-    assert len(metrics) == 18
+    assert len(metrics) == 22
     try:
         import matplotlib  # noqa: F401
     except ImportError:
@@ -79,11 +79,11 @@ def test_adding_a_table_is_appending_a_builder() -> None:
     assert "| PID | tuned |" in markdown_table(table)
 
 
-def test_the_tables_need_eighteen_runs() -> None:
-    # 14 for the paper's tables (3 laws x 2 gain sets + PID, x 2 plants) and 4 more for
-    # the gains table (tuned-robust NTSMC and SMCr, x 2 plants)
+def test_the_tables_need_twenty_two_runs() -> None:
+    # 14 for the paper's tables (3 laws x 2 gain sets + PID, x 2 plants) and 8 more for
+    # the gains table (tuned-robust NTSMC, SMCr, SIMC PI and lambda-PI, x 2 plants)
     cases = all_cases(TABLES)
-    assert len(cases) == len(set(cases)) == 18
+    assert len(cases) == len(set(cases)) == 22
     assert {c.plant for c in cases} == {"nominal", "robust"}
     assert Case("pid", "paper", "nominal") not in cases  # the paper has no PID
 
@@ -97,3 +97,30 @@ def test_processes_do_not_change_the_results() -> None:
         assert a.metrics.steps == b.metrics.steps and a.metrics.errors == b.metrics.errors
         assert a.metrics.chattering == b.metrics.chattering
         assert a.metrics.disturbances == b.metrics.disturbances
+
+
+def test_reference_pi_rows_are_computed_from_the_model(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """SIMC and lambda-PI come from config/models/eq29.yaml through tankctl's PID law;
+    the gains table shows them beside the laws, and they regulate (issue 12 table)."""
+    from tankctl.analysis.render import print_table
+    from tankctl.analysis.tables import gains_table
+    from tankctl.reproduce import reference_pi
+
+    simc = reference_pi("simc-pi").pid
+    assert simc is not None and simc.kp == pytest.approx(35.0 / (0.64 * 8.0))
+    cases = tuple(Case("pid", g, "nominal") for g in ("simc-pi", "lambda-pi"))
+    repro = reproduce([TableSpec("t", cases, gains_table)])
+    simc_m, lam_m = (repro.results()[c] for c in cases)
+    for m in (simc_m, lam_m):
+        assert all(s.settling_time_s is not None for s in m.steps)
+        # Above the issue's 47/50 V·s: tankctl's PID freezes its integral at the clamp
+        # (conditional integration) where the issue's PIs tracked it (back-calculation).
+        assert 43.0 < m.errors.iae_v_s < 65.0
+    assert max(s.overshoot_pct for s in lam_m.steps) < 2.0  # lambda = 3 theta: no overshoot
+    nominal = repro.tables[0]
+    print_table(nominal)
+    out = capsys.readouterr().out
+    assert "SIMC PI" in out and "λ-PI" in out and "from the Eq 29 model" in out
+    assert [r[0] for r in nominal.rows] == ["SIMC PI", "λ-PI"]

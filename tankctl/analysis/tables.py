@@ -235,7 +235,13 @@ GAINS_CASES: tuple[tuple[str, str], ...] = (
     ("ntsmc", "tuned-robust"),
     ("smcr", "tuned"),
     ("pid", "tuned"),
+    ("pid", "simc-pi"),
+    ("pid", "lambda-pi"),
 )
+
+REFERENCE_PI = {"simc-pi": "SIMC PI", "lambda-pi": "λ-PI"}
+"""Textbook PI tunings tankctl computes from the nominal model (Eq 29), not gain-set
+files: SIMC (τc = θ) and λ-tuning (λ = 3θ), ``tankctl.model_gains``."""
 
 
 def _settle(n: int) -> Callable[[RunMetrics], str]:
@@ -275,13 +281,19 @@ def gains_table(results: Results) -> list[Table]:
                 "Not in the paper. paper: Table 1 gains; tuned: `tankctl tune` on Eq 29 + Eq 31 "
                 "(the default); tuned-robust: also the nonlinear √h tank; SMCr: Camacho & "
                 "Smith's published tuning from the FOPDT. Ts into ±2 % of the step, Ov in % "
-                "of the step, TV: total variation of u per second over the run."
+                "of the step, TV: total variation of u per second over the run.",
+                "SIMC PI (Kc = T/(K(τc+θ)), Ti = min(T, 4(τc+θ)), τc = θ) and λ-PI (Kc = "
+                "T/(K(λ+θ)), Ti = T, λ = 3θ): references computed by tankctl from the Eq 29 "
+                "model (also on Eq 31: a fixed design), run by tankctl's PID law (its "
+                "anti-windup is conditional integration, not back-calculation).",
             ],
         )
         for law, gains in GAINS_CASES:
             metrics = results.get(Case(law, gains, plant.key))
             if metrics is not None:
-                table.add([LAW_NAMES[law], gains, *(cell(metrics) for _, cell in columns)])
+                name = REFERENCE_PI.get(gains, LAW_NAMES[law])
+                label = "from the Eq 29 model" if gains in REFERENCE_PI else gains
+                table.add([name, label, *(cell(metrics) for _, cell in columns)])
         tables.append(table)
     return tables
 

@@ -13,7 +13,8 @@ def register(sub: Any) -> None:
         "reproduce",
         help="the paper's Tables 2-4 (and the Eq 31 robustness study) beside the paper's",
         description="Run SMC, TSMC and NTSMC (the paper's Table 1 gains and the tuned ones) "
-        "and PID (tuned) on the paper protocol, on the nominal (Eq 29) and robust (Eq 31) "
+        "and PID (tuned), with SIMC and lambda PI references computed from the Eq 29 model, "
+        "on the paper protocol, on the nominal (Eq 29) and robust (Eq 31) "
         "virtual tank, lock-step; print Tables 2, 3 and 4 with the paper's numbers. With "
         "--out DIR also write report.md, metrics.json and figures (if matplotlib is "
         "installed).",
