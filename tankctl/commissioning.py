@@ -55,7 +55,9 @@ def formula_gains(model_path: str, gains: str | None, name: str) -> GainSet:
     assert isinstance(model.plant, FopdtPlant)  # model_file_of checks it
     base, _ = load_gains(gains or default_gains_name())
     try:
-        return from_model(base, _fopdt(model.plant), name=name, source=model_path)
+        return from_model(
+            base, _fopdt(model.plant), name=name, source=model_path, law_model=model.model
+        )
     except ValueError as exc:
         raise UsageError(f"{model_path}: {exc}") from None
 

@@ -133,9 +133,18 @@ def scaled_section(law: str, section: Any, sigma: float) -> tuple[Any, list[str]
     return dataclasses.replace(section, **changes), unknown
 
 
-def from_model(base: GainSet, model: Fopdt, *, name: str, source: str) -> GainSet:
-    """A gain set for every law from the model (see the module doc)."""
-    law_model = taylor_reduction(model)
+def from_model(
+    base: GainSet,
+    model: Fopdt,
+    *,
+    name: str,
+    source: str,
+    law_model: LawModel | None = None,
+) -> GainSet:
+    """A gain set for every law from the model (see the module doc); ``law_model``: the
+    model file's own A, B, C (default: the reduction of ``model``)."""
+    _checked(model)
+    law_model = law_model or taylor_reduction(model)
     sigma = time_scale(model, base)
     _, l_base = model_plant(base.model)
     provenance: dict[str, Any] = {}
