@@ -12,8 +12,10 @@ from mcap_check import read_validated
 
 from tankctl import cli
 from tankctl.batch.plantset import PAPER_UNCERTAINTY, uncertain_plants
+from tankctl.commissioning import default_gains_name
 from tankctl.config import FopdtPlant, load_gains
 from tankctl.model_file import load_model
+from tankctl.model_gains import model_plant
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -156,9 +158,9 @@ def test_from_model_writes_every_law(
     model, _ = load_model(str(commissioned["model"]))
     assert gains.model == model.model
     assert all(getattr(gains, law) is not None for law in ("ntsmc", "tsmc", "smc", "pid", "smcr"))
-    default = load_gains("tuned-robust")[0]
+    default = load_gains(default_gains_name())[0]
     sigma = gains.provenance["ntsmc"]["sigma"]
-    assert sigma == pytest.approx(model.plant.dead_time_s / 4.0, rel=1e-3)
+    assert sigma == pytest.approx(model.plant.dead_time_s / model_plant(default.model)[1])
     assert gains.ntsmc is not None and default.ntsmc is not None
     assert gains.ntsmc.k == pytest.approx(default.ntsmc.k / sigma**2)
     # No overwrite without --force; a model without dead time has no reduction.

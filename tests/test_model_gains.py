@@ -11,6 +11,7 @@ import pytest
 
 from tankctl.analysis.steps import analyze
 from tankctl.batch.sim import simulate_batch
+from tankctl.commissioning import default_gains_name
 from tankctl.config import FopdtPlant, RigConfig, SensorSim, SimHardware, load_gains
 from tankctl.identify import Fopdt, taylor_reduction
 from tankctl.model_gains import from_model, lambda_pi, model_plant, simc_pi, time_scale
@@ -45,7 +46,7 @@ def test_time_scaling_rule_is_exact(law: str) -> None:
     """A plant σ = 2 times slower (T and L doubled), sampled σ times slower, with the
     scaled gains, is the nominal loop in a slower clock: the same u sample for sample
     (the rule in tankctl.model_gains, derived from the law equations)."""
-    default = load_gains("tuned-robust")[0]
+    default = load_gains(default_gains_name())[0]
     base = dataclasses.replace(default, model=taylor_reduction(EQ29))
     slow = Fopdt(0.64, 70.0, 8.0)
     scaled = from_model(base, slow, name="slow", source="test")
@@ -76,7 +77,7 @@ PLANTS = [
 def _judge(law: str, plant: FopdtPlant) -> tuple[float, list[float], list[float]]:
     """(half peak-to-peak of the level over 400–600 s, overshoot % per judged step,
     |final level − target| per step) on the lock-step runtime, paper protocol."""
-    gains = from_model(load_gains("tuned-robust")[0],
+    gains = from_model(load_gains(default_gains_name())[0],
                        Fopdt(plant.gain, plant.tau_s, plant.dead_time_s),
                        name="m", source="test")  # fmt: skip
     plan = sim_plan(controller=law, gains=gains, profile="paper", plant=plant)
