@@ -62,7 +62,9 @@ def test_small_tune_writes_a_gain_set_that_loads_and_runs(
 def test_tune_refuses_bad_flags_with_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["tune", "--controller", "ntsmc", "--plants", "mars"]) == 2
     assert "unknown plant 'mars'" in capsys.readouterr().err
-    assert main(["tune", "--budget", "5"]) == 2
+    # --controller defaults to the run config's law (ntsmc); a bad budget is refused.
+    assert main(["tune", "--budget", "0"]) == 2
+    assert "--budget: must be at least 1" in capsys.readouterr().err
     assert main(["tune", "--controller", "pid", "--gains", "paper", "--budget", "5"]) == 2
     assert "no 'pid' section" in capsys.readouterr().err
 
