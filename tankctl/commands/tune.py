@@ -47,7 +47,12 @@ def register(sub: Any) -> None:
     p.add_argument("--seeds", default="1", metavar="LIST", help="noise seeds (default 1)")
     p.add_argument("--budget", type=int, default=600, metavar="N", help="candidate evaluations")
     p.add_argument("--seed", type=int, default=1, metavar="S", help="optimizer seed")
-    p.add_argument("--popsize", type=int, metavar="N", help="CMA-ES population (default cma's; 20 around a model file)")
+    p.add_argument(
+        "--popsize",
+        type=int,
+        metavar="N",
+        help="CMA-ES population (default cma's; 20 around a model file)",
+    )
     p.add_argument(
         "--gains",
         metavar="NAME|PATH",
