@@ -21,7 +21,8 @@ slower. Substituting t' = σ·t into those equations gives, per law,
 - NTSMC: h1, h2, h3, k ∝ 1/σ², h4 ∝ σ^(β−2), Ω ∝ 1/σ; α, β unchanged;
 - TSMC: β ∝ 1/σ, w ∝ 1/σ², Ω ∝ 1/σ; p, q and the guard ε (volts) unchanged;
 - SMC: γ ∝ 1/σ, ρ ∝ 1/σ², φ ∝ 1/σ;
-- every derivative filter τ ∝ σ,
+- every derivative filter τ ∝ σ, and any other parameter by the unit in its
+  name: a time (``…_s``) ∝ σ, a rate (``…_per_s``) ∝ 1/σ,
 
 with σ = L / L_base, L_base the dead time of the base set's own law model
 (from its A and B: T + L = A/B, T·L = 1/B, L the smaller root). Level
@@ -112,6 +113,16 @@ def time_scale(model: Fopdt, base: GainSet) -> float:
     return theta / l_base
 
 
+def _by_unit(name: str) -> float | None:
+    """A parameter the rule does not list, by the unit in its name: a time (``_s``)
+    scales with σ, a rate (``_per_s``) with 1/σ; anything else is not known."""
+    if name.endswith("_per_s"):
+        return -1.0
+    if name.endswith("_s"):
+        return 1.0
+    return None
+
+
 def scaled_section(law: str, section: Any, sigma: float) -> tuple[Any, list[str]]:
     """The law's section time-scaled by σ, and the fields the rule does not know."""
     rule = EXPONENTS[law]
@@ -122,6 +133,8 @@ def scaled_section(law: str, section: Any, sigma: float) -> tuple[Any, list[str]
         if value is None or isinstance(value, bool):
             continue
         exp = rule.get(f.name)
+        if exp is None:
+            exp = _by_unit(f.name)
         if exp is None:
             unknown.append(f.name)
             continue
@@ -182,13 +195,26 @@ def from_model(
         "method": f"lambda-tuned PI (IMC), lambda = 3 L = {lam:g} s: Kc = T/(K(lambda + L)), "
         "Ti = T; no derivative",
     }
+    # Gain-set-wide parameters besides the model and the laws: by their unit, as above.
+    own = {"name", "description", "provenance", "model", *LAWS}
+    extra: dict[str, Any] = {}
+    for f in dataclasses.fields(base):
+        value = getattr(base, f.name)
+        if f.name in own or not isinstance(value, int | float) or isinstance(value, bool):
+            continue
+        exp = _by_unit(f.name)
+        if exp is None:
+            for rec in provenance.values():
+                rec.setdefault("copied_unscaled", []).append(f"gain set {f.name}")
+        else:
+            extra[f.name] = float(value) * sigma**exp
     return dataclasses.replace(
         base,
+        **extra,
         name=name,
         description=f"gains by formula from the model {source} "
         f"(K {model.gain:g}, T {model.tau_s:g} s, L {model.dead_time_s:g} s)",
         provenance={k: provenance[k] for k in LAWS if k in provenance},
         model=law_model,
-        derivative_tau_s=base.derivative_tau_s * sigma,
         **sections,
     )
