@@ -275,7 +275,13 @@ def controllers(
     for law in laws:
         if getattr(default, law) is None:
             continue
-        label = f"{law.upper()} {default.name}" + (" scaled to the plant" if per_plant else "")
+        name = "SMCr" if law == "smcr" else law.upper()
+        if not per_plant:
+            label = f"{name} {default.name}"
+        elif law in ("ntsmc", "tsmc", "smc"):
+            label = f"{name} {default.name} scaled to the plant"
+        else:  # the formula path's own: SMCr's published tuning, the λ-PI
+            label = f"{name} from the plant's model"
         out.append(Controller(label, law, formula if per_plant else _fixed(default)))
     for label, make in (("SIMC PI", simc_pi), ("λ-PI (λ = 3θ)", lambda_pi)):
         if per_plant:
@@ -388,7 +394,8 @@ NOTES = (
     "simulator. Limit cycle: half peak-to-peak of the level over the 200 s before the "
     "second step or the last 100 s, above 0.5 % of span. Ov in % of the step, (n) plants "
     "judged: where K·5 V cannot reach 50 % only the first step counts. Ts into ±2 % of the "
-    "step. IAE against the target over the run, every plant."
+    "step. IAE against the target over the run, every plant. The PI references run on "
+    "tankctl's PID law (anti-windup by conditional integration)."
 )
 
 
