@@ -274,7 +274,7 @@ def execute(
     if foxglove is not None:
         from tankctl.console.foxglove import FoxgloveStream
 
-        stream = FoxgloveStream(host=foxglove[0], port=foxglove[1])
+        stream = FoxgloveStream(host=foxglove[0], port=foxglove[1], gains_name=plan.gains.name)
         stream.open()  # a bad address fails here, before the log and the rig
     try:
         runtime, _ = build_runtime(plan)

@@ -20,7 +20,7 @@ from tankctl.app import build_runtime
 from tankctl.clock import VirtualClock
 from tankctl.console.foxglove import FoxgloveStream, parse_address
 from tankctl.errors import UsageError
-from tankctl.log.schema import EVENT_TOPIC, SAMPLE_TOPIC, STATS_TOPIC
+from tankctl.log.schema import EVENT_TOPIC, SAMPLE_TOPIC, STATE_TOPIC, STATS_TOPIC
 from tankctl.runtime import Runtime
 from tankctl.simulate import sim_plan
 
@@ -89,10 +89,10 @@ class RecordingSdk:
 def test_stream_sends_the_newest_sample_every_event_and_stats_once() -> None:
     runtime = finished_runtime()
     sdk = RecordingSdk()
-    stream = FoxgloveStream(runtime, sdk=sdk)
+    stream = FoxgloveStream(runtime, sdk=sdk, relay=False, gains_name="paper")
     stream.open()
     assert sdk.server_args["host"] == "127.0.0.1" and sdk.server_args["port"] == 8765
-    assert set(sdk.channels) == {SAMPLE_TOPIC, EVENT_TOPIC, STATS_TOPIC}
+    assert set(sdk.channels) == {SAMPLE_TOPIC, EVENT_TOPIC, STATS_TOPIC, STATE_TOPIC}
     assert sdk.channels[SAMPLE_TOPIC].schema["title"] == "tankctl.Sample"
     assert sdk.channels[SAMPLE_TOPIC].encoding == "json"
     stream.poll()
@@ -111,6 +111,17 @@ def test_stream_sends_the_newest_sample_every_event_and_stats_once() -> None:
     stream.poll()
     assert [m["message"] for m, _ in sdk.channels[EVENT_TOPIC].messages][-1] == "a new one"
     assert len(sdk.channels[EVENT_TOPIC].messages) == len(events) + 1
+    states = sdk.channels[STATE_TOPIC].messages
+    assert len(states) == 1  # sent once: nothing changed since
+    state = states[0][0]
+    assert state["mode"] == "STOPPED" and state["gains"] == "paper" and state["backend"] == "sim"
+    assert state["law"] == runtime.controller.name and state["setpoint_pct"] == 40.0
+    # a viewer subscribes to the state: it is sent again at the next poll
+    stream.listener.on_subscribe(None, type("View", (), {"topic": STATE_TOPIC})())
+    stream.poll()
+    assert len(sdk.channels[STATE_TOPIC].messages) == 2
+    stream.poll()
+    assert len(sdk.channels[STATE_TOPIC].messages) == 2
     stream.stop()
     assert sdk.stopped
 

@@ -76,13 +76,14 @@ def test_metadata_and_resolved_config(tmp_path: Path) -> None:
     assert config["rig"]["hardware"]["plant"]["model"] == "fopdt"
 
 
-def test_nan_values_are_written_as_null_and_validate(tmp_path: Path) -> None:
+def test_nan_values_are_left_out_and_validate(tmp_path: Path) -> None:
     path = run_logged(
         tmp_path, setpoint_pct=40.0, duration_s=20.0, faults=[FaultSpec(kind="nan", t_s=10.0)]
     )
     samples = read_validated(path)["/tank/sample"]
     bad = [s for s in samples if s["t_s"] >= 10.0]
-    assert all(s["ai_raw_v"] is None and s["u_v"] == 0.0 and s["mode"] == "TRIPPED" for s in bad)
+    assert bad
+    assert all("ai_raw_v" not in s and s["u_v"] == 0.0 and s["mode"] == "TRIPPED" for s in bad)
 
 
 def test_read_run_gives_columns(tmp_path: Path) -> None:

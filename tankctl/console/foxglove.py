@@ -8,10 +8,16 @@ state the console reads, 25 times a second of wall time, and logs:
   period; decimated to ~25 Hz at faster periods: Foxglove is for watching,
   the MCAP log has every cycle);
 - ``/tank/event``: every event (the last 200 are kept between polls);
-- ``/tank/stats``: each per-second stats record.
+- ``/tank/stats``: each per-second stats record;
+- ``/tank/state``: mode, setpoint, law, gain set, active alarms, backend, sent
+  when it changes and again whenever a viewer subscribes to it (events are not
+  re-sent, so a viewer that connects mid-run learns the state from this).
 
 Same JSON and JSON Schemas as the log, so a Foxglove layout made for a log
-file works live. Nothing here runs on the loop thread.
+file works live. The SDK server listens on 127.0.0.1 on a free port; the
+address given to ``--foxglove`` is a relay (``wsbridge``) that also accepts
+the older ``foxglove.websocket.v1`` subprotocol. Nothing here runs on the loop
+thread.
 """
 
 from __future__ import annotations
@@ -25,9 +31,12 @@ from tankctl.errors import UsageError
 from tankctl.log.schema import (
     EVENT_TOPIC,
     SAMPLE_TOPIC,
+    STATE_TOPIC,
     STATS_TOPIC,
     Event,
+    MessageEncoder,
     Sample,
+    State,
     Stats,
     json_schema,
 )
@@ -60,11 +69,26 @@ def parse_address(text: str) -> tuple[str, int]:
 def load_sdk() -> Any:
     try:
         import foxglove
+        import websockets  # noqa: F401 - the relay needs it; say so before the run starts
     except ImportError:
         raise UsageError(
             "--foxglove needs the foxglove-sdk package: pip install 'tankctl[foxglove]'"
         ) from None
     return foxglove
+
+
+class _Listener:
+    """The SDK calls this from its own thread: only a flag is set here."""
+
+    def __init__(self) -> None:
+        self.state_wanted = threading.Event()
+
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        if channel.topic == STATE_TOPIC:
+            self.state_wanted.set()
+
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        pass  # the SDK calls it; nothing to do
 
 
 class FoxgloveStream:
@@ -76,16 +100,25 @@ class FoxgloveStream:
         port: int = DEFAULT_PORT,
         sdk: Any = None,
         rate_hz: float = RATE_HZ,
+        gains_name: str = "",
+        relay: bool = True,
     ):
+        """``relay``: put the ``foxglove.websocket.v1`` relay on ``host:port`` and the SDK
+        server on a free loopback port (False: the SDK server itself on ``host:port``)."""
         self.runtime = runtime
         self.host = host
         self.port = port
         self.sdk = sdk
         self.rate_hz = rate_hz
+        self.gains_name = gains_name
+        self.relay = relay
         self.server: Any = None
-        self.sent = {SAMPLE_TOPIC: 0, EVENT_TOPIC: 0, STATS_TOPIC: 0}
+        self.bridge: Any = None
+        self.sent = {SAMPLE_TOPIC: 0, EVENT_TOPIC: 0, STATS_TOPIC: 0, STATE_TOPIC: 0}
+        self.listener = _Listener()
         self._channels: dict[str, Any] = {}
-        self._enc = msgspec.json.Encoder()
+        self._enc = MessageEncoder()
+        self._last_state: tuple[Any, ...] | None = None
         self._last_k = -1
         self._last_event: Event | None = None
         self._last_stats: Stats | None = None
@@ -97,17 +130,34 @@ class FoxgloveStream:
         one-line usage error, nothing else happened yet)."""
         sdk = self.sdk if self.sdk is not None else load_sdk()
         self.sdk = sdk
+        host, port = ("127.0.0.1", 0) if self.relay else (self.host, self.port)
         try:
-            self.server = sdk.start_server(name="tankctl", host=self.host, port=self.port)
+            self.server = sdk.start_server(
+                name="tankctl", host=host, port=port, server_listener=self.listener
+            )
+            if self.relay:
+                from tankctl.console.wsbridge import Bridge
+
+                self.bridge = Bridge(self.host, self.port, int(self.server.port))
+                self.bridge.start()
         except Exception as exc:  # address in use, bad host: one line, before the rig opens
+            self.stop()
             raise UsageError(f"--foxglove {self.host}:{self.port}: {exc}") from None
-        for topic, cls in ((SAMPLE_TOPIC, Sample), (EVENT_TOPIC, Event), (STATS_TOPIC, Stats)):
+        topics = (
+            (SAMPLE_TOPIC, Sample),
+            (EVENT_TOPIC, Event),
+            (STATS_TOPIC, Stats),
+            (STATE_TOPIC, State),
+        )
+        for topic, cls in topics:
             self._channels[topic] = sdk.Channel(
                 topic, schema=json_schema(cls), message_encoding="json"
             )
 
     @property
     def bound_port(self) -> int:
+        if self.bridge is not None:
+            return int(self.bridge.bound_port)
         return int(self.server.port) if self.server is not None else self.port
 
     def start(self) -> None:
@@ -136,6 +186,37 @@ class FoxgloveStream:
         if stats is not None and stats is not self._last_stats:
             self._last_stats = stats
             self._log(STATS_TOPIC, stats, wall0 + round(stats.t_s * 1e9))
+        self._poll_state(sample[0] if sample is not None else 0.0)
+
+    def state(self, t_s: float) -> State:
+        """The run's state now, read (never written) off the loop thread."""
+        rt = self.runtime
+        assert rt is not None
+        mode = str(rt.mode)
+        return State(
+            t_s=t_s,
+            mode=mode,
+            setpoint_pct=float(rt.setpoint_pct),
+            law=rt.controller.name,
+            gains=self.gains_name,
+            alarms=list(rt.safety.active_alarms()),
+            latched=mode == "TRIPPED",
+            backend=rt.rig.backend,
+            description=rt.rig.description,
+        )
+
+    def _poll_state(self, t_s: float) -> None:
+        state = self.state(t_s)
+        key = tuple(getattr(state, f) for f in state.__struct_fields__ if f != "t_s")
+        key = tuple(tuple(v) if isinstance(v, list) else v for v in key)
+        wanted = self.listener.state_wanted.is_set()
+        if wanted:
+            self.listener.state_wanted.clear()
+        if key != self._last_state or wanted:
+            self._last_state = key
+            pub = self.runtime.publisher if self.runtime is not None else None
+            wall0 = pub.wall0_ns if pub is not None else 0
+            self._log(STATE_TOPIC, state, wall0 + round(t_s * 1e9))
 
     def _new_events(self, events: list[Event]) -> list[Event]:
         last = self._last_event
@@ -157,5 +238,7 @@ class FoxgloveStream:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2)
+        if self.bridge is not None:
+            self.bridge.stop()
         if self.server is not None:
             self.server.stop()

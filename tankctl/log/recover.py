@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from tankctl.errors import LogError, UsageError
-from tankctl.log.schema import EVENT_TOPIC, SAMPLE_TOPIC, Event, schema_bytes
+from tankctl.log.schema import EVENT_TOPIC, SAMPLE_TOPIC, Event, MessageEncoder, schema_bytes
 
 
 class RecoverError(LogError):
@@ -157,7 +157,6 @@ def recover(src: Path, dst: Path, notes: Sequence[Note] = ()) -> Salvage:
 
 
 def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) -> None:
-    import msgspec
     from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
     from mcap.writer import CompressionType, Writer
 
@@ -224,7 +223,7 @@ def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) 
             event_channel = writer.register_channel(
                 topic=EVENT_TOPIC, message_encoding="json", schema_id=schema_id
             )
-        enc = msgspec.json.Encoder()
+        enc = MessageEncoder()
         wall0 = report.wall0_ns if report.wall0_ns is not None else notes[0].wall_ns
         for note in notes:
             event = Event((note.wall_ns - wall0) / 1e9, note.kind, note.message, note.details)

@@ -1,13 +1,22 @@
 """Message types of the run log and their JSON Schemas (SPEC §6).
 
 Messages are JSON objects with a ``jsonschema`` schema per channel, so Foxglove
-and any MCAP reader open them without tankctl. Non-finite numbers are written
-as ``null`` (JSON has no NaN); the schemas allow null where that can happen.
+and any MCAP reader open them without tankctl. The schemas follow the rules of
+the JSON Schema parser in Foxglove and Lichtblick (docs/viewers.md): one type per
+field (never ``["number", "null"]``), every object with ``properties``.
+
+Non-finite numbers: JSON has no NaN, and a ``null`` would need a second type.
+A field typed ``float | None`` is optional in the schema and *absent* from a
+message when its value is NaN, ±inf or None (a sensor fault, a read error, a
+law that has no surface); readers treat a missing field as NaN. ``encode``
+does that omission; every message written (log and live stream) goes through it.
 """
 
 from __future__ import annotations
 
+import functools
 import json
+import math
 import types
 import typing
 from typing import Any, get_args, get_type_hints
@@ -17,6 +26,7 @@ import msgspec
 SAMPLE_TOPIC = "/tank/sample"
 EVENT_TOPIC = "/tank/event"
 STATS_TOPIC = "/tank/stats"
+STATE_TOPIC = "/tank/state"
 
 EVENT_KINDS = (
     "run",
@@ -64,6 +74,31 @@ class Event(msgspec.Struct):
     kind: str
     message: str
     details: dict[str, Any] = {}
+    """Free-form per kind (e.g. setpoint: source, old, new); an object with no declared
+    properties in the schema: its keys change type between kinds (``new`` is a number
+    for a setpoint, a string for a mode)."""
+
+
+class State(msgspec.Struct):
+    """What the run is doing now: live stream only, sent on change and to each new
+    subscriber (a viewer that connects mid-run sees it at once; the log has the same
+    facts as events)."""
+
+    t_s: float
+    mode: str
+    setpoint_pct: float
+    """The operator's target, percent of span."""
+    law: str
+    gains: str
+    """Name of the gain set (the config's ``gains`` entry)."""
+    alarms: list[str]
+    """Alarms active now (empty: none)."""
+    latched: bool
+    """A trip is latched: the operator must acknowledge before AUTO/MANUAL."""
+    backend: str
+    """'sim' or 'daqmx'."""
+    description: str
+    """The rig's banner, e.g. 'SIMULATED TANK (fopdt)'."""
 
 
 class Percentiles(msgspec.Struct):
@@ -98,7 +133,7 @@ DESCRIPTIONS = {
     "ai_raw_v": "analog input volts as read",
     "u_v": "pump output applied, volts",
     "u_unclamped_v": "law output before the clamp, volts",
-    "s": "sliding surface (PID: error)",
+    "s": "sliding surface of the active law (PID: error), in the law's own units",
     "e_v": "error r − θ, volts",
     "mode": "AUTO, MANUAL, TRIPPED or STOPPED",
     "status": "reading status: OK, SENSOR_FAULT or READ_ERROR",
@@ -107,11 +142,28 @@ DESCRIPTIONS = {
 }
 
 
+_ABSENT = "absent when not finite (NaN, ±inf)"
+
+
+@functools.cache
+def optional_fields(cls: type[msgspec.Struct]) -> tuple[str, ...]:
+    """Fields typed ``X | None``: optional in the schema, omitted when not finite."""
+    hints = get_type_hints(cls)
+    return tuple(n for n in cls.__struct_fields__ if _is_optional(hints[n]))
+
+
+def _is_optional(tp: Any) -> bool:
+    return typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in get_args(tp)
+
+
 def _json_type(tp: Any) -> dict[str, Any]:
-    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+    if _is_optional(tp):
         inner = [a for a in get_args(tp) if a is not type(None)]
-        schema = _json_type(inner[0])
-        return {**schema, "type": [schema["type"], "null"]}
+        if len(inner) != 1:
+            raise TypeError(tp)
+        return _json_type(inner[0])  # one type: absence, not null, says "no value"
+    if tp is bool:
+        return {"type": "boolean"}
     if tp is float:
         return {"type": "number"}
     if tp is int:
@@ -119,7 +171,10 @@ def _json_type(tp: Any) -> dict[str, Any]:
     if tp is str:
         return {"type": "string"}
     if typing.get_origin(tp) is dict:
-        return {"type": "object"}
+        return {"type": "object", "properties": {}, "additionalProperties": True}
+    if typing.get_origin(tp) is list:
+        (item,) = get_args(tp)
+        return {"type": "array", "items": _json_type(item)}
     if isinstance(tp, type) and issubclass(tp, msgspec.Struct):
         return json_schema(tp)
     raise TypeError(tp)
@@ -128,15 +183,19 @@ def _json_type(tp: Any) -> dict[str, Any]:
 def json_schema(cls: type[msgspec.Struct]) -> dict[str, Any]:
     hints = get_type_hints(cls)
     props = {}
+    optional = optional_fields(cls)
     for name in cls.__struct_fields__:
         prop = _json_type(hints[name])
-        if name in DESCRIPTIONS and cls is Sample:
-            prop["description"] = DESCRIPTIONS[name]
+        text = DESCRIPTIONS.get(name) if cls is Sample else None
+        if name in optional:
+            text = f"{text}; {_ABSENT}" if text else _ABSENT
+        if text:
+            prop["description"] = text
         props[name] = prop
     required = [
         n
         for n, d in zip(cls.__struct_fields__, _defaults(cls), strict=True)
-        if d is msgspec.NODEFAULT
+        if d is msgspec.NODEFAULT and n not in optional
     ]
     return {
         "title": f"tankctl.{cls.__name__}",
@@ -154,3 +213,30 @@ def _defaults(cls: type[msgspec.Struct]) -> list[Any]:
 
 def schema_bytes(cls: type[msgspec.Struct]) -> bytes:
     return json.dumps(json_schema(cls), ensure_ascii=False).encode()
+
+
+def to_message(msg: msgspec.Struct) -> dict[str, Any]:
+    """The JSON object of ``msg``: optional fields that are None or not finite left out
+    (nested structs too), so the message validates against ``json_schema``."""
+    optional = optional_fields(type(msg))
+    out: dict[str, Any] = {}
+    for name in msg.__struct_fields__:
+        value = getattr(msg, name)
+        if isinstance(value, msgspec.Struct):
+            value = to_message(value)
+        elif name in optional and (
+            value is None or (isinstance(value, float) and not math.isfinite(value))
+        ):
+            continue
+        out[name] = value
+    return out
+
+
+class MessageEncoder:
+    """JSON bytes of a message, non-finite optional fields omitted (see the module doc)."""
+
+    def __init__(self) -> None:
+        self._enc = msgspec.json.Encoder()
+
+    def encode(self, msg: msgspec.Struct) -> bytes:
+        return self._enc.encode(to_message(msg))

@@ -25,8 +25,6 @@ from collections import deque
 from pathlib import Path
 from typing import IO, Any
 
-import msgspec
-
 from tankctl.clock import LoopPhase
 from tankctl.errors import LogError, LogPathError
 from tankctl.log.schema import (
@@ -34,6 +32,7 @@ from tankctl.log.schema import (
     SAMPLE_TOPIC,
     STATS_TOPIC,
     Event,
+    MessageEncoder,
     Percentiles,
     Sample,
     Stats,
@@ -74,7 +73,7 @@ class RunLog:
                 raise LogPathError(f"cannot write the log at {path}: {exc.strerror}") from None
         self._writer = McapWriter(self._file)
         self._writer.start(profile="", library=library)
-        self._enc = msgspec.json.Encoder()
+        self._enc = MessageEncoder()
         ids = {}
         for topic, cls in ((SAMPLE_TOPIC, Sample), (EVENT_TOPIC, Event), (STATS_TOPIC, Stats)):
             schema_id = self._writer.register_schema(
