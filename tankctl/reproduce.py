@@ -31,6 +31,13 @@ class CaseRun:
     samples: dict[str, np.ndarray]
     seconds: float
     """Wall time of the simulation and its metrics."""
+    steps: list[tuple[float, float]] = field(default_factory=list)
+    """(t_s, setpoint %) the run had."""
+    disturbances: list[tuple[float, float, float]] = field(default_factory=list)
+    """(t_s, duration_s, level %) of its level disturbances."""
+    plant: str = ""
+    """The sim plant in words (from the resolved config)."""
+    limits_v: tuple[float, float] = (0.0, 5.0)
 
 
 @dataclass
@@ -72,7 +79,18 @@ def run_case(case: Case, options: Options, *, seed: int | None = None) -> CaseRu
         info=info,
         dropped=sim.result.dropped,
     )
-    return CaseRun(case, metrics, sim.samples, time.perf_counter() - start)
+    from tankctl.analysis.figure import disturbances_of
+
+    return CaseRun(
+        case,
+        metrics,
+        sim.samples,
+        time.perf_counter() - start,
+        steps=list(plan.setpoints),
+        disturbances=disturbances_of(config),
+        plant=plant_name(config),
+        limits_v=limits_from_config(config),
+    )
 
 
 def reproduce(

@@ -96,7 +96,7 @@ def test_compare_side_by_side(logs: dict[str, Path], capsys: pytest.CaptureFixtu
         (["analyze", "LOG", "--disturbance", "x"], "--disturbance"),
         (["compare", "LOG", "nope.mcap"], "no such log"),
         (["plot", "LOG", "-o", "/nonexistent/dir/x.png"], "does not exist"),
-        (["plot", "LOG", "-o", "x.pdf"], "PNG"),
+        (["plot", "LOG", "-o", "x.jpg"], ".png, .svg or .pdf"),
     ],
 )
 def test_bad_input_is_one_line(
@@ -123,6 +123,43 @@ def test_plot_overlays_runs_as_png(
                        "--from", "500", "--to", "900")  # fmt: skip
     assert code == 0 and str(out_png) in out
     assert out_png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out_png.stat().st_size > 20_000
+
+
+@pytest.mark.parametrize(("suffix", "magic"), [(".svg", b"<?xml"), (".pdf", b"%PDF-")])
+def test_plot_writes_vectors_titled_from_the_log(
+    logs: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    suffix: str,
+    magic: bytes,
+) -> None:
+    pytest.importorskip("matplotlib")
+    out = tmp_path / f"ntsmc{suffix}"
+    code, printed, _ = run(capsys, "plot", str(logs["ntsmc"]), "-o", str(out))
+    assert code == 0 and str(out) in printed
+    data = out.read_bytes()
+    assert data.startswith(magic) and len(data) > 20_000
+    if suffix == ".svg":  # text kept as text: the title, marks and units can be searched
+        text = data.decode()
+        needles = ("NTSMC (tuned)", "plant sim", "UTC", "r → 50 %", "disturbance +1.2 %")
+        needles += ("error e = r − θ (%)", "sliding surface s (V/s)", "steady state")
+        for needle in needles:
+            assert needle in text, needle
+
+
+def test_figure_metadata_from_the_log(logs: dict[str, Path]) -> None:
+    from tankctl.analysis.figure import from_log
+    from tankctl.analysis.plot import title_of, zoom_window
+    from tankctl.log.read import read_run
+
+    run = from_log(read_run(logs["paper"]))
+    assert (run.law, run.gains, run.label) == ("smc", "paper", "SMC (paper)")
+    assert run.steps == [(0.0, 40.0), (600.0, 50.0)]
+    assert run.disturbances == [(800.0, 10.0, 1.2)]
+    assert run.plant.startswith("sim ") and run.date.endswith(" UTC")
+    assert zoom_window(run) == (700.0, 800.0)  # the last 100 s before the disturbance
+    title = title_of([run])
+    assert title.startswith("SMC (paper) · plant sim ") and "paper.mcap" in title
 
 
 def test_plot_without_matplotlib_is_one_clear_line(

@@ -23,7 +23,7 @@ def test_reproduce_on_a_fresh_checkout(
         capture_output=True,
         text=True,
         env=subprocess_env,
-        timeout=120,
+        timeout=300,  # 18 runs and 18 figures on a shared 2-core machine
         check=False,
     )
     assert out.returncode == 0, out.stderr
@@ -43,7 +43,11 @@ def test_reproduce_on_a_fresh_checkout(
     except ImportError:
         assert "No figures" in report
     else:
-        for name in ("nominal-paper", "nominal-tuned", "robust-paper", "robust-tuned"):
+        # one figure per law, gain set and plant (the paper's per-law layout)
+        names = {f"{c.plant}-{c.gains}-{c.law}" for c in all_cases(TABLES)}
+        assert len(names) == 18
+        assert {p.stem for p in out_dir.glob("*.png")} == names
+        for name in names:
             png = out_dir / f"{name}.png"
             assert png.read_bytes()[:4] == b"\x89PNG" and f"({name}.png)" in report
 

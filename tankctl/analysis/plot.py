@@ -1,8 +1,13 @@
-"""The paper's panels as PNG (matplotlib, an optional extra: ``pip install 'tankctl[plot]'``).
+"""Run figures as PNG, SVG or PDF (matplotlib, an optional extra: ``pip install 'tankctl[plot]'``).
 
-Panels, one under the other on a shared time axis: level and setpoint (%), pump
-output (V), sliding surface s, error e (V). Several runs are overlaid. Uses
-``matplotlib.figure.Figure`` directly (no pyplot: no global state, no GUI).
+The paper's per-law layout (its Figs 4–12): on the left, on a shared time axis,
+level and setpoint (%), pump output u (V), sliding surface s (in the law's own
+units) and error e (%, the same unit as the level); on the right a steady-state
+zoom of level and u. Setpoint steps are marked by vertical lines, disturbances
+by shaded spans; the title comes from the log's metadata (law, gain set, plant,
+date). Several runs can be overlaid (``tankctl plot A B``): then s is drawn
+normalised per run when the laws differ, and each run has its own line style.
+Uses ``matplotlib.figure.Figure`` directly (no pyplot: no global state, no GUI).
 """
 
 from __future__ import annotations
@@ -13,16 +18,21 @@ from typing import Any
 
 import numpy as np
 
+from tankctl.analysis.figure import S_UNITS, FigureRun
 from tankctl.errors import UsageError
+from tankctl.units import SPAN_V
 
 INSTALL_HINT = "plotting needs matplotlib: pip install 'tankctl[plot]' (or pip install matplotlib)"
 
-PANELS = (
-    ("level_pct", "level (%)"),
-    ("u_v", "pump output u (V)"),
-    ("s", "sliding surface s\n(PID: e)"),
-    ("e_v", "error e (V)"),
-)
+FORMATS = (".png", ".svg", ".pdf")
+"""What ``savefig`` writes here: raster for the screen, vectors for a thesis."""
+
+PCT_PER_V = 100.0 / SPAN_V
+ZOOM_S = 100.0
+"""Length of the steady-state zoom: the last 100 s of the final hold (the paper's
+Table 4 reads the chattering amplitude in steady state)."""
+STYLES = ("-", "--", "-.", ":")
+"""Line styles per run: the overlaid runs differ without colour too."""
 
 
 def figure_class() -> Any:
@@ -42,41 +52,219 @@ def have_matplotlib() -> bool:
     return True
 
 
+def check_output(path: str | Path) -> Path:
+    """A one-line UsageError unless the name ends in one of FORMATS."""
+    out = Path(path)
+    if out.suffix.lower() not in FORMATS:
+        raise UsageError(f"-o {out}: expected a .png, .svg or .pdf file name")
+    return out
+
+
+def title_of(runs: Sequence[FigureRun]) -> str:
+    """'NTSMC, gains tuned · plant sim 0.0525·e^-4s/(47s+1) · 2026-12-17 10:04 UTC'."""
+
+    def same(values: list[str]) -> str:
+        return values[0] if len(set(values)) == 1 else ""
+
+    laws = " vs ".join(dict.fromkeys(r.label for r in runs))
+    parts = [laws]
+    for what, value in (
+        ("plant", same([r.plant for r in runs])),
+        ("", same([r.date for r in runs])),
+    ):
+        if value:
+            parts.append(f"{what} {value}".strip())
+    sources = ", ".join(r.source for r in runs if r.source)
+    return " · ".join(parts) + (f"\n{sources}" if sources else "")
+
+
+def zoom_window(run: FigureRun) -> tuple[float, float]:
+    """The last ZOOM_S seconds of the final hold: before the first disturbance after the
+    last step, or before the end of the run."""
+    t = run.samples["t_s"]
+    if not len(t):
+        return (0.0, 0.0)
+    last_step = run.steps[-1][0] if run.steps else float(t[0])
+    end = float(t[-1])
+    for t_d, _dur, _pct in run.disturbances:
+        if last_step < t_d < end:
+            end = t_d
+            break
+    return (max(last_step, end - ZOOM_S), end)
+
+
 def plot_runs(
-    runs: Sequence[tuple[str, dict[str, np.ndarray]]],
+    runs: Sequence[FigureRun],
     path: str | Path,
     *,
     title: str = "",
     t_range_s: tuple[float, float] | None = None,
 ) -> Path:
-    """Overlay ``(label, sample columns)`` of several runs on the four panels."""
+    """One figure of ``runs`` (one run: the paper's per-law layout)."""
+    import matplotlib.ticker as mticker
+
     figure = figure_class()
-    fig = figure(figsize=(10, 9), layout="constrained")
-    axes = fig.subplots(len(PANELS), 1, sharex=True)
-    setpoints_drawn: list[np.ndarray] = []
-    for label, s in runs:
+    out = check_output(path)
+    fig = figure(figsize=(12, 9))
+    # fixed margins, not the constrained layout: that alone took half the render time
+    grid = fig.add_gridspec(
+        4,
+        2,
+        width_ratios=(2.4, 1),
+        left=0.075,
+        right=0.985,
+        top=0.9,
+        bottom=0.06,
+        hspace=0.1,
+        wspace=0.2,
+    )
+    left = [fig.add_subplot(grid[0, 0])]
+    left += [fig.add_subplot(grid[i, 0], sharex=left[0]) for i in (1, 2, 3)]
+    ax_level, ax_u, ax_s, ax_e = left
+    zoom_level = fig.add_subplot(grid[0:2, 1])
+    zoom_u = fig.add_subplot(grid[2:4, 1], sharex=zoom_level)
+    laws = {r.law for r in runs}
+    normalise = len(laws) > 1
+    overlaid = len(runs) > 1
+    first = runs[0]
+    window = zoom_window(first)
+    for i, run in enumerate(runs):
+        s = run.samples
         t = s["t_s"]
-        sel = slice(None)
+        sel = np.ones(len(t), dtype=bool)
         if t_range_s is not None:
-            sel = (t >= t_range_s[0]) & (t <= t_range_s[1])  # type: ignore[assignment]
-        for ax, (name, _) in zip(axes, PANELS, strict=True):
-            ax.plot(t[sel], s[name][sel], linewidth=0.8, label=label)
-        sp = s["setpoint_pct"][sel]
-        if not any(len(d) == len(sp) and np.array_equal(d, sp) for d in setpoints_drawn):
-            axes[0].plot(
-                t[sel], sp, "k--", linewidth=0.8, label="setpoint" if not setpoints_drawn else None
+            sel = (t >= t_range_s[0]) & (t <= t_range_s[1])
+        style = STYLES[i % len(STYLES)]
+        color = f"C{i}"
+        lw = 0.9 if not overlaid else 0.7
+        e_pct = s["e_v"] * PCT_PER_V
+        ax_level.plot(
+            t[sel], s["level_pct"][sel], style, color=color, lw=lw, label=f"level, {run.label}"
+        )
+        ax_u.plot(
+            t[sel],
+            s["u_v"][sel],
+            style,
+            color=color,
+            lw=lw * 0.8,
+            alpha=0.8 if overlaid else 1.0,
+            label=run.label,
+        )
+        surface = s["s"][sel]
+        if normalise:
+            ref = (
+                float(np.nanpercentile(np.abs(surface), 99)) if np.isfinite(surface).any() else 1.0
             )
-            setpoints_drawn.append(sp)
-    for ax, (_, ylabel) in zip(axes, PANELS, strict=True):
-        ax.set_ylabel(ylabel)
-        ax.grid(True, linewidth=0.3)
-    axes[0].legend(loc="lower right", fontsize="small")
-    axes[-1].set_xlabel("time (s)")
-    if title:
-        fig.suptitle(title)
-    out = Path(path)
-    fig.savefig(out, dpi=110)
+            surface = surface / (ref or 1.0)
+        ax_s.plot(t[sel], surface, style, color=color, lw=lw, label=run.label)
+        ax_e.plot(t[sel], e_pct[sel], style, color=color, lw=lw, label=run.label)
+        z = (t >= window[0]) & (t < window[1])
+        zoom_level.plot(t[z], s["level_pct"][z], style, color=color, lw=1.0, label=run.label)
+        zoom_u.plot(t[z], s["u_v"][z], style, color=color, lw=0.8, label=run.label)
+        if i == 0 or not np.array_equal(s["setpoint_pct"], runs[0].samples["setpoint_pct"]):
+            for ax, zs in ((ax_level, sel), (zoom_level, z)):
+                ax.plot(
+                    t[zs],
+                    s["setpoint_pct"][zs],
+                    color="k",
+                    lw=1.1,
+                    ls=(0, (6, 2)),
+                    drawstyle="steps-post",
+                    label="setpoint r" if i == 0 else None,
+                )
+    # marks: steps (vertical lines, labelled) and disturbances (shaded spans)
+    lo, hi = t_range_s if t_range_s is not None else (-np.inf, np.inf)
+    for t_step, pct in first.steps:
+        if lo <= t_step <= hi:
+            for ax in left:
+                ax.axvline(t_step, color="0.35", lw=0.6, ls=":")
+            ax_level.annotate(
+                f"r → {pct:g} %",
+                (t_step, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(3, -12),
+                textcoords="offset points",
+                fontsize="small",
+                bbox={"facecolor": "white", "edgecolor": "none", "pad": 1.0, "alpha": 0.85},
+            )
+    for t_d, dur, pct in first.disturbances:
+        if lo <= t_d <= hi:
+            for ax in left:
+                ax.axvspan(t_d, t_d + max(dur, 0.5), color="tab:orange", alpha=0.18, lw=0)
+            what = f"disturbance {pct:+g} %" if pct else "disturbance"
+            ax_level.annotate(
+                what,
+                (t_d, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(3, -26),
+                textcoords="offset points",
+                fontsize="small",
+                color="tab:brown",
+                bbox={"facecolor": "white", "edgecolor": "none", "pad": 1.0, "alpha": 0.85},
+            )
+    u_lo, u_hi = first.limits_v
+    for ax in (ax_u, zoom_u):
+        for limit in (u_lo, u_hi):
+            ax.axhline(limit, color="0.5", lw=0.5, ls="--")
+        ax.set_ylim(u_lo - 0.08 * (u_hi - u_lo), u_hi + 0.08 * (u_hi - u_lo))
+    ax_e.axhline(0.0, color="0.5", lw=0.5)
+    ax_level.set_ylabel("level θ and setpoint r (%)")
+    ax_u.set_ylabel("pump output u (V)")
+    if normalise:
+        ax_s.set_ylabel("s / P99|s| of each law\n(normalised, no unit)")
+    else:
+        ax_s.set_ylabel(
+            f"sliding surface s ({S_UNITS.get(first.law, '?')})"
+            + ("\nPID: s = e" if first.law == "pid" else "")
+        )
+    ax_e.set_ylabel("error e = r − θ (%)")
+    ax_e.set_xlabel("time (s)")
+    for ax in left[:-1]:
+        ax.tick_params(labelbottom=False)
+    # steady-state zoom: centred on the final setpoint, at least ±1 %
+    z_t = first.samples["t_s"]
+    zsel = (z_t >= window[0]) & (z_t < window[1])
+    if zsel.any():
+        r = float(first.samples["setpoint_pct"][zsel][-1])
+        dev = [
+            np.nanmax(
+                np.abs(
+                    run.samples["level_pct"][
+                        (run.samples["t_s"] >= window[0]) & (run.samples["t_s"] < window[1])
+                    ]
+                    - r
+                ),
+                initial=0.0,
+            )
+            for run in runs
+        ]
+        half = max(1.0, 1.15 * float(np.nanmax(dev)))
+        zoom_level.set_ylim(r - half, r + half)
+    if window[1] > window[0]:
+        zoom_level.set_xlim(*window)
+    zoom_level.set_title(f"steady state, t = {window[0]:g}–{window[1]:g} s", fontsize="medium")
+    zoom_level.set_ylabel("level θ and setpoint r (%)")
+    zoom_level.tick_params(labelbottom=False)
+    zoom_u.set_ylabel("pump output u (V)")
+    zoom_u.set_xlabel("time (s)")
+    for ax in (*left, zoom_level, zoom_u):
+        ax.grid(True, lw=0.3)
+        ax.yaxis.set_major_locator(mticker.MaxNLocator(6))
+    ax_level.legend(loc="center right", fontsize="small")
+    if overlaid:
+        ax_s.legend(loc="upper right", fontsize="x-small")
+    fig.suptitle(title or title_of(runs))
+    save(fig, out)
     return out
+
+
+def save(fig: Any, out: Path) -> None:
+    """PNG at 110 dpi; SVG and PDF as vectors with the text kept as text (editable,
+    searchable in a thesis), not as outlines."""
+    from matplotlib import rc_context
+
+    with rc_context({"svg.fonttype": "none", "pdf.fonttype": 42}):
+        fig.savefig(out, dpi=110)
 
 
 def plot_fit(
@@ -104,6 +292,6 @@ def plot_fit(
     ax_u.grid(True, linewidth=0.3)
     if title:
         fig.suptitle(title)
-    out = Path(path)
-    fig.savefig(out, dpi=110)
+    out = check_output(path)
+    save(fig, out)
     return out

@@ -7,11 +7,10 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
+from tankctl.analysis.figure import FigureRun
 from tankctl.analysis.render import markdown_table
 from tankctl.analysis.steps import to_json
-from tankctl.analysis.tables import GAIN_SETS, LAW_NAMES, PLANTS
+from tankctl.analysis.tables import PLANTS
 
 if TYPE_CHECKING:
     from tankctl.reproduce import Reproduction
@@ -47,29 +46,34 @@ DIFFERENCES = """\
 """
 
 
-def _figure(job: tuple[Path, str, list[tuple[str, dict[str, np.ndarray]]]]) -> Path:
+def _figure(job: tuple[Path, FigureRun]) -> Path:
     from tankctl.analysis.plot import plot_runs
 
-    path, title, runs = job
-    return plot_runs(runs, path, title=title)
+    path, run = job
+    return plot_runs([run], path)
 
 
 def write_figures(repro: Reproduction, out_dir: Path, *, jobs: int = 1) -> list[Path]:
-    """One figure per plant and gain kind, the laws overlaid (the paper's Figs 4–13)."""
+    """One figure per law, gain set and plant, in the paper's per-law layout (its Figs
+    4–12): overlaid laws with rail-to-rail outputs would hide each other."""
     from tankctl.parallel import map_jobs
 
-    figures = []
-    for plant in PLANTS.values():
-        for gains in GAIN_SETS:
-            runs = [
-                (f"{LAW_NAMES.get(r.case.law, r.case.law)} ({gains})", r.samples)
-                for r in repro.runs
-                if r.case.plant == plant.key and r.case.gains == gains
-            ]
-            if runs:
-                title = f"paper protocol, {plant.label} plant, {gains} gains"
-                figures.append((out_dir / f"{plant.key}-{gains}.png", title, runs))
-    return map_jobs(_figure, figures, jobs)
+    jobs_: list[tuple[Path, FigureRun]] = []
+    order = {key: i for i, key in enumerate(PLANTS)}
+    for r in sorted(repro.runs, key=lambda r: (order[r.case.plant], r.case.gains, r.case.law)):
+        plant = PLANTS[r.case.plant]
+        run = FigureRun(
+            samples=r.samples,
+            law=r.case.law,
+            gains=r.case.gains,
+            plant=f"{plant.label} {r.plant}".strip(),
+            source=f"tankctl reproduce, profile {plant.profile}, lock-step",
+            steps=r.steps,
+            disturbances=r.disturbances,
+            limits_v=r.limits_v,
+        )
+        jobs_.append((out_dir / f"{plant.key}-{r.case.gains}-{r.case.law}.png", run))
+    return map_jobs(_figure, jobs_, jobs)
 
 
 def write_report(
