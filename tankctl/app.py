@@ -4,6 +4,7 @@ with signal handling and plain status lines; always end at 0 V."""
 from __future__ import annotations
 
 import datetime as dt
+import math
 import platform
 import signal
 import subprocess
@@ -13,7 +14,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from tankctl import __version__, typedload
 from tankctl.clock import Clock, make_clock
@@ -173,10 +174,17 @@ def _attach_heartbeat(path: Path | None) -> Heartbeat | None:
 class StatusPrinter:
     """Plain status lines about once a second, from the latest sample, off the loop thread."""
 
-    def __init__(self, runtime: Runtime, interval_s: float, out: Callable[[str], None]):
+    def __init__(
+        self,
+        runtime: Runtime,
+        interval_s: float,
+        out: Callable[[str], None],
+        speed: float = 1.0,
+    ):
         self.runtime = runtime
         self.interval_s = interval_s
         self.out = out
+        self.speed = speed
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="tankctl-status", daemon=True)
 
@@ -190,19 +198,43 @@ class StatusPrinter:
     def _run(self) -> None:
         phase = self.runtime.publisher.phase
         while not self._stop.wait(phase.delay_s(self.interval_s)):
-            line = status_line(self.runtime)
+            line = status_line(self.runtime, self.speed)
             if line:
                 self.out(line)
 
 
-def status_line(runtime: Runtime) -> str:
+P99_MIN_SAMPLES = 100
+"""A p99 needs about this many samples to differ from the max: below it (a 1 s stats
+window at 10 Hz has 10) only p50 and max are shown."""
+
+
+def _duration_us(us: float) -> str:
+    return f"{us:.0f} µs" if abs(us) < 10_000 else f"{us / 1000:.1f} ms"
+
+
+def lateness_text(stats: Any, speed: float) -> str:
+    """Lateness of the last stats window, saying which clock it is measured on: the
+    run's (at --speed 10 a 1 ms wall-clock delay is 10 ms of run time)."""
+    p = stats.lateness_us
+    if stats.samples >= P99_MIN_SAMPLES and p.p99 is not None:
+        text = f"late p50/p99/max {p.p50:.0f}/{p.p99:.0f}/{p.max:.0f} µs"
+    else:
+        text = f"late p50/max {p.p50:.0f}/{p.max:.0f} µs"
+    window = f"{stats.window_s:.0f} s"
+    if speed == 1.0:
+        return f"{text} ({window})"
+    if math.isinf(speed):
+        return f"{text} of virtual time (lock-step)"
+    return f"{text} of run time ({window}; max {_duration_us(p.max / speed)} of wall time)"
+
+
+def status_line(runtime: Runtime, speed: float = 1.0) -> str:
     s = runtime.publisher.latest
     if s is None:
         return ""
     stats = runtime.publisher.latest_stats
     if stats is not None and stats.lateness_us.max is not None:
-        p = stats.lateness_us
-        late = f"late p50/p99/max {p.p50:.0f}/{p.p99:.0f}/{p.max:.0f} µs"
+        late = lateness_text(stats, speed)
     else:
         late = f"late {s[13]:.0f} µs"
     return (
@@ -329,7 +361,9 @@ def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
         f"log {plan.log_path}",
         flush=True,
     )
-    return StatusPrinter(runtime, plan.run.status_interval_s, lambda line: print(line, flush=True))
+    return StatusPrinter(
+        runtime, plan.run.status_interval_s, lambda line: print(line, flush=True), plan.speed
+    )
 
 
 def _console_view(plan: RunPlan, runtime: Runtime, notes: tuple[str, ...]) -> ConsoleDriver:

@@ -37,6 +37,7 @@ LEGEND = (
     ("o", "type output"),
     ("c", "controller"),
     ("k", "acknowledge"),
+    ("d", "details"),
     ("q", "stop"),
 )
 
@@ -72,6 +73,8 @@ class KeyHandler:
         self.now = now
         self.prompt: _Prompt | None = None
         self.notice = ""
+        self.details = False
+        """The console shows its details view (loop health, gains): key d."""
         self._sp: tuple[float, float] | None = None  # (value asked for, when)
         self._out: tuple[float, float] | None = None
 
@@ -116,6 +119,8 @@ class KeyHandler:
             return [Command("auto", None, SOURCE)]
         elif key == "k":
             return [Command("ack", None, SOURCE)]
+        elif key == "d":
+            self.details = not self.details  # a view change only: nothing for the runtime
         elif key == "ctrl-z":
             self.notice = "Ctrl-Z is off while the loop runs: stop with q"
         elif key == "ctrl-\\":

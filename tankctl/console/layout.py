@@ -19,7 +19,7 @@ from rich.text import Text
 from tankctl.console.digits import big, big_width
 from tankctl.console.keys import LEGEND
 from tankctl.console.snapshot import Snapshot
-from tankctl.console.trend import braille_chart, nice_range
+from tankctl.console.trend import Mark, braille_chart, nice_range
 
 LEVEL_STYLE = "bold green"
 SETPOINT_STYLE = "bold yellow"
@@ -123,6 +123,8 @@ def _num(x: float | None, fmt: str, missing: str = "—") -> str:
 
 
 def _header(snap: Snapshot, width: int) -> list[Text]:
+    """Two lines that fit whole at 80 columns: what runs (backend, mode, law, run time,
+    speed) on the first, the rest on the second; only the log path is shortened."""
     st = snap.static
     text, style = banner(snap)
     line1 = Text(no_wrap=True)
@@ -130,19 +132,31 @@ def _header(snap: Snapshot, width: int) -> list[Text]:
     line1.append(" ")
     line1.append(f" {snap.mode} ", MODE_STYLES.get(snap.mode, "bold reverse"))
     line1.append(f"  {snap.controller.upper()}", "bold")
-    line1.append(f" (gains {st.gains_name})")
-    line1.append(f"   run {_clock(snap.t_s)}", "bold")
-    line1.append(f"  {_speed(st.speed)} · period {st.period_s:g} s")
-    if not snap.started:
-        line1.append("   opening the rig…", "italic")
-    gains = " ".join(f"{k}={_gain(v)}" for k, v in snap.gains.items())
+    if snap.started:
+        line1.append(f"  run {_clock(snap.t_s)}", "bold")
+    else:
+        line1.append("  opening the rig…", "italic")
+    line1.append(f"  {_speed(st.speed)}")
     line2 = Text(no_wrap=True)
-    line2.append(" log ", "dim")
-    line2.append(st.log_path or "none (not logged)", "bold")
-    line2.append(f" ({_size(snap.log_bytes)})", "dim")
-    line2.append(f"   {snap.controller} gains: ", "dim")
-    line2.append(gains)
+    line2.append(" gains ", "dim")
+    line2.append(st.gains_name, "bold")
+    line2.append(f" · period {st.period_s:g} s · log ", "dim")
+    size = f" ({_size(snap.log_bytes)})"
+    room = width - line2.cell_len - len(size) - 1
+    line2.append(_short_path(st.log_path or "none (not logged)", room), "bold")
+    line2.append(size, "dim")
     return [line1, line2]
+
+
+def _short_path(path: str, room: int) -> str:
+    """The path, or its end after '…' when it does not fit (the file name stays whole)."""
+    if len(path) <= room:
+        return path
+    name = path.rsplit("/", 1)[-1]
+    if len(name) + 2 > room:  # even the name is too long: keep its start and its end
+        keep = max(room - 1, 8)
+        return name[: keep - keep // 2] + "…" + name[len(name) - keep // 2 :]
+    return "…" + path[len(path) - (room - 1) :]
 
 
 def _gain(v: object) -> str:
@@ -170,7 +184,7 @@ def _pump_note(snap: Snapshot) -> tuple[str, str]:
 
 def _values(snap: Snapshot, width: int, *, big_digits: bool) -> list[Text]:
     level = _num(snap.level_pct, ".2f", "--.--")
-    sp = _num(snap.setpoint_pct, ".1f", "--.-")
+    sp = _num(snap.setpoint_pct, ".2f", "--.--")  # as many decimals as the level
     u = _num(snap.u_v, ".2f", "-.--")
     e_pct = snap.e_v * 20.0  # 5 V span = 100 %
     note, note_style = _pump_note(snap)
@@ -184,7 +198,7 @@ def _values(snap: Snapshot, width: int, *, big_digits: bool) -> list[Text]:
     ]
     path = ""
     if math.isfinite(snap.path_pct) and abs(snap.path_pct - snap.setpoint_pct) > 0.005:
-        path = f" (path {snap.path_pct:.1f})"
+        path = f" (path {snap.path_pct:.2f})"
     if not big_digits:
         line = Text(no_wrap=True)
         line.append(" level ", "dim")
@@ -221,20 +235,37 @@ def _values(snap: Snapshot, width: int, *, big_digits: bool) -> list[Text]:
 _GUTTER = 8
 
 
-def _chart_title(parts: list[tuple[str, str | None]], window_s: float) -> Text:
+ZOOM_NEAR_PCT = 3.0
+"""The level trend zooms around the setpoint once the level has stayed within this
+many percent of it for ZOOM_SETTLE_S (full range during a transient)."""
+ZOOM_SETTLE_S = 20.0
+ZOOM_MIN_HALF_PCT = 1.0
+SETPOINT_MARK = ("─", "-")
+LIMIT_MARK = ("┈", ".")
+LIMIT_STYLE = "red"
+
+
+def _chart_title(parts: list[tuple[str, str | None]], window_s: float, extra: str = "") -> Text:
     title = Text(no_wrap=True)
     title.append(" ── ", "dim")
     for text, style in parts:
         title.append(text, style)
-    title.append(f"   last {window_s / 60:g} min, now at the right ──", "dim")
+    if extra:
+        title.append(f"  {extra}", "bold")
+    title.append(f"  last {window_s / 60:g} min ──", "dim")
     return title
 
 
-def _axis(rows: list[Text], y_lo: float, y_hi: float, fmt: str) -> list[Text]:
+def _axis(
+    rows: list[Text], y_lo: float, y_hi: float, fmt: str, marks: dict[int, str] | None = None
+) -> list[Text]:
     out = []
     n = len(rows)
+    marks = marks or {}
     for i, row in enumerate(rows):
-        if i == 0:
+        if i in marks:
+            label = marks[i]
+        elif i == 0:
             label = format(y_hi, fmt)
         elif i == n - 1:
             label = format(y_lo, fmt)
@@ -246,26 +277,93 @@ def _axis(rows: list[Text], y_lo: float, y_hi: float, fmt: str) -> list[Text]:
     return out
 
 
-def _level_chart(snap: Snapshot, width: int, n: int, ascii_only: bool) -> list[Text]:
+def _time_axis(window_s: float, plot_w: int) -> Text:
+    """Tick labels under a trend: minutes before now, 'now' at the right edge."""
+    step_s = 60.0 if window_s >= 120.0 else window_s / 4.0
+    cells = [" "] * plot_w
+    k = 1
+    while k * step_s <= window_s + 1e-9:
+        col = plot_w - 1 - round(k * step_s / window_s * (plot_w - 1))
+        mins = k * step_s / 60.0
+        label = f"-{mins:g}m" if step_s >= 60.0 else f"-{k * step_s:g}s"
+        text = label if col == 0 else "┴" + label  # at col 0 the gutter's └ is the tick
+        free = all(c == " " for c in cells[max(col - 1, 0) : col + len(text) + 1])
+        if col >= 0 and col + len(text) <= plot_w - 4 and free:
+            cells[col : col + len(text)] = list(text)
+        k += 1
+    cells[plot_w - 3 :] = list("now")
+    line = Text(" " * (_GUTTER - 1) + "└", "dim", no_wrap=True)
+    line.append("".join(cells), "dim")
+    return line
+
+
+def level_range(snap: Snapshot) -> tuple[float, float, str]:
+    """(y_lo, y_hi, label) of the level trend: around the setpoint once the level has
+    settled near it, else the whole range of the window."""
     trend = snap.trend
-    rows_n = n - 1
-    plot_w = width - _GUTTER
+    sp = snap.setpoint_pct
+    recent = trend.value_range((0,), since_s=ZOOM_SETTLE_S)
+    settled = trend.t_s >= ZOOM_SETTLE_S
+    if recent is not None and settled and math.isfinite(sp):
+        dev = max(abs(recent[0] - sp), abs(recent[1] - sp))
+        if dev <= ZOOM_NEAR_PCT:
+            half = max(ZOOM_MIN_HALF_PCT, math.ceil(dev * 1.25 * 2.0) / 2.0)
+            return sp - half, sp + half, f"zoom {sp:.2f} ± {half:g} %"
     rng = trend.value_range((0, 1))
     y_lo, y_hi = nice_range(*rng, min_span=2.0) if rng else (0.0, 100.0)
-    cols = plot_w * 2
+    return y_lo, y_hi, f"full range {y_lo:.1f}…{y_hi:.1f} %"
+
+
+def _clip(span: tuple[float, float] | None, lo: float, hi: float) -> tuple[float, float] | None:
+    if span is None or span[1] < lo or span[0] > hi:
+        return None
+    return max(span[0], lo), min(span[1], hi)
+
+
+def _level_chart(snap: Snapshot, width: int, n: int, ascii_only: bool) -> list[Text]:
+    trend = snap.trend
+    with_ticks = n >= 6
+    rows_n = n - 1 - (1 if with_ticks else 0)
+    plot_w = width - _GUTTER
+    y_lo, y_hi, range_label = level_range(snap)
+    sp_cells: list[float | None] = [None if c is None else c[1] for c in trend.columns(1, plot_w)]
+    limits = [(name, pct) for name, pct in snap.static.alarm_levels if y_lo <= pct <= y_hi]
+    marks: list[Mark] = [([pct] * plot_w, LIMIT_MARK[ascii_only], LIMIT_STYLE) for _, pct in limits]
+    marks.append((sp_cells, SETPOINT_MARK[ascii_only], SETPOINT_STYLE))
+    level_cols = trend.columns(0, plot_w * 2)
+    if range_label.startswith("zoom"):  # a transient off the zoom leaves a gap, not a line
+        level_cols = [_clip(c, y_lo, y_hi) for c in level_cols]
     rows = braille_chart(
-        [(trend.columns(1, cols), SETPOINT_STYLE), (trend.columns(0, cols), LEVEL_STYLE)],
+        [(level_cols, LEVEL_STYLE)],
         plot_w,
         rows_n,
         y_lo,
         y_hi,
         ascii_only=ascii_only,
+        marks=marks,
     )
+    span = (y_hi - y_lo) or 1.0
+    fmt = ".2f" if span < 10 else ".1f"
+    axis_marks = {}
+    for name, pct in limits:
+        row = (rows_n * 4 - 1 - math.floor((pct - y_lo) / span * rows_n * 4)) >> 2
+        if 0 <= row < rows_n:
+            axis_marks[min(row, rows_n - 1)] = name
+    dots = "*" if ascii_only else "⣿"
     title = _chart_title(
-        [("level %", LEVEL_STYLE), (" and ", "dim"), ("setpoint %", SETPOINT_STYLE)],
+        [
+            (f"level % {dots}", LEVEL_STYLE),
+            ("  ", None),
+            (f"setpoint % {SETPOINT_MARK[ascii_only] * 2}", SETPOINT_STYLE),
+            (f"  H/L {LIMIT_MARK[ascii_only] * 2}", LIMIT_STYLE) if limits else ("", None),
+        ],
         trend.window_s,
+        range_label,
     )
-    return [title, *_axis(rows, y_lo, y_hi, ".1f")]
+    out = [title, *_axis(rows, y_lo, y_hi, fmt, axis_marks)]
+    if with_ticks:
+        out.append(_time_axis(trend.window_s, plot_w))
+    return out
 
 
 def _pump_chart(snap: Snapshot, width: int, n: int, ascii_only: bool) -> list[Text]:
@@ -287,21 +385,60 @@ def _pump_chart(snap: Snapshot, width: int, n: int, ascii_only: bool) -> list[Te
 # --- events and loop health ---------------------------------------------------------------------
 
 
+ALARM_ACTIVE = "bold white on red"
+ALARM_CLEARED = "grey50"
+"""Cleared alarms: grey, never in the active style (NO_COLOR: the word 'cleared')."""
+
+
+def alarm_states(snap: Snapshot) -> list[tuple[str, str]]:
+    """(name, 'active' | 'cleared') of every alarm seen in the recent events, plus the
+    active ones; newest state wins."""
+    seen: dict[str, str] = {}
+    for ev in snap.events:  # newest first
+        if ev.kind != "alarm" or not isinstance(ev.details, dict):
+            continue
+        name = ev.details.get("alarm")
+        if isinstance(name, str) and name not in seen:
+            seen[name] = "active" if ev.details.get("active") else "cleared"
+    for name in snap.alarms:
+        seen[name] = "active"
+    order = ("HH", "H", "L", "LL")
+    return sorted(seen.items(), key=lambda kv: order.index(kv[0]) if kv[0] in order else 9)
+
+
+def _alarm_line(snap: Snapshot) -> Text:
+    line = Text(no_wrap=True)
+    states = alarm_states(snap)
+    active = [n for n, st in states if st == "active"]
+    if snap.mode == "TRIPPED":
+        line.append(" TRIP LATCHED ", "bold white on red")
+        line.append(" (k acknowledges)", "bold")
+    if active:
+        line.append(f" ALARM {' '.join(active)} ", ALARM_ACTIVE)
+    elif snap.mode != "TRIPPED":
+        line.append(" alarms: none active", "dim")
+    for name, st in states:
+        if st == "cleared":
+            line.append(f"  {name} cleared", ALARM_CLEARED)
+    line.append("   events, newest first:", "dim")
+    return line
+
+
+def _event_style(kind: str, message: str, details: object) -> str:
+    style = EVENT_STYLES.get(kind, "")
+    if kind == "operator" and "refused" in message:
+        return "bold yellow"
+    if kind == "alarm" and isinstance(details, dict) and not details.get("active", True):
+        return ALARM_CLEARED
+    return style
+
+
 def _event_lines(snap: Snapshot, width: int, n: int) -> list[Text]:
-    lines: list[Text] = []
-    alarm = Text(no_wrap=True)
-    if snap.alarms:
-        alarm.append(f" ALARM {' '.join(snap.alarms)} ", "bold white on red")
-    else:
-        alarm.append(" alarms: none active", "dim")
-    alarm.append("   events, newest first:", "dim")
-    lines.append(alarm)
+    lines: list[Text] = [_alarm_line(snap)]
     for ev in snap.events[: n - 1]:
         line = Text(no_wrap=True)
         line.append(f"{ev.t_s:9.1f} s ", "dim")
-        style = EVENT_STYLES.get(ev.kind, "")
-        if ev.kind == "operator" and "refused" in ev.message:
-            style = "bold yellow"
+        style = _event_style(ev.kind, ev.message, ev.details)
         line.append(f"{ev.kind:<10} ", style)
         line.append(ev.message, style)
         source = ev.details.get("source") if isinstance(ev.details, dict) else None
@@ -311,23 +448,38 @@ def _event_lines(snap: Snapshot, width: int, n: int) -> list[Text]:
     return lines
 
 
-def _pcts(p: object, name: str) -> str:
+P99_MIN_SAMPLES = 100
+"""Below this many samples in a stats window a p99 is just the max: not shown."""
+
+
+def _pcts(p: object, name: str, samples: int = P99_MIN_SAMPLES) -> str:
     p50, p99, mx = (getattr(p, k, None) for k in ("p50", "p99", "max"))
-    if p99 is None:
+    if p50 is None or mx is None:
         return f"{name} —"
+    if p99 is None or samples < P99_MIN_SAMPLES:
+        return f"{name} p50 {p50:.0f}  max {mx:.0f} µs"
     return f"{name} p50 {p50:.0f}  p99 {p99:.0f}  max {mx:.0f} µs"
 
 
 def _health_lines(snap: Snapshot) -> list[Text]:
+    """The details view, most wanted first (a narrow terminal shows the first lines)."""
     st, stats = snap.static, snap.stats
     hz = 1.0 / st.period_s if st.period_s > 0 else math.nan
-    lines = [Text(" loop health", "dim")]
-    lines.append(Text(f" period {st.period_s:g} s ({hz:g} Hz), {_speed(st.speed)}"))
+    lines = [Text(" details (d: back to the summary)", "dim")]
+    lines.append(Text(f" {snap.controller} gains ({st.gains_name}):", "dim"))
+    line = Text(" ")
+    for item in [f"{k}={_gain(v)}" for k, v in snap.gains.items()] or ["—"]:
+        if line.cell_len > 1 and line.cell_len + len(item) + 1 > HEALTH_WIDTH - 1:
+            lines.append(line)
+            line = Text(" ")
+        line.append(f" {item}")
+    lines.append(line)
     if stats is not None:
-        lines.append(Text(" " + _pcts(stats.lateness_us, "lateness")))
-        cyc = stats.cycle_us.p99
-        law = stats.law_us.p99
-        lines.append(Text(f" cycle p99 {_num(cyc, '.0f')} µs, law p99 {_num(law, '.0f')} µs"))
+        late = _pcts(stats.lateness_us, "lateness", stats.samples)
+        lines.append(Text(f" {late} (run time, {stats.window_s:.0f} s)"))
+        cyc = stats.cycle_us.max
+        law = stats.law_us.max
+        lines.append(Text(f" cycle max {_num(cyc, '.0f')} µs, law max {_num(law, '.0f')} µs"))
         queue = stats.queue_depth
     else:
         lines.append(Text(" lateness — (first stats after 1 s of run)"))
@@ -338,6 +490,7 @@ def _health_lines(snap: Snapshot) -> list[Text]:
     misses.append(str(snap.dropped), "bold red" if snap.dropped else "green")
     misses.append(f"  queue {queue}")
     lines.append(misses)
+    lines.append(Text(f" period {st.period_s:g} s ({hz:g} Hz), {_speed(st.speed)}"))
     lines.append(Text(f" log {_size(snap.log_bytes)}"))
     if math.isfinite(snap.render_ms):
         lines.append(Text(f" console {snap.render_ms:.1f} ms CPU per frame", "dim"))
@@ -346,6 +499,10 @@ def _health_lines(snap: Snapshot) -> list[Text]:
 
 
 def _lower(snap: Snapshot, width: int, n: int) -> list[Text]:
+    if not snap.details:
+        # The default: one summary line (d opens the details), then the events.
+        events = _event_lines(snap, width, max(n - 1, 1))
+        return [_health_compact(snap), *events][:n]
     health = _health_lines(snap)
     if width >= 90:
         left_w = width - HEALTH_WIDTH
@@ -359,20 +516,21 @@ def _lower(snap: Snapshot, width: int, n: int) -> list[Text]:
                 left.append_text(health[i])
             out.append(left)
         return out
-    # Narrow: the loop health in one line, the counts that matter first, then the events.
-    events = _event_lines(snap, width, max(n - 1, 1))
-    return [_health_compact(snap), *events][:n]
+    # Narrow: the details instead of the events.
+    return [line.copy() for line in health[:n]]
 
 
 def _health_compact(snap: Snapshot) -> Text:
-    line = Text(" missed ", no_wrap=True)
+    """The loop in one line: what needs attention first (misses, drops), then lateness."""
+    line = Text(" loop: missed ", no_wrap=True)
     line.append(str(snap.misses), "bold red" if snap.misses else "green")
     line.append("  dropped ")
     line.append(str(snap.dropped), "bold red" if snap.dropped else "green")
     lat = snap.stats.lateness_us if snap.stats is not None else None
-    if lat is not None and lat.p99 is not None:
-        line.append(f"  late p50/p99/max {lat.p50:.0f}/{lat.p99:.0f}/{lat.max:.0f} µs")
-    line.append(f"  log {_size(snap.log_bytes)}  period {snap.static.period_s:g} s")
+    if lat is not None and lat.max is not None:
+        line.append(f"  late max {lat.max:.0f} µs run time")
+    line.append(f"  log {_size(snap.log_bytes)}")
+    line.append("   d: details", "dim")
     return line
 
 

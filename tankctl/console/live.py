@@ -170,6 +170,7 @@ class ConsoleDriver:
         return take(self.runtime, self.static, self.trend).with_view(
             prompt=self.handler.prompt_line(),
             notice=self.handler.notice,
+            details=self.handler.details,
             render_ms=self._last_ms,
             keys=self.reader is not None,
         )

@@ -55,6 +55,8 @@ class Static:
     """Laws the gain set has parameters for (the ones a switch can go to)."""
     notes: tuple[str, ...] = ()
     """Extra lines for the loop-health panel, e.g. where Foxglove can connect."""
+    alarm_levels: tuple[tuple[str, float], ...] = ()
+    """(name, level %) of the level alarms, drawn as lines on the level trend."""
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,8 @@ class Snapshot:
     """What the previous frame cost the render thread, ms."""
     keys: bool = True
     """Keys are read (False when stdin is not a terminal)."""
+    details: bool = False
+    """The details view (key d): loop health and the law's gains in full."""
 
     @property
     def clamped(self) -> bool:
@@ -123,6 +127,10 @@ def static_from(
         u_max_v=runtime.limits.u_max_v,
         laws=laws,
         notes=notes,
+        alarm_levels=tuple(
+            (name, float(getattr(runtime.safety.alarms_cfg, f"{name.lower()}_pct")))
+            for name in ("HH", "H", "L", "LL")
+        ),
     )
 
 

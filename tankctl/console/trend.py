@@ -88,9 +88,15 @@ class TrendBuffer:
                 out[col] = (lo if lo < cur[0] else cur[0], hi if hi > cur[1] else cur[1])
         return out
 
-    def value_range(self, series: Sequence[int]) -> tuple[float, float] | None:
+    def value_range(
+        self, series: Sequence[int], since_s: float | None = None
+    ) -> tuple[float, float] | None:
+        """[min, max] of ``series`` over the window, or over its last ``since_s``."""
         lo, hi = math.inf, -math.inf
+        first = -math.inf if since_s is None else math.floor((self.t_s - since_s) / self.bucket_s)
         for b in self._buckets:
+            if b.index < first:
+                continue
             for s in series:
                 v = b.lo[s]
                 if v < lo:
@@ -117,6 +123,11 @@ def _column_masks() -> tuple[tuple[tuple[int, ...], ...], ...]:
 _MASKS = _column_masks()
 
 
+Mark = tuple[Sequence[float | None], str, str]
+"""A line drawn with a character instead of dots: (a value per cell column or None,
+character, style). Level (dots) and setpoint (a line of ─) differ without colour."""
+
+
 def braille_chart(
     series: Sequence[tuple[Sequence[Span], str]],
     width: int,
@@ -125,9 +136,12 @@ def braille_chart(
     y_hi: float,
     *,
     ascii_only: bool = False,
+    marks: Sequence[Mark] = (),
 ) -> list[Text]:
     """Rows of a ``width`` × ``height`` cell chart. Series are (2·width columns, style);
-    a later series is drawn over an earlier one where both have dots in a cell."""
+    a later series is drawn over an earlier one where both have dots in a cell. Marks go
+    into cells without dots (a later mark over an earlier one); values off the chart are
+    not marked."""
     if width <= 0 or height <= 0:
         return []
     rows_n, cols_n = height * 4, width * 2
@@ -159,6 +173,18 @@ def braille_chart(
                 bits[cell_r][cell_c] |= masks[first][last]
                 owner[cell_r][cell_c] = si
     styles = [style for _, style in series]
+    mark_at: dict[tuple[int, int], int] = {}
+    for mi, (values, _ch, _st) in enumerate(marks):
+        for c in range(min(width, len(values))):
+            v = values[c]
+            if v is None or not (y_lo <= v <= y_hi):
+                continue
+            cell_r = _row(v, y_lo, span, rows_n) >> 2
+            if not bits[cell_r][c]:
+                mark_at[(cell_r, c)] = mi
+    for (r, c), mi in mark_at.items():
+        owner[r][c] = len(series) + mi
+    styles += [style for _, _, style in marks]
     out = []
     for r in range(height):
         row_bits, row_owner = bits[r], owner[r]
@@ -166,12 +192,16 @@ def braille_chart(
             chars = ["*" if b else " " for b in row_bits]
         else:
             chars = [chr(_BRAILLE0 + b) if b else " " for b in row_bits]
+        for c in range(width):
+            m = mark_at.get((r, c))
+            if m is not None:
+                chars[c] = marks[m][1]
         line = Text(no_wrap=True, overflow="crop")
         # One span per run of the same series; blank cells join whatever run they are in.
         start, run_owner = 0, -1
         for c in range(width):
             o = row_owner[c]
-            if row_bits[c] and o != run_owner:
+            if (row_bits[c] or (r, c) in mark_at) and o != run_owner:
                 if c > start:
                     line.append(
                         "".join(chars[start:c]), styles[run_owner] if run_owner >= 0 else None
