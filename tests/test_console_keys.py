@@ -218,3 +218,11 @@ def test_hardware_run_over_the_fake_driver_shows_the_hardware_banner() -> None:
     first = con.export_text().splitlines()[0]
     assert first.startswith(f" {rig.description} ") and rig.description.startswith("HARDWARE ")
     assert "SIMULATED" not in con.export_text()
+
+
+def test_d_toggles_the_details_view_and_sends_nothing() -> None:
+    h, _ = handler()
+    assert h.details is False
+    assert h.feed("d", AUTO) == [] and h.details is True
+    assert h.feed("d", AUTO) == [] and h.details is False
+    assert h.notice == ""

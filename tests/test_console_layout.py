@@ -7,6 +7,7 @@ import math
 import os
 from dataclasses import replace
 
+import msgspec
 import pytest
 from rich.console import Console
 
@@ -27,6 +28,7 @@ STATIC = Static(
     u_min_v=0.0,
     u_max_v=5.0,
     laws=("ntsmc", "tsmc", "smc", "pid"),
+    alarm_levels=(("HH", 90.0), ("H", 80.0), ("L", 5.0), ("LL", 2.0)),
 )
 
 
@@ -90,10 +92,36 @@ def test_header_names_the_backend_mode_controller_gains_time_and_log() -> None:
     text = screen(snapshot())
     first, second = text.splitlines()[:2]
     assert first.startswith(" SIMULATED TANK (fopdt) ")
-    assert " AUTO " in first and "NTSMC (gains tuned)" in first
+    assert " AUTO " in first and " NTSMC " in first
     assert "run 1:02:03" in first and "10× real time" in first
+    assert "gains tuned · period 0.1 s" in second
     assert "runs/20261213T120000Z-ntsmc.mcap (271 KiB)" in second
-    assert "alpha=0.1 beta=0.35 h1=4e-05 k=0.037" in second
+    assert "alpha=" not in text  # the gains' values are in the details view (d)
+    assert "alpha=0.1 beta=0.35 h1=4e-05 k=0.037" in screen(snapshot(details=True))
+
+
+@pytest.mark.parametrize(
+    "log_path",
+    [
+        "runs/20261213T120000Z-ntsmc.mcap",
+        "/home/lab/experiments/2026/december/tank-rig-b/runs/20261213T120000Z-ntsmc.mcap",
+        "/data/" + "a-very-long-file-name-" * 4 + "ntsmc.mcap",
+    ],
+)
+@pytest.mark.parametrize("mode", ["AUTO", "TRIPPED", "MANUAL"])
+def test_header_is_complete_at_80_by_24(log_path: str, mode: str) -> None:
+    """Nothing in the header is cut at 80 columns: only the log path is shortened, with
+    a visible '…', and its file name's end (.mcap) stays."""
+    hw = replace(STATIC, backend="daqmx", description="Dev1 (PCI-6024E)", log_path=log_path)
+    for static in (replace(STATIC, log_path=log_path), hw):
+        first, second = screen(snapshot(static=static, mode=mode), 80, 24).splitlines()[:2]
+        assert len(first) <= 80 and len(second) <= 80
+        for needle in (f" {mode} ", " NTSMC ", "run 1:02:03"):
+            assert needle in first
+        assert first.rstrip().endswith("real time")
+        assert "gains tuned · period 0.1 s · log " in second
+        assert second.rstrip().endswith(".mcap (271 KiB)")
+        assert (log_path in second) != ("…" in second)
 
 
 def test_hardware_banner_cannot_look_like_the_sim() -> None:
@@ -111,7 +139,7 @@ def test_large_values_and_details() -> None:
     assert "SETPOINT %" in lines[labels] and "PUMP V" in lines[labels]
     for r, row in enumerate(big("40.02")):
         assert row in lines[labels + 1 + r]
-    for r, row in enumerate(big("45.0")):
+    for r, row in enumerate(big("45.00")):  # as many decimals as the level
         assert row in lines[labels + 1 + r]
     for r, row in enumerate(big("3.13")):
         assert row in lines[labels + 1 + r]
@@ -141,20 +169,29 @@ def test_events_newest_first_with_their_source() -> None:
     assert "alarms: none active" in text
 
 
-def test_loop_health() -> None:
+def test_loop_health_is_one_line_until_d_opens_the_details() -> None:
     text = screen(snapshot())
+    assert " loop: missed 3  dropped 0  late max 131 µs run time  log 271 KiB   d: details" in text
+    assert "missed deadlines" not in text and "period 0.1 s (10 Hz)" not in text
+    text = screen(snapshot(details=True))
+    assert "details (d: back to the summary)" in text
     assert "period 0.1 s (10 Hz), 10× real time" in text
-    assert "lateness p50 61  p99 95  max 131 µs" in text
+    # 10 samples in the 1 s window: a p99 would be the max, so it is not shown
+    assert "lateness p50 61  max 131 µs (run time, 1 s)" in text and "p99" not in text
     assert "missed deadlines 3  dropped 0  queue 2" in text
     assert "log 271 KiB" in text
     assert "console 1.5 ms CPU per frame" in text
+    many = msgspec.structs.replace(stats(), samples=1000)
+    assert "lateness p50 61  p99 95  max 131 µs" in screen(snapshot(details=True, stats=many))
+    narrow = screen(snapshot(details=True), 80, 24)
+    assert "ntsmc gains (tuned):" in narrow and "alpha=0.1" in narrow
 
 
 def test_legend_lists_every_key_and_prompt_replaces_the_hint() -> None:
     text = screen(snapshot())
     for key in ("↑/↓ +/-", "PgUp/PgDn", "type setpoint", "MANUAL", "AUTO", "output ±0.1 V"):
         assert key in text
-    for key in ("controller", "acknowledge", "stop"):
+    for key in ("controller", "acknowledge", "details", "stop"):
         assert key in text
     assert "Ctrl-C: safe stop" in text.splitlines()[-1]
     prompt = screen(snapshot(prompt="setpoint % (0..80; Enter sets, Esc cancels) > 45_"))
@@ -165,11 +202,11 @@ def test_legend_lists_every_key_and_prompt_replaces_the_hint() -> None:
 
 def test_trends_show_level_setpoint_and_pump() -> None:
     text = screen(snapshot())
-    assert "level % and setpoint %" in text and "pump output V" in text
+    assert "level % ⣿  setpoint % ──" in text and "pump output V" in text
     pump = text.index("pump output V")
     assert "5.0 ┤" in text[pump:] and "0.0 ┤" in text[pump:]
     braille = [ch for ch in text if 0x2800 < ord(ch) <= 0x28FF]
-    assert len(braille) > 200
+    assert len(braille) > 150
 
 
 @pytest.mark.parametrize(("width", "height"), [(120, 40), (80, 24), (200, 60), (60, 15), (30, 6)])
@@ -185,21 +222,103 @@ def test_every_size_fills_the_screen_exactly(width: int, height: int) -> None:
 
 def test_small_terminal_keeps_values_on_one_line() -> None:
     text = screen(snapshot(), 80, 24)
-    assert "level 40.02 %  setpoint 45.0 %  pump 3.13 V" in text
-    assert " missed 3  dropped 0  late p50/p99/max 61/95/131 µs  log 271 KiB" in text
+    assert "level 40.02 %  setpoint 45.00 %  pump 3.13 V" in text
+    assert " loop: missed 3  dropped 0  late max 131 µs run time" in text
     assert "┗━┛" not in text.split("\n")[2]
 
 
 def test_ascii_only_terminal_gets_no_braille() -> None:
     text = screen(snapshot(), ascii_only=True)
     assert not any(0x2800 <= ord(ch) <= 0x28FF for ch in text)
-    assert "*" in text
+    assert "*" in text and "level % *  setpoint % --" in text
+
+
+# --- the level trend for regulation ---------------------------------------------------------
+
+
+def settled_trend(sp: float = 45.0, ripple: float = 0.3) -> TrendBuffer:
+    """A step to ``sp`` at 50 s, then 150 s of regulation within ±ripple/2."""
+    t = TrendBuffer(window_s=300.0)
+    for k in range(3000):
+        t_s = k * 0.1
+        level = min(t_s / 2.0, sp) if t_s < 150 else sp + ripple * ((k % 37) / 37 - 0.5)
+        t.add(t_s, (level, sp if t_s > 50 else 40.0, 3.9))
+    return t
+
+
+def chart_lines(text: str) -> list[str]:
+    lines = text.splitlines()
+    top = next(i for i, line in enumerate(lines) if "level % " in line)
+    end = next(i for i, line in enumerate(lines) if "pump output V" in line)
+    return lines[top:end]
+
+
+def test_level_trend_zooms_around_the_setpoint_once_settled() -> None:
+    snap = snapshot(trend=settled_trend(), level_pct=45.02, setpoint_pct=45.0, t_s=300.0)
+    chart = chart_lines(screen(snap))
+    assert "zoom 45.00 ± 1 %" in chart[0]
+    assert chart[1].startswith(" 46.00 ┤") and chart[-2].startswith(" 44.00 ┤")
+    # the setpoint is a line of ─ beside the level's braille dots (no colour needed)
+    assert "─" in "".join(chart[1:-1])
+    # time ticks: minutes before now
+    assert "-5m" in chart[-1] and "┴-1m" in chart[-1] and chart[-1].rstrip().endswith("now")
+    # H/L lines are outside a ±1 % zoom: not drawn
+    assert "┈" not in "".join(chart)
+
+
+def test_level_trend_shows_the_full_range_with_h_and_l_during_a_transient() -> None:
+    t = TrendBuffer(window_s=300.0)
+    for k in range(600):  # rising through 0..85 %, far from the 45 % setpoint
+        t.add(k * 0.1, (k * 0.14, 45.0, 5.0))
+    chart = chart_lines(screen(snapshot(trend=t, t_s=60.0, level_pct=84.0), 120, 40))
+    assert "full range" in chart[0]
+    gutter = [line[:7].strip() for line in chart[1:-1]]
+    assert "H" in gutter and any("L" in g for g in gutter)  # alarm lines labelled on the axis
+    assert "┈" in "".join(chart)
+
+
+def test_a_wider_ripple_zooms_out_and_a_big_error_leaves_zoom() -> None:
+    wide = snapshot(trend=settled_trend(ripple=2.0), t_s=300.0)
+    assert "zoom 45.00 ± 1.5 %" in chart_lines(screen(wide))[0]
+    far = snapshot(trend=settled_trend(sp=45.0), setpoint_pct=55.0, t_s=300.0)
+    assert "full range" in chart_lines(screen(far))[0]
+
+
+# --- alarms ------------------------------------------------------------------------------------
+
+
+def _spans(snap: Snapshot, needle: str) -> set[str]:
+    frame = layout.render(snap, 120, 40)
+    for line in frame.lines:
+        at = line.plain.find(needle)
+        if at >= 0:
+            return {str(sp.style) for sp in line.spans if sp.start <= at < sp.end}
+    raise AssertionError(f"{needle!r} not on screen")
+
+
+def test_cleared_alarms_are_grey_active_ones_red_and_a_trip_is_marked_latched() -> None:
+    events = (
+        Event(130.0, "alarm", "L level 5.3 % back above 5 %", {"alarm": "L", "active": False}),
+        Event(20.0, "alarm", "H level 81 % above 80 %", {"alarm": "H", "active": True}),
+        Event(2.0, "alarm", "L level 0.0 % below 5 %", {"alarm": "L", "active": True}),
+    )
+    snap = snapshot(events=events, alarms=("H",))
+    text = screen(snap)
+    assert "ALARM H" in text and "L cleared" in text and "TRIP LATCHED" not in text
+    assert _spans(snap, "ALARM H") == {layout.ALARM_ACTIVE}
+    assert _spans(snap, "L cleared") == {layout.ALARM_CLEARED}
+    assert layout.ALARM_CLEARED != layout.ALARM_ACTIVE
+    assert _spans(snap, "L level 5.3 % back above 5 %") == {layout.ALARM_CLEARED}
+    assert _spans(snap, "L level 0.0 % below 5 %") == {"red"}
+    tripped = screen(snapshot(events=events, alarms=("HH",), mode="TRIPPED"))
+    assert "TRIP LATCHED  (k acknowledges)" in tripped and "ALARM HH" in tripped
 
 
 def test_before_the_first_sample() -> None:
     snap = snapshot(started=False, level_pct=math.nan, u_v=math.nan, stats=None, t_s=0.0)
     text = screen(snap)
-    assert "opening the rig" in text and "lateness — (first stats" in text
+    assert "opening the rig" in text
+    assert "lateness — (first stats" in screen(replace(snap, details=True))
 
 
 # --- trend buffer and chart ---------------------------------------------------------------

@@ -74,8 +74,12 @@ def test_console_in_tmux(pane: Pane, tmp_path: Path, tankctl_cmd: list[str]) -> 
     shell = f"{run}; echo tankctl-exit=$?; stty -a | tr -s ' \\n' ' '; echo; echo stty-done; read _"
     pane.tmux("new-session", "-d", "-x", "120", "-y", "40", "-s", "run", shell)
 
-    screen = pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", "NTSMC (gains tuned-robust)")
-    assert str(log) in screen and "LEVEL %" in screen and "loop health" in screen
+    screen = pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", " NTSMC ", "gains tuned-robust")
+    assert str(log) in screen and "LEVEL %" in screen and " loop: missed " in screen
+    pane.keys("d")
+    pane.wait_for("details (d: back to the summary)", "ntsmc gains (tuned-robust):")
+    pane.keys("d")
+    pane.wait_for(" loop: missed ")
 
     # Resize: 80 × 24 gets the compact values line, back to 120 × 40 the large digits.
     pane.tmux("resize-window", "-t", "run", "-x", "80", "-y", "24")
@@ -120,6 +124,43 @@ def test_console_in_tmux(pane: Pane, tmp_path: Path, tankctl_cmd: list[str]) -> 
     assert modes[-1] == "STOPPED: stopped by console; output 0 V"
 
 
+def test_regulation_view_zoom_cleared_alarm_and_a_whole_header_at_80x24(
+    pane: Pane, tmp_path: Path, tankctl_cmd: list[str]
+) -> None:
+    """From an empty tank to 40 %: the L alarm is active, then cleared (grey, not in the
+    active style); once the level has settled the trend zooms around the setpoint and
+    says so; at 80 × 24 the header is whole."""
+    log = tmp_path / "regulate.mcap"
+    run = shlex.join([*tankctl_cmd, "run", "--speed", "10", "--setpoint", "40", "--log", str(log)])
+    pane.tmux("new-session", "-d", "-x", "80", "-y", "24", "-s", "run", f"{run}; read _")
+    screen = pane.wait_for(" AUTO ", "full range")
+    first, second = screen.splitlines()[:2]
+    assert first.startswith(" SIMULATED TANK (fopdt)") and " AUTO " in first
+    assert " NTSMC " in first and "run 0:" in first and first.rstrip().endswith("10× real time")
+    assert second.startswith(" gains tuned-robust · period 0.1 s · log ")
+    assert second.rstrip().endswith(" KiB)") and len(first) <= 80 and len(second) <= 80
+    screen = pane.wait_for("L cleared", timeout_s=60)
+    # In colour: the cleared alarm is grey, never the active alarm's red background.
+    styled = pane.tmux("capture-pane", "-p", "-e", "-t", "run")
+    line = next(x for x in styled.splitlines() if "L cleared" in x)
+    before = line[: line.index("L cleared")]
+    sgr = before[before.rindex("\x1b[") :]
+    assert "41" not in sgr.split(";") and "41m" not in sgr, repr(sgr)  # no red background
+    assert "ALARM L" not in screen
+    pane.wait_for("zoom 40.00 ± ", timeout_s=120)  # near the setpoint: zoomed (± up to 3 %)
+    screen = pane.wait_for("zoom 40.00 ± 1 %", timeout_s=120)  # settled: ±1 %
+    chart = screen[screen.index("zoom 40.00 ± 1 %") :]
+    assert " 41.00 ┤" in chart and " 39.00 ┤" in chart, screen
+    assert "now" in chart and "┴-1m" in chart
+    pane.keys("q")
+    pane.wait_for("[y/N]")
+    pane.keys("y")
+    pane.wait_for("run ended: stopped by console (exit 0)")
+    alarms = [e for e in read_validated(log)["/tank/event"] if e["kind"] == "alarm"]
+    states = [(a["details"]["alarm"], a["details"]["active"]) for a in alarms]
+    assert states.index(("L", True)) < states.index(("L", False))
+
+
 def test_terminal_hangup_stops_at_zero_with_a_finished_log(
     pane: Pane, tmp_path: Path, tankctl_cmd: list[str]
 ) -> None:
@@ -128,7 +169,7 @@ def test_terminal_hangup_stops_at_zero_with_a_finished_log(
     log = tmp_path / "hup.mcap"
     run = shlex.join([*tankctl_cmd, "run", "--speed", "10", "--setpoint", "40"])
     pane.tmux("new-session", "-d", "-x", "100", "-y", "30", "-s", "run", f"{run} --log {log}")
-    pane.wait_for(" AUTO ", "loop health")
+    pane.wait_for(" AUTO ", " loop: missed ")
     # The pane's process is tankctl (the supervisor; sh -c execs a single command).
     pid = int(pane.tmux("display-message", "-p", "-t", "run", "#{pane_pid}"))
     cmdline = Path(f"/proc/{pid}/cmdline")
@@ -206,7 +247,7 @@ def test_a_killed_loop_leaves_the_terminal_usable(
     run = shlex.join([*tankctl_cmd, "run", "--speed", "10", "--setpoint", "40", "--log", str(log)])
     shell = f"{run}; echo tankctl-exit=$?; stty -a | tr -s ' \\n' ' '; echo; echo stty-done; read _"
     pane.tmux("new-session", "-d", "-x", "120", "-y", "40", "-s", "run", shell)
-    pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", "loop health")
+    pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", " loop: missed ")
     shell_pid = int(pane.tmux("display-message", "-p", "-t", "run", "#{pane_pid}"))
     (supervisor,) = _children(shell_pid)
     # The loop process is the supervisor's child that is not the console's view process.

@@ -122,6 +122,10 @@ def _num(x: float | None, fmt: str, missing: str = "—") -> str:
     return format(x, fmt) if isinstance(x, int | float) and math.isfinite(x) else missing
 
 
+def _us(us: float) -> str:
+    return f"{us:.0f} µs" if abs(us) < 10_000 else f"{us / 1000:.1f} ms"
+
+
 def _header(snap: Snapshot, width: int) -> list[Text]:
     """Two lines that fit whole at 80 columns: what runs (backend, mode, law, run time,
     speed) on the first, the rest on the second; only the log path is shortened."""
@@ -347,8 +351,8 @@ def _level_chart(snap: Snapshot, width: int, n: int, ascii_only: bool) -> list[T
     axis_marks = {}
     for name, pct in limits:
         row = (rows_n * 4 - 1 - math.floor((pct - y_lo) / span * rows_n * 4)) >> 2
-        if 0 <= row < rows_n:
-            axis_marks[min(row, rows_n - 1)] = name
+        if 0 <= row < rows_n:  # two alarms on one row: "L/LL"
+            axis_marks[row] = f"{axis_marks[row]}/{name}" if row in axis_marks else name
     dots = "*" if ascii_only else "⣿"
     title = _chart_title(
         [
@@ -502,7 +506,8 @@ def _lower(snap: Snapshot, width: int, n: int) -> list[Text]:
     if not snap.details:
         # The default: one summary line (d opens the details), then the events.
         events = _event_lines(snap, width, max(n - 1, 1))
-        return [_health_compact(snap), *events][:n]
+        out = [_health_compact(snap), *events][:n]
+        return out + [Text() for _ in range(n - len(out))]
     health = _health_lines(snap)
     if width >= 90:
         left_w = width - HEALTH_WIDTH
@@ -517,7 +522,7 @@ def _lower(snap: Snapshot, width: int, n: int) -> list[Text]:
             out.append(left)
         return out
     # Narrow: the details instead of the events.
-    return [line.copy() for line in health[:n]]
+    return [line.copy() for line in health[:n]] + [Text() for _ in range(n - len(health))]
 
 
 def _health_compact(snap: Snapshot) -> Text:
@@ -528,7 +533,7 @@ def _health_compact(snap: Snapshot) -> Text:
     line.append(str(snap.dropped), "bold red" if snap.dropped else "green")
     lat = snap.stats.lateness_us if snap.stats is not None else None
     if lat is not None and lat.max is not None:
-        line.append(f"  late max {lat.max:.0f} µs run time")
+        line.append(f"  late max {_us(lat.max)} run time")
     line.append(f"  log {_size(snap.log_bytes)}")
     line.append("   d: details", "dim")
     return line
