@@ -348,7 +348,7 @@ def _level_chart(snap: Snapshot, width: int, n: int, ascii_only: bool) -> list[T
     )
     span = (y_hi - y_lo) or 1.0
     fmt = ".2f" if span < 10 else ".1f"
-    axis_marks = {}
+    axis_marks: dict[int, str] = {}
     for name, pct in limits:
         row = (rows_n * 4 - 1 - math.floor((pct - y_lo) / span * rows_n * 4)) >> 2
         if 0 <= row < rows_n:  # two alarms on one row: "L/LL"
