@@ -239,4 +239,9 @@ class MessageEncoder:
         self._enc = msgspec.json.Encoder()
 
     def encode(self, msg: msgspec.Struct) -> bytes:
+        data = self._enc.encode(msg)
+        # msgspec writes NaN, ±inf and None as null. No null: nothing to leave out, and
+        # this (the usual case, ~1 µs) is all it costs; else the slower dict route.
+        if b"null" not in data:
+            return data
         return self._enc.encode(to_message(msg))
