@@ -121,3 +121,14 @@ def test_a_log_with_a_nan_fault_passes_the_rules_and_reads_back_as_nan(tmp_path:
     data = read_run(log)
     level = data.samples["level_pct"]
     assert int(sum(math.isnan(x) for x in level)) == absent
+
+
+def test_finite_messages_are_msgspecs_own_encoding_and_text_null_is_kept() -> None:
+    import msgspec
+
+    sample = _sample(level_pct=40.0, level_v=2.0, ai_raw_v=2.0, u_unclamped_v=3.0, s=0.1)
+    assert MessageEncoder().encode(sample) == msgspec.json.encode(sample)
+    event = Event(1.0, "fault", "read returned null", {"value": None, "source": "console"})
+    doc = json.loads(MessageEncoder().encode(event))
+    jsonschema.validate(doc, json_schema(Event))
+    assert doc["message"] == "read returned null" and doc["details"]["value"] is None
