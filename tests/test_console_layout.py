@@ -177,12 +177,13 @@ def test_loop_health_is_one_line_until_d_opens_the_details() -> None:
     assert "details (d: back to the summary)" in text
     assert "period 0.1 s (10 Hz), 10× real time" in text
     # 10 samples in the 1 s window: a p99 would be the max, so it is not shown
-    assert "lateness p50 61  max 131 µs (run time, 1 s)" in text and "p99" not in text
+    assert "lateness, run time, last 1 s:" in text
+    assert "  p50 61 µs  max 131 µs" in text and "p99" not in text
     assert "missed deadlines 3  dropped 0  queue 2" in text
     assert "log 271 KiB" in text
     assert "console 1.5 ms CPU per frame" in text
     many = msgspec.structs.replace(stats(), samples=1000)
-    assert "lateness p50 61  p99 95  max 131 µs" in screen(snapshot(details=True, stats=many))
+    assert "  p50 61 µs  p99 95 µs  max 131 µs" in screen(snapshot(details=True, stats=many))
     narrow = screen(snapshot(details=True), 80, 24)
     assert "ntsmc gains (tuned):" in narrow and "alpha=0.1" in narrow
 

@@ -461,8 +461,8 @@ def _pcts(p: object, name: str, samples: int = P99_MIN_SAMPLES) -> str:
     if p50 is None or mx is None:
         return f"{name} —"
     if p99 is None or samples < P99_MIN_SAMPLES:
-        return f"{name} p50 {p50:.0f}  max {mx:.0f} µs"
-    return f"{name} p50 {p50:.0f}  p99 {p99:.0f}  max {mx:.0f} µs"
+        return f"{name} p50 {_us(p50)}  max {_us(mx)}"
+    return f"{name} p50 {_us(p50)}  p99 {_us(p99)}  max {_us(mx)}"
 
 
 def _health_lines(snap: Snapshot) -> list[Text]:
@@ -479,8 +479,8 @@ def _health_lines(snap: Snapshot) -> list[Text]:
         line.append(f" {item}")
     lines.append(line)
     if stats is not None:
-        late = _pcts(stats.lateness_us, "lateness", stats.samples)
-        lines.append(Text(f" {late} (run time, {stats.window_s:.0f} s)"))
+        lines.append(Text(f" lateness, run time, last {stats.window_s:.0f} s:", "dim"))
+        lines.append(Text(" " + _pcts(stats.lateness_us, "", stats.samples)))
         cyc = stats.cycle_us.max
         law = stats.law_us.max
         lines.append(Text(f" cycle max {_num(cyc, '.0f')} µs, law max {_num(law, '.0f')} µs"))
