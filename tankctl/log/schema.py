@@ -8,7 +8,7 @@ field (never ``["number", "null"]``), every object with ``properties``.
 Non-finite numbers: JSON has no NaN, and a ``null`` would need a second type.
 A field typed ``float | None`` is optional in the schema and *absent* from a
 message when its value is NaN, ±inf or None (a sensor fault, a read error, a
-law that has no surface); readers treat a missing field as NaN. ``encode``
+law that has no surface); readers treat a missing field as NaN. ``MessageEncoder``
 does that omission; every message written (log and live stream) goes through it.
 """
 
@@ -137,7 +137,7 @@ DESCRIPTIONS = {
     "e_v": "error r − θ, volts",
     "mode": "AUTO, MANUAL, TRIPPED or STOPPED",
     "status": "reading status: OK, SENSOR_FAULT or READ_ERROR",
-    "lateness_us": "wake-up time minus deadline, µs",
+    "lateness_us": "wake-up time minus deadline, µs of run time (×speed of wall time)",
     "cycle_us": "wake-up to end of write, µs",
 }
 
