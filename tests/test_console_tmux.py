@@ -74,8 +74,9 @@ def test_console_in_tmux(pane: Pane, tmp_path: Path, tankctl_cmd: list[str]) -> 
     shell = f"{run}; echo tankctl-exit=$?; stty -a | tr -s ' \\n' ' '; echo; echo stty-done; read _"
     pane.tmux("new-session", "-d", "-x", "120", "-y", "40", "-s", "run", shell)
 
-    screen = pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", " NTSMC ", "gains tuned-robust")
-    assert str(log) in screen and "LEVEL %" in screen and " loop: missed " in screen
+    # all in one wait: a capture can fall between two halves of a redraw
+    pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", " NTSMC ", "gains tuned-robust")
+    pane.wait_for(str(log), "LEVEL %", " loop: missed ")
     pane.keys("d")
     pane.wait_for("details (d: back to the summary)", "ntsmc gains (tuned-robust):")
     pane.keys("d")
