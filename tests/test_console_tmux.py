@@ -4,6 +4,7 @@ delay) with a timeout."""
 
 from __future__ import annotations
 
+import json
 import os
 import shlex
 import shutil
@@ -14,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
 from mcap_check import read_validated
 
 pytestmark = pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed")
@@ -263,5 +265,14 @@ def test_a_killed_loop_leaves_the_terminal_usable(
     assert "was killed by SIGKILL; supervisor: virtual output register at 0 V" in screen
     stty = screen.split("tankctl-exit=1", 1)[1].split("stty-done")[0].replace("\n", " ")
     assert " icanon " in stty and " echo " in stty, stty
-    events = read_validated(log)["/tank/event"]
-    assert events[-1]["details"]["source"] == "supervisor"
+    read_validated(log)  # finished and schema-valid
+    # The supervisor's notes are the last records written. In file order: by log time
+    # they need not be last, since at --speed 10 the loop's events carry run time
+    # (10x wall time) and the notes wall time.
+    with open(log, "rb") as f:
+        written = [
+            json.loads(m.data)
+            for _, channel, m in make_reader(f).iter_messages(log_time_order=False)
+            if channel.topic == "/tank/event"
+        ]
+    assert [e["details"].get("source") for e in written[-2:]] == ["supervisor", "supervisor"]
