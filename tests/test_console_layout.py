@@ -416,3 +416,21 @@ def test_view_process_draws_and_ends_at_end_of_input(tankctl_cmd: list[str]) -> 
     assert out.returncode == 0, out.stderr
     text = out.stdout.decode()
     assert "SIMULATED TANK (fopdt)" in text and "console: 1 frames" in text
+
+
+def test_a_cleared_alarm_stays_listed_when_newer_events_push_it_off_the_list() -> None:
+    overruns = tuple(Event(200.0 - i, "overrun", "2 deadline(s) missed", {}) for i in range(40))
+    snap = snapshot(events=overruns[:30], alarm_history=(("L", False), ("LL", False)))
+    text = screen(snap)
+    assert "L cleared" in text and "LL cleared" in text and "ALARM" not in text
+    assert _spans(snap, "L cleared") == {layout.ALARM_CLEARED}
+
+
+def test_the_alarm_history_crosses_the_wire() -> None:
+    from tankctl.console.view import decode_update, read_message, update_message
+
+    snap = snapshot(alarm_history=(("L", False), ("H", True)))
+    data = read_message(io.BytesIO(update_message(snap, [])))
+    assert data is not None
+    got = decode_update(data, STATIC, TrendBuffer())
+    assert got.alarm_history == (("L", False), ("H", True))

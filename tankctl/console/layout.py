@@ -396,13 +396,15 @@ ALARM_CLEARED = "grey50"
 
 def alarm_states(snap: Snapshot) -> list[tuple[str, str]]:
     """(name, 'active' | 'cleared') of every alarm seen in the recent events, plus the
-    active ones; newest state wins."""
-    seen: dict[str, str] = {}
-    for ev in snap.events:  # newest first
+    active ones; the newest state wins."""
+    seen: dict[str, str] = {
+        name: "active" if active else "cleared" for name, active in snap.alarm_history
+    }
+    for ev in reversed(snap.events):  # oldest first: newer events overwrite
         if ev.kind != "alarm" or not isinstance(ev.details, dict):
             continue
         name = ev.details.get("alarm")
-        if isinstance(name, str) and name not in seen:
+        if isinstance(name, str):
             seen[name] = "active" if ev.details.get("active") else "cleared"
     for name in snap.alarms:
         seen[name] = "active"

@@ -95,6 +95,9 @@ class Snapshot:
     """Keys are read (False when stdin is not a terminal)."""
     details: bool = False
     """The details view (key d): loop health and the law's gains in full."""
+    alarm_history: tuple[tuple[str, bool], ...] = ()
+    """(alarm, active) of the latest alarm event of each alarm in the recent events (the
+    200 the publisher keeps, more than the events shown): cleared ones stay listed."""
 
     @property
     def clamped(self) -> bool:
@@ -146,6 +149,7 @@ def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
     pub = runtime.publisher
     sample: Sequence[Any] | None = pub.latest
     events = _recent(pub.recent_events)
+    history = _alarm_history(pub.recent_events)
     log = pub.log
     law = runtime.controller.name
     if sample is None:
@@ -179,6 +183,7 @@ def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
         status=status,
         manual_u_v=runtime.manual_u_v,
         alarms=tuple(runtime.safety.active_alarms()),
+        alarm_history=history,
         events=events,
         stats=pub.latest_stats,
         misses=runtime.misses,
@@ -200,6 +205,25 @@ def _recent(events: Any) -> tuple[Event, ...]:
     else:
         return ()
     return tuple(reversed(items[-EVENTS_SHOWN:]))
+
+
+def _alarm_history(events: Any) -> tuple[tuple[str, bool], ...]:
+    latest: dict[str, bool] = {}
+    for ev in _recent_all(events):
+        if ev.kind == "alarm" and isinstance(ev.details, dict):
+            name = ev.details.get("alarm")
+            if isinstance(name, str):
+                latest[name] = bool(ev.details.get("active"))
+    return tuple(latest.items())
+
+
+def _recent_all(events: Any) -> list[Event]:
+    for _ in range(3):  # as _recent: the loop may append while we copy
+        try:
+            return list(events)
+        except RuntimeError:
+            continue
+    return []
 
 
 def trend_point(sample: Sequence[Any]) -> tuple[float, float, float, float]:

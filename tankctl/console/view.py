@@ -75,6 +75,7 @@ def decode_update(
     raw["events"] = tuple(msgspec.convert(e, Event) for e in raw["events"])
     raw["stats"] = None if raw["stats"] is None else msgspec.convert(raw["stats"], Stats)
     raw["alarms"] = tuple(raw["alarms"])
+    raw["alarm_history"] = tuple((str(n), bool(a)) for n, a in raw.get("alarm_history", ()))
     raw["gains"] = dict(raw["gains"])
     return Snapshot(static=static, trend=trend, render_ms=render_ms, **raw)
 
