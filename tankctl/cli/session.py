@@ -3,11 +3,12 @@ plain status lines), the Foxglove stream and the command file; print the summary
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from tankctl.core.provenance import __version__
 from tankctl.log.schema import SAMPLE_FIELDS
@@ -24,10 +25,17 @@ __all__ = ["execute", "status_line", "summary"]
 class StatusPrinter:
     """Plain status lines about once a second, from the latest sample, off the loop thread."""
 
-    def __init__(self, runtime: Runtime, interval_s: float, out: Callable[[str], None]):
+    def __init__(
+        self,
+        runtime: Runtime,
+        interval_s: float,
+        out: Callable[[str], None],
+        speed: float = 1.0,
+    ):
         self.runtime = runtime
         self.interval_s = interval_s
         self.out = out
+        self.speed = speed
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="tankctl-status", daemon=True)
 
@@ -41,20 +49,44 @@ class StatusPrinter:
     def _run(self) -> None:
         phase = self.runtime.publisher.phase
         while not self._stop.wait(phase.delay_s(self.interval_s)):
-            line = status_line(self.runtime)
+            line = status_line(self.runtime, self.speed)
             if line:
                 self.out(line)
 
 
-def status_line(runtime: Runtime) -> str:
+P99_MIN_SAMPLES = 100
+"""A p99 needs about this many samples to differ from the max: below it (a 1 s stats
+window at 10 Hz has 10) only p50 and max are shown."""
+
+
+def _duration_us(us: float) -> str:
+    return f"{us:.0f} µs" if abs(us) < 10_000 else f"{us / 1000:.1f} ms"
+
+
+def lateness_text(stats: Any, speed: float) -> str:
+    """Lateness of the last stats window, saying which clock it is measured on: the
+    run's (at --speed 10 a 1 ms wall-clock delay is 10 ms of run time)."""
+    p = stats.lateness_us
+    if stats.samples >= P99_MIN_SAMPLES and p.p99 is not None:
+        text = f"late p50/p99/max {p.p50:.0f}/{p.p99:.0f}/{p.max:.0f} µs"
+    else:
+        text = f"late p50/max {p.p50:.0f}/{p.max:.0f} µs"
+    window = f"{stats.window_s:.0f} s"
+    if speed == 1.0:
+        return f"{text} ({window})"
+    if math.isinf(speed):
+        return f"{text} of virtual time (lock-step)"
+    return f"{text} of run time ({window}; max {_duration_us(p.max / speed)} of wall time)"
+
+
+def status_line(runtime: Runtime, speed: float = 1.0) -> str:
     st = runtime.status()
     if st.sample is None:
         return ""
     row = dict(zip(SAMPLE_FIELDS, st.sample, strict=True))
     stats = st.stats
     if stats is not None and stats.lateness_us.max is not None:
-        p = stats.lateness_us
-        late = f"late p50/p99/max {p.p50:.0f}/{p.p99:.0f}/{p.max:.0f} µs"
+        late = lateness_text(stats, speed)
     else:
         late = f"late {row['lateness_us']:.0f} µs"
     return (
@@ -96,7 +128,7 @@ def execute(
     if foxglove is not None:
         from tankctl.console.foxglove import FoxgloveStream
 
-        stream = FoxgloveStream(host=foxglove[0], port=foxglove[1])
+        stream = FoxgloveStream(host=foxglove[0], port=foxglove[1], gains_name=plan.gains.name)
         stream.open()  # a bad address fails here, before the log and the rig
     try:
         runtime, _ = build_runtime(plan)
@@ -151,7 +183,9 @@ def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
         f"log {plan.log_path}",
         flush=True,
     )
-    return StatusPrinter(runtime, plan.run.status_interval_s, lambda line: print(line, flush=True))
+    return StatusPrinter(
+        runtime, plan.run.status_interval_s, lambda line: print(line, flush=True), plan.speed
+    )
 
 
 def _console_view(plan: RunPlan, runtime: Runtime, notes: tuple[str, ...]) -> ConsoleDriver:
