@@ -1,4 +1,11 @@
-"""Shared fixtures. Hardware tests are opt-in: ``pytest --hardware``."""
+"""Shared fixtures. Hardware tests are opt-in: ``pytest --hardware``.
+
+Hypothesis is derandomised by default (profile ``default``: the same examples on every
+run, no example database), so ``pytest -q`` twice gives the same result. The search for
+new counterexamples is its own, explicitly random job (docs/install.md):
+``pytest -q --hypothesis-profile=random -m 'not slow' tests/`` (or
+``HYPOTHESIS_PROFILE=random``).
+"""
 
 from __future__ import annotations
 
@@ -7,8 +14,16 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+settings.register_profile("default", derandomize=True, database=None, print_blob=True)
+settings.register_profile(
+    "random", derandomize=False, database=None, max_examples=2000, print_blob=True
+)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

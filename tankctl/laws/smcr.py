@@ -135,8 +135,12 @@ class Smcr:
                 target = 0.0  # every ∫e gives the clamped output
             else:
                 edge = self._integral_for(z_edge, s_part)
-                # The set is the side of `edge` where `target` lies; 0 if it is in it.
-                inside = (0.0 - edge) * (target - edge) >= 0.0
+                # u rises with ∫e when sign(K) > 0 (falls when < 0), so the clamped set is
+                # the half-line beyond `edge` in the direction that pushes u into the limit.
+                # Decided from that direction, not from `target`'s side: the last output
+                # exactly at the limit puts `target` on `edge`, where its side says nothing.
+                into_limit = t.sign_k if limit == self.u_max_v else -t.sign_k
+                inside = (0.0 - edge) * into_limit >= 0.0
                 target = 0.0 if inside else edge
         self.integral = finite_or(target, 0.0)
 
