@@ -82,7 +82,7 @@ BAD = [
     (["--setpoint", "95"], "above the H alarm"),
     (["--setpoint", "inf"], "--setpoint"),
     (["--speed", "fast"], "--speed"),
-    (["--controller", "lqr"], "invalid choice"),
+    (["--controller", "lqr"], "unknown controller 'lqr'"),
     (["--gains", "nope"], "no gain set named 'nope'"),
     (["--rig", "missing.yaml"], "missing.yaml: rig file not found"),
     (["--profile", "nope"], "no profile named 'nope'"),

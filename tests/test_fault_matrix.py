@@ -674,7 +674,11 @@ BAD_INPUT = [
     ("negative setpoint", ["--setpoint", "-5"], "--setpoint: expected a finite number"),
     ("setpoint above H", ["--setpoint", "85"], "above the H alarm of rig 'sim' (80 %)"),
     ("profile setpoint above H", ["@profile-above-h"], "above the H alarm"),
-    ("unknown controller (flag)", ["--controller", "lqr"], "invalid choice: 'lqr'"),
+    (
+        "unknown controller (flag)",
+        ["--controller", "lqr"],
+        "--controller: unknown controller 'lqr'",
+    ),
     ("unknown controller (file)", ["@run-law"], "controller: expected one of"),
     ("missing rig file", ["--rig", "missing.yaml"], "missing.yaml: rig file not found"),
     ("unknown rig name", ["--rig", "nope"], "no rig named 'nope'"),

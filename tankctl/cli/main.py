@@ -31,6 +31,9 @@ COMMANDS = (
     "sweep",
     "log",
     "bench",
+    "export",
+    "paths",
+    "init",
 )
 
 

@@ -77,8 +77,20 @@ def summary(plan: RunPlan, runtime: Runtime, result: RunResult) -> str:
             f"  final level {result.final_level_pct:.2f} %  setpoint {runtime.setpoint_pct:g} %"
             f"  mode {result.final_mode}",
             f"  log {plan.log_path}{size}" if plan.log_path else "  log: none",
+            *next_steps(plan.log_path),
         ]
     )
+
+
+def next_steps(log_path: Path | None) -> list[str]:
+    """What to run next on the log (the commands, ready to paste)."""
+    if log_path is None or not log_path.exists():
+        return []
+    return [
+        f"  next: tankctl analyze {log_path}   (metrics)",
+        f"        tankctl plot {log_path}      (figure; needs matplotlib)",
+        f"        tankctl export {log_path} --csv",
+    ]
 
 
 def execute(

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +16,9 @@ from tankctl.config.run import RunConfig
 from tankctl.core.errors import ConfigError
 
 __all__ = [
+    "SearchRoot",
     "available",
+    "labelled_roots",
     "load_file",
     "load_gains",
     "load_profile",
@@ -23,17 +27,70 @@ __all__ = [
     "read_yaml",
     "resolve",
     "search_roots",
+    "shipped_dir",
+    "user_config_dir",
 ]
 
 
-def search_roots() -> list[Path]:
-    """Where named files are looked up: $TANKCTL_HOME, the working directory, the checkout."""
-    roots = []
+@dataclass(frozen=True)
+class SearchRoot:
+    """One folder named files are looked up in, and what it is (for ``tankctl paths``)."""
+
+    label: str
+    path: Path
+
+
+def user_config_dir() -> Path:
+    """The user's own tankctl folder: $TANKCTL_HOME, else the platform's config folder
+    (%APPDATA%\\tankctl, ~/Library/Application Support/tankctl, $XDG_CONFIG_HOME/tankctl
+    or ~/.config/tankctl). No dependency: these three rules are all platformdirs would do."""
     if home := os.environ.get("TANKCTL_HOME"):
-        roots.append(Path(home))
-    roots.append(Path.cwd())
-    roots.append(Path(__file__).resolve().parents[2])  # the checkout (tankctl/config/ is 2 deep)
-    return roots
+        return Path(home)
+    if sys.platform == "win32":
+        base = os.environ.get("APPDATA") or str(Path.home() / "AppData" / "Roaming")
+        return Path(base) / "tankctl"
+    if sys.platform == "darwin":
+        return Path.home() / "Library" / "Application Support" / "tankctl"
+    return Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config") / "tankctl"
+
+
+def shipped_dir() -> Path:
+    """The files that come with tankctl: ``tankctl/data/`` in an installed wheel (package
+    data), else the source checkout this package sits in (its ``hardware/``, ``config/``)."""
+    from importlib.resources import files
+
+    data = files("tankctl") / "data"
+    if data.is_dir():
+        return Path(str(data))  # installed as plain files (wheels unpack; zip imports don't)
+    return Path(__file__).resolve().parents[2]  # tankctl/config/ is 2 deep in the checkout
+
+
+def labelled_roots() -> list[SearchRoot]:
+    """The search order after an explicit path: the lab folder (the working directory),
+    the user config folder, then the shipped defaults."""
+    home = "$TANKCTL_HOME" if os.environ.get("TANKCTL_HOME") else "user config folder"
+    roots = [
+        SearchRoot("lab folder (current directory)", Path.cwd()),
+        SearchRoot(home, user_config_dir()),
+        SearchRoot("shipped defaults", shipped_dir()),
+    ]
+    unique: dict[Path, SearchRoot] = {}
+    for root in roots:
+        unique.setdefault(root.path.resolve(), root)
+    return list(unique.values())
+
+
+def search_roots() -> list[Path]:
+    return [root.path for root in labelled_roots()]
+
+
+def _shown(path: Path) -> str:
+    """A folder as the user would type it: relative to the working directory if inside it."""
+    try:
+        rel = path.relative_to(Path.cwd())
+    except ValueError:
+        return str(path)
+    return f"./{rel}" if str(rel) != "." else "."
 
 
 def resolve(name: str, folder: str, what: str) -> Path:
@@ -41,15 +98,24 @@ def resolve(name: str, folder: str, what: str) -> Path:
     if name.endswith((".yaml", ".yml")) or os.sep in name or "/" in name:
         path = Path(name)
         if not path.is_file():
-            raise ConfigError(f"{what} file not found", file=name)
+            raise ConfigError(
+                f"{what} file not found (by name instead: {_what_exists(folder, what)})",
+                file=name,
+            )
         return path
-    tried = []
     for root in search_roots():
         path = root / folder / f"{name}.yaml"
         if path.is_file():
             return path
-        tried.append(str(path.parent))
-    raise ConfigError(f"no {what} named {name!r} (looked in {', '.join(dict.fromkeys(tried))})")
+    raise ConfigError(f"no {what} named {name!r} ({_what_exists(folder, what)})")
+
+
+def _what_exists(folder: str, what: str) -> str:
+    """The folders searched, in order, and the names found there (every 'not found')."""
+    tried = ", ".join(_shown(root / folder) for root in search_roots())
+    names = available(folder)
+    there = f"{what}s there: {', '.join(names)}" if names else f"no {what} files there"
+    return f"looked in {tried}; {there}; see tankctl paths"
 
 
 def available(folder: str) -> list[str]:

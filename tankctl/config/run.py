@@ -14,7 +14,8 @@ __all__ = ["RunConfig", "parse_speed"]
 
 @dataclass(frozen=True)
 class RunConfig:
-    controller: str = field(default="ntsmc", metadata={"one_of": LAWS})
+    controller: str = "ntsmc"
+    """A built-in law (core.names.LAWS), MODULE:CLASS, or a ``tankctl.laws`` entry point."""
     gains: str = "tuned-robust"
     rig: str = "sim"
     profile: str | None = None
@@ -44,6 +45,14 @@ class RunConfig:
     """SCHED_FIFO, CPU pinning and gc off for the loop thread (where permitted)."""
 
     def check(self) -> None:
+        if self.controller not in LAWS and ":" not in self.controller:
+            from tankctl.laws.user import user_law_names
+
+            if self.controller not in user_law_names():
+                raise ValueError(
+                    f"controller: expected one of {', '.join(LAWS)}, MODULE:CLASS or an "
+                    f"installed tankctl.laws entry point, got {self.controller!r}"
+                )
         parse_speed(self.speed)
         if self.setpoint_filter_tau_s > 0 and self.setpoint_ramp_pct_per_s > 0:
             raise ValueError("choose either setpoint_filter_tau_s or setpoint_ramp_pct_per_s")

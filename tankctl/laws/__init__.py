@@ -33,8 +33,14 @@ _CLASSES = {"ntsmc": Ntsmc, "tsmc": Tsmc, "smc": Smc, "pid": Pid, "smcr": Smcr}
 
 
 def make_law(name: str, gains: GainSource, limits: OutputLimits) -> Law:
+    """A built-in law by name, or a user's (``module:Class``, a ``tankctl.laws`` entry
+    point; tankctl.laws.user): the one place every law is built."""
     if name not in _CLASSES:
-        raise ConfigError(f"unknown controller {name!r} (choose from {', '.join(LAWS)})")
+        if not name:
+            raise ConfigError(f"unknown controller {name!r} (choose from {', '.join(LAWS)})")
+        from tankctl.laws.user import UserLaw, load_law_class
+
+        return UserLaw(name, load_law_class(name), limits)
     cls = _CLASSES[name]
     law: Law = cls(gains.for_law(name), gains.model, limits)
     return law

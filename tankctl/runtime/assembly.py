@@ -20,6 +20,7 @@ from tankctl.core.provenance import __version__, git_commit
 from tankctl.core.units import s_to_ns
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
+from tankctl.laws.user import is_user_law
 from tankctl.log.writer import Publisher, RunLog
 from tankctl.runtime.clock import Clock, make_clock
 from tankctl.runtime.heartbeat import Heartbeat, HeartbeatError
@@ -61,7 +62,9 @@ def run_metadata(plan: RunPlan, rig: Rig, start_utc: str) -> dict[str, str]:
         "controller": law,
         "gains": plan.gains.name,
         "gains_file": str(plan.gains_path or ""),
-        "gains_values": json.dumps(typedload.to_plain(plan.gains.for_law(law))),
+        "gains_values": json.dumps(
+            {"user_law": law} if is_user_law(law) else typedload.to_plain(plan.gains.for_law(law))
+        ),
         "law_model": json.dumps(typedload.to_plain(plan.gains.model)),
         "predictor": json.dumps(typedload.to_plain(plan.predictor)),
         "backend": plan.backend,

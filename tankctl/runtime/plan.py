@@ -32,7 +32,9 @@ from tankctl.config import (
     typedload,
 )
 from tankctl.core.errors import ConfigError, LogPathError, UsageError
+from tankctl.core.names import LAWS
 from tankctl.core.provenance import __version__
+from tankctl.laws.user import is_user_law, load_law_class
 from tankctl.runtime.safety import setpoint_refusal
 
 
@@ -98,6 +100,7 @@ _FLAG_NAMES = {
     "period_s": "--period",
     "speed": "--speed",
     "log": "--log",
+    "log_dir": "--log-dir",
     "realtime": "--realtime",
     "predictor": "--predictor",
     "predictor_model": "--predictor-model",
@@ -128,6 +131,7 @@ def plan_run(
     period_s: float | None = None,
     speed: str | None = None,
     log: str | None = None,
+    log_dir: str | None = None,
     realtime: bool | None = None,
     seed: int | None = None,
     faults: Sequence[FaultSpec] = (),
@@ -147,6 +151,7 @@ def plan_run(
         "period_s": period_s,
         "speed": speed,
         "log": log,
+        "log_dir": log_dir,
         "realtime": realtime or None,
         "predictor": predictor,
         "predictor_model": predictor_model,
@@ -158,6 +163,14 @@ def plan_run(
     ):
         if value is not None and not math.isfinite(value):
             raise UsageError(f"{name}: expected a finite number, got {value}")
+    if controller is not None and is_user_law(controller) and ":" not in controller:
+        from tankctl.laws.user import user_law_names
+
+        if controller not in user_law_names():
+            raise UsageError(
+                f"--controller: unknown controller {controller!r} (choose from "
+                f"{', '.join([*LAWS, *user_law_names()])}, or MODULE:CLASS)"
+            )
     if speed is not None:
         try:
             parse_speed(speed)
@@ -167,10 +180,17 @@ def plan_run(
 
     rig_cfg, rig_path = load_rig(run.rig)
     gain_set, gains_path = load_gains(run.gains)
-    try:
-        gain_set.for_law(run.controller)
-    except ConfigError as exc:
-        raise ConfigError(str(exc), file=str(gains_path)) from None
+    if is_user_law(run.controller):
+        # Imported now: a missing module or class is one line before any rig opens.
+        try:
+            load_law_class(run.controller)
+        except ConfigError as exc:
+            raise UsageError(f"--controller: {exc}") from None
+    else:
+        try:
+            gain_set.for_law(run.controller)
+        except ConfigError as exc:
+            raise ConfigError(str(exc), file=str(gains_path)) from None
 
     model = resolve_predictor(run, rig_cfg)
 
@@ -209,7 +229,9 @@ def plan_run(
             log_path = Path(run.log)
         else:
             stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%dT%H%M%SZ")
-            log_path = _unique(Path(run.log_dir) / f"{stamp}-{run.controller}.mcap")
+            # A user law's MODULE:CLASS names the file by its class (no ':' in file names).
+            law = run.controller.rpartition(":")[2].rpartition(".")[2]
+            log_path = _unique(Path(run.log_dir) / f"{stamp}-{law}.mcap")
         _check_log_path(log_path)
 
     recorded_flags = {k: v for k, v in flags.items() if v is not None}

@@ -128,13 +128,24 @@ def replay(
     n = len(s["t_s"])
     if n == 0:
         raise TankctlError(f"{data.path}: the log has no samples")
-    if controller is not None and controller not in LAWS:
-        raise TankctlError(f"unknown controller {controller!r} (choose from {', '.join(LAWS)})")
+    if controller is not None and controller not in LAWS and ":" not in controller:
+        from tankctl.laws.user import user_law_names
+
+        if controller not in user_law_names():
+            raise TankctlError(
+                f"unknown controller {controller!r} (choose from {', '.join(LAWS)}, "
+                "or MODULE:CLASS)"
+            )
     t, k, mode, law_col = s["t_s"], s["k"], s["mode"], s["controller"]
     period_s = run.period_s
     first_law = controller or str(law_col[0])
     try:
-        gain_set.for_law(first_law)
+        if first_law in LAWS:
+            gain_set.for_law(first_law)
+        else:
+            from tankctl.laws.user import load_law_class
+
+            load_law_class(first_law)  # a user law: importable here too
     except ConfigError as exc:
         raise UsageError(exc.detail) from None
     ctl = Controller(

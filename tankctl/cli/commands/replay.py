@@ -22,8 +22,9 @@ def register(sub: Any) -> None:
     p.add_argument("log", metavar="RUN.mcap", help="a run log")
     p.add_argument(
         "--controller",
-        choices=LAWS,
-        help="law to replay (default: the law the log recorded on each cycle)",
+        metavar="LAW",
+        help=f"law to replay: {', '.join(LAWS)} or MODULE:CLASS "
+        "(default: the law the log recorded on each cycle)",
     )
     p.add_argument(
         "--gains", metavar="NAME|PATH", help="gain set (default: the one recorded in the log)"

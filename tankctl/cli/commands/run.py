@@ -10,7 +10,10 @@ from tankctl.core.names import LAWS
 
 
 def register(sub: Any) -> None:
+    from tankctl.config.run import RunConfig
     from tankctl.core.names import FAULT_HELP
+
+    defaults = RunConfig()  # the help states the values the code uses
 
     faults = "; ".join(f"{k}: {v}" for k, v in FAULT_HELP.items())
     p = sub.add_parser(
@@ -21,23 +24,48 @@ def register(sub: Any) -> None:
         epilog="Exit codes: 0 done, 1 runtime fault, 2 usage or config error, 130 interrupted.",
     )
     p.add_argument(
-        "--controller", choices=LAWS, help="control law (default from the run config: ntsmc)"
+        "--controller",
+        metavar="LAW",
+        help=f"control law: {', '.join(LAWS)}, your own as MODULE:CLASS (docs/laws-custom.md) "
+        f"or an installed tankctl.laws entry point (default from the run config: "
+        f"{defaults.controller})",
     )
     p.add_argument("--setpoint", type=float, metavar="PCT", help="level setpoint, percent")
     p.add_argument("--rig", metavar="NAME|PATH", help="rig file (default: sim, or $TANKCTL_RIG)")
     p.add_argument(
-        "--gains", metavar="NAME|PATH", help="gain set (default: tuned; 'paper' = Table 1)"
+        "--gains",
+        metavar="NAME|PATH",
+        help=f"gain set (default from the run config: {defaults.gains}; 'paper' = Table 1)",
     )
-    p.add_argument("--config", metavar="PATH", help="run config (default: config/run.yaml)")
+    p.add_argument(
+        "--config",
+        metavar="PATH",
+        help="run config (default: the first config/run.yaml in the search order, "
+        "see tankctl paths)",
+    )
     p.add_argument("--profile", metavar="NAME|PATH", help="experiment profile, e.g. paper")
     p.add_argument("--duration", type=float, metavar="S", help="run length in seconds")
-    p.add_argument("--period", type=float, metavar="S", help="sample period (default 0.1 s)")
+    p.add_argument(
+        "--period",
+        type=float,
+        metavar="S",
+        help=f"sample period (default {defaults.period_s:g} s)",
+    )
     p.add_argument(
         "--speed",
         metavar="1|N|max",
         help="real time (1), N× real time, or lock-step (max); sim only",
     )
-    p.add_argument("--log", metavar="PATH", help="MCAP log path (default runs/<UTC>-<law>.mcap)")
+    p.add_argument(
+        "--log",
+        metavar="PATH",
+        help=f"MCAP log path (default {defaults.log_dir}/<UTC>-<law>.mcap in the current folder)",
+    )
+    p.add_argument(
+        "--log-dir",
+        metavar="DIR",
+        help=f"folder for the log (default: the run config's log_dir, {defaults.log_dir})",
+    )
     p.add_argument(
         "--seed", type=int, metavar="N", help="sim noise seed (default from the rig file)"
     )
@@ -119,6 +147,7 @@ def main(args: argparse.Namespace) -> int:
         period_s=args.period,
         speed=args.speed,
         log=args.log,
+        log_dir=args.log_dir,
         realtime=args.realtime,
         seed=args.seed,
         faults=[parse_fault(f) for f in args.fault],

@@ -1,0 +1,284 @@
+"""An interactive rig session, TCLab-style, for teaching and notebooks::
+
+    with tankctl.open_rig("sim", speed="max") as rig:
+        for t in rig.clock(600):
+            rig.set_output_v(2.0 + 0.1 * (40.0 - rig.level_pct()))
+
+It is the runtime of ``tankctl run`` (``tankctl.runtime.loop``) with the user's code as
+its law: the loop keeps the absolute deadlines, reads, runs every safety check,
+clamps, writes and logs every sample to MCAP; once per cycle it hands the reading to
+the ``for`` body and waits for its answer. Leaving the ``with`` block, by its end, a
+``break`` or any exception, stops the loop: 0 V and the log finished.
+
+In real time the answer is due within one period: a body that takes longer trips the
+loop (0 V) as a failing law does. Lock-step (``speed="max"``) waits for it.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from tankctl.api.result import Run, read_run
+from tankctl.config import OutputLimits
+from tankctl.core.errors import TankctlError, UsageError
+from tankctl.core.units import v_to_pct
+from tankctl.laws.base import LawInput, LawOutput
+from tankctl.runtime.assembly import build_runtime
+from tankctl.runtime.clock import Clock
+from tankctl.runtime.loop import Command, RunResult, Runtime
+from tankctl.runtime.plan import plan_run
+
+__all__ = ["RigSession", "SessionLaw", "open_rig"]
+
+SESSION_LAW = "tankctl.api.session:SessionLaw"
+"""How the session's law is named in the log (a user law: tankctl.laws.user)."""
+
+
+class _Handoff:
+    """Cycle k's reading to the user's thread and its answer back; numbered so a late
+    answer is never taken for the next cycle's."""
+
+    def __init__(self, timeout_s: float | None):
+        self.cond = threading.Condition()
+        self.timeout_s = timeout_s
+        self.posted = 0
+        self.answered = 0
+        self.x: LawInput | None = None
+        self.u_v = 0.0
+        self.stopping = False
+        self.finished = False
+
+    def post(self, x: LawInput | None) -> bool:
+        """Loop thread: hand over this cycle; True once the user answered it in time."""
+        with self.cond:
+            if self.stopping:
+                return False
+            self.posted += 1
+            self.x = x
+            self.cond.notify_all()
+            n = self.posted
+            return (
+                self.cond.wait_for(
+                    lambda: self.answered >= n or self.stopping, timeout=self.timeout_s
+                )
+                and not self.stopping
+            )
+
+    def take(self) -> bool:
+        """User thread: wait for the next cycle; False once the loop has ended."""
+        with self.cond:
+            self.cond.wait_for(lambda: self.posted > self.answered or self.finished)
+            return self.posted > self.answered and not self.finished
+
+    def answer(self) -> None:
+        with self.cond:
+            self.answered = self.posted
+            self.cond.notify_all()
+
+    def stop(self, finished: bool = False) -> None:
+        with self.cond:
+            self.stopping = True
+            self.finished = self.finished or finished
+            self.cond.notify_all()
+
+
+class SessionLaw:
+    """The user's code as the loop's law: the output is what the user set for this cycle."""
+
+    name = SESSION_LAW
+
+    def __init__(self, limits: OutputLimits):
+        self.u_min_v = limits.u_min_v
+        self.u_max_v = limits.u_max_v
+        self.handoff: _Handoff | None = None
+        self.handed = False
+
+    def update(self, x: LawInput) -> LawOutput:
+        assert self.handoff is not None
+        self.handed = True
+        if not self.handoff.post(x):
+            if self.handoff.stopping:
+                return LawOutput(0.0, 0.0, math.nan)  # leaving: the last write is 0 V too
+            # Raised into the loop, which trips (0 V) as for any failing law.
+            raise RuntimeError("the session's code did not answer within one period")
+        u = self.handoff.u_v
+        return LawOutput(u, u, math.nan)
+
+
+class _SessionClock:
+    """The run's clock, plus a hand-over at the end of a cycle the law did not run in
+    (held reading, TRIPPED): the user's loop still sees every cycle."""
+
+    def __init__(self, inner: Clock, law: SessionLaw, handoff: _Handoff):
+        self.inner = inner
+        self.law = law
+        self.handoff = handoff
+        self.realtime = inner.realtime
+        self.now_ns = inner.now_ns
+        self.spend = inner.spend
+        self._cycles = 0
+
+    def sleep_until(self, deadline_ns: int) -> None:
+        if self._cycles and not self.law.handed:
+            self.handoff.post(None)
+        self.law.handed = False
+        self._cycles += 1
+        self.inner.sleep_until(deadline_ns)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+
+class RigSession:
+    """An open rig. ``clock(duration_s)`` yields t each cycle; in the body read the
+    level and set the output. Use it as a context manager (``open_rig``)."""
+
+    def __init__(
+        self,
+        rig: str = "sim",
+        *,
+        period_s: float | None = None,
+        speed: str | float = "1",
+        setpoint_pct: float = 0.0,
+        log: str | Path | None = None,
+        log_dir: str | Path | None = None,
+        seed: int | None = None,
+        config: str | None = None,
+    ):
+        lockstep = str(speed) == "max"
+        self.plan = plan_run(
+            config=config,
+            controller=SESSION_LAW,
+            setpoint_pct=setpoint_pct,
+            rig=rig,
+            period_s=period_s,
+            speed=str(speed),
+            # The user's clock() decides the end; the loop runs until the block is left.
+            duration_s=1e9 if lockstep else None,
+            log=None if log is None else str(log),
+            log_dir=None if log_dir is None else str(log_dir),
+            seed=seed,
+        )
+        self.result: RunResult | None = None
+        self._runtime: Runtime | None = None
+        self._thread: threading.Thread | None = None
+        self._handoff = _Handoff(None if lockstep else self.plan.run.period_s)
+
+    # --- the with block ---------------------------------------------------------------------
+
+    def __enter__(self) -> RigSession:
+        from tankctl.laws.user import UserLaw
+        from tankctl.runtime.clock import make_clock
+
+        clock = make_clock(self.plan.speed)
+        runtime, _ = build_runtime(self.plan, clock=clock)
+        law = runtime.controller.law
+        assert isinstance(law, UserLaw) and isinstance(law.inner, SessionLaw)
+        law.inner.handoff = self._handoff
+        runtime.clock = _SessionClock(clock, law.inner, self._handoff)
+        self._runtime = runtime
+        self._thread = threading.Thread(target=self._run, name="tankctl-session", daemon=True)
+        self._thread.start()
+        return self
+
+    def _run(self) -> None:
+        assert self._runtime is not None
+        try:
+            self.result = self._runtime.run()  # every exit path: 0 V, log finished
+        finally:
+            self._handoff.stop(finished=True)
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close(f"session left on {exc_type.__name__}" if exc_type else "session closed")
+
+    def close(self, why: str = "session closed") -> RunResult | None:
+        """Stop the loop (0 V, log finished) and wait for it; idempotent."""
+        if self._runtime is not None:
+            self._runtime.request_stop(why)
+        self._handoff.stop()
+        if self._thread is not None:
+            self._thread.join()
+        return self.result
+
+    # --- the user's side -----------------------------------------------------------------------
+
+    def clock(self, duration_s: float) -> Iterator[float]:
+        """Yield t (s since the start, on the loop's absolute deadlines) once per cycle up
+        to ``duration_s``; the body's output applies to that cycle."""
+        if not math.isfinite(duration_s) or duration_s < 0:
+            raise UsageError(f"clock: duration must be a finite number >= 0, got {duration_s}")
+        runtime = self._live()
+        while self._handoff.take():
+            t = runtime.t_s
+            if t > duration_s + 1e-9:
+                return
+            yield t
+            self._handoff.answer()
+        if self.result is not None and self.result.exit_code != 0:
+            raise TankctlError(f"the run ended: {self.result.reason}")
+
+    def level_pct(self) -> float:
+        """This cycle's measured level (%); NaN while the reading is invalid."""
+        x = self._handoff.x
+        return v_to_pct(x.theta_v) if x is not None else self._live().level_pct
+
+    def level_v(self) -> float:
+        x = self._handoff.x
+        return x.theta_v if x is not None else math.nan
+
+    def level_rate_v_per_s(self) -> float:
+        """The filtered derivative of the level the laws get (V/s)."""
+        x = self._handoff.x
+        return x.theta_dot if x is not None else math.nan
+
+    def set_output_v(self, u_v: float) -> None:
+        """The pump output for this cycle and after (clamped to the rig's limits by the
+        loop; a non-finite value trips it, 0 V)."""
+        self._handoff.u_v = float(u_v)
+
+    def set_setpoint_pct(self, pct: float) -> None:
+        """Log a setpoint (checked against the alarms; shown in the log and analyze)."""
+        self._live().commands.put(Command("setpoint", float(pct), source="session"))
+
+    @property
+    def mode(self) -> str:
+        return str(self._live().mode)
+
+    @property
+    def t_s(self) -> float:
+        return self._live().t_s
+
+    @property
+    def log_path(self) -> Path | None:
+        return self.plan.log_path
+
+    def read(self) -> Run:
+        """The run's log, read back (after the block)."""
+        if self.plan.log_path is None or self._thread is None or self._thread.is_alive():
+            raise TankctlError("read() after the with block: the log is finished then")
+        out = read_run(self.plan.log_path)
+        if self.result is not None:
+            out.exit_code, out.reason = self.result.exit_code, self.result.reason
+        return out
+
+    def _live(self) -> Runtime:
+        if self._runtime is None:
+            raise TankctlError("the rig is not open: use 'with tankctl.open_rig(...) as rig:'")
+        return self._runtime
+
+
+def open_rig(rig: str = "sim", **options: Any) -> RigSession:
+    """Open ``rig`` (a name or path, as ``--rig``) for an interactive session; options:
+    period_s, speed ("1" real time, "max" lock-step on the sim), setpoint_pct, log,
+    log_dir, seed, config. Use as ``with tankctl.open_rig("sim") as rig: ...``."""
+    return RigSession(rig, **options)
