@@ -193,3 +193,39 @@ BATCH_LAWS: dict[str, type[BatchLaw]] = {
     "pid": BatchPid,
     "smcr": BatchSmcr,
 }
+
+
+class ScalarLaws:
+    """The batch form of a law without a vectorised one (a user's law): one scalar law
+    per run, stepped in a Python loop. Slower, the same numbers as the runtime's. A law
+    that raises gives NaN for that run, which the batch loop trips (0 V) as the runtime
+    does."""
+
+    def __init__(self, law: str, gains: Sequence[Any], limits: OutputLimits):
+        from tankctl.laws import LawInput, make_law
+
+        self._input = LawInput
+        self.laws = [make_law(law, g, limits) for g in gains]
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        n = len(self.laws)
+        u, u_raw, s = np.empty(n), np.empty(n), np.empty(n)
+        make = self._input
+        for i, law in enumerate(self.laws):
+            try:
+                out = law.update(
+                    make(
+                        float(r[i]),
+                        float(r_dot[i]),
+                        float(r_ddot[i]),
+                        float(theta[i]),
+                        float(theta_dot[i]),
+                        dt,
+                    )
+                )
+                u[i], u_raw[i], s[i] = out
+            except Exception:
+                u[i], u_raw[i], s[i] = 0.0, np.nan, np.nan
+        return u, u_raw, s

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from tankctl.batch.laws import BATCH_LAWS
+from tankctl.batch.laws import BATCH_LAWS, BatchLaw, ScalarLaws
 from tankctl.batch.plants import BatchPlants, FopdtGroup
 from tankctl.config import (
     GainSet,
@@ -158,8 +158,11 @@ def simulate_batch(
     for name in record:
         if name not in COLUMNS:
             raise ValueError(f"unknown column {name!r} (choose from {', '.join(COLUMNS)})")
-    if law not in BATCH_LAWS:
-        raise ValueError(f"unknown controller {law!r}")
+    if law not in BATCH_LAWS and ":" not in law:
+        from tankctl.laws.user import user_law_names
+
+        if law not in user_law_names():
+            raise ValueError(f"unknown controller {law!r}")
 
     n_plants, n_gains, n_seeds = len(plants), len(gains), len(seeds)
     p_idx, g_idx, s_idx = (
@@ -186,9 +189,13 @@ def simulate_batch(
 
     plant_models = BatchPlants([plants[int(i)] for i in p_idx], period_s)
     gain_rows = [gains[int(i)] for i in g_idx]
-    batch_law = BATCH_LAWS[law](
-        [g.for_law(law) for g in gain_rows], [g.model for g in gain_rows], rig.output
-    )
+    batch_law: BatchLaw | ScalarLaws
+    if law in BATCH_LAWS:
+        batch_law = BATCH_LAWS[law](
+            [g.for_law(law) for g in gain_rows], [g.model for g in gain_rows], rig.output
+        )
+    else:  # a user's law: its scalar form in a loop
+        batch_law = ScalarLaws(law, gain_rows, rig.output)
     tau_d = np.array([g.derivative_tau_for(law) for g in gain_rows])
     fast = slow = None
     if predictor is not None:
