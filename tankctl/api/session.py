@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any
 
 from tankctl.api.result import Run, read_run
-from tankctl.config import OutputLimits
+from tankctl.config import FaultSpec, OutputLimits
 from tankctl.core.errors import TankctlError, UsageError
 from tankctl.core.units import v_to_pct
 from tankctl.laws.base import LawInput, LawOutput
@@ -148,8 +148,11 @@ class RigSession:
         log: str | Path | None = None,
         log_dir: str | Path | None = None,
         seed: int | None = None,
+        faults: Sequence[FaultSpec | str] = (),
         config: str | None = None,
     ):
+        from tankctl.hal.sim.faults import parse_fault
+
         lockstep = str(speed) == "max"
         self.plan = plan_run(
             config=config,
@@ -163,6 +166,7 @@ class RigSession:
             log=None if log is None else str(log),
             log_dir=None if log_dir is None else str(log_dir),
             seed=seed,
+            faults=[parse_fault(f) if isinstance(f, str) else f for f in faults],
         )
         self.result: RunResult | None = None
         self._runtime: Runtime | None = None
@@ -280,5 +284,5 @@ class RigSession:
 def open_rig(rig: str = "sim", **options: Any) -> RigSession:
     """Open ``rig`` (a name or path, as ``--rig``) for an interactive session; options:
     period_s, speed ("1" real time, "max" lock-step on the sim), setpoint_pct, log,
-    log_dir, seed, config. Use as ``with tankctl.open_rig("sim") as rig: ...``."""
+    log_dir, seed, faults (sim: "KIND@T[:D][=V]" as --fault), config. Use as ``with tankctl.open_rig("sim") as rig: ...``."""
     return RigSession(rig, **options)
