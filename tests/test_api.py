@@ -61,9 +61,8 @@ def test_a_session_left_by_an_exception_ends_at_0_v_with_the_log_finished(lab: P
     topics = read_validated(lab / "s.mcap")
     samples = topics["/tank/sample"]
     assert samples[99]["u_v"] == 4.0 and samples[-1]["u_v"] == 0.0
-    assert [e for e in topics["/tank/event"] if e["message"].startswith("STOPPED")][0][
-        "message"
-    ].endswith("output 0 V")
+    stopped = [e["message"] for e in topics["/tank/event"] if e["message"].startswith("STOPPED")]
+    assert len(stopped) == 1 and stopped[0].endswith("output 0 V")
 
 
 def test_a_session_keeps_every_safety_check(lab: Path) -> None:
@@ -83,14 +82,14 @@ def test_a_session_keeps_every_safety_check(lab: Path) -> None:
 
 def test_a_session_outside_its_with_block_says_how_to_open_it() -> None:
     rig = tankctl.open_rig("sim", speed="max")
-    with pytest.raises(TankctlError, match="with tankctl.open_rig"):
+    with pytest.raises(TankctlError, match=r"with tankctl\.open_rig"):
         rig.level_pct()
 
 
 def test_run_refuses_bad_input_before_the_rig_opens(lab: Path) -> None:
-    with pytest.raises(UsageError, match="--setpoint: .*got 120"):
+    with pytest.raises(UsageError, match=r"--setpoint: .*got 120"):
         tankctl.run(setpoint_pct=120, speed="max", duration_s=10)
-    with pytest.raises(TankctlError, match="no rig named 'nosuch'.*rigs there: lab-tank, sim"):
+    with pytest.raises(TankctlError, match=r"no rig named 'nosuch'.*rigs there: lab-tank, sim"):
         tankctl.run(rig="nosuch", setpoint_pct=40, speed="max", duration_s=10)
     assert not (lab / "runs").exists()
 

@@ -284,5 +284,6 @@ class RigSession:
 def open_rig(rig: str = "sim", **options: Any) -> RigSession:
     """Open ``rig`` (a name or path, as ``--rig``) for an interactive session; options:
     period_s, speed ("1" real time, "max" lock-step on the sim), setpoint_pct, log,
-    log_dir, seed, faults (sim: "KIND@T[:D][=V]" as --fault), config. Use as ``with tankctl.open_rig("sim") as rig: ...``."""
+    log_dir, seed, faults (sim: "KIND@T[:D][=V]" as --fault), config.
+    Use as ``with tankctl.open_rig("sim") as rig: ...``."""
     return RigSession(rig, **options)
