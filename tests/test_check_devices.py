@@ -67,8 +67,8 @@ def test_without_the_ni_extra_one_line_and_exit_2(
     assert out.returncode == 2
     line = one_line(out)
     assert line == (
-        f'tankctl {args[0]}: NI-DAQmx support is not installed: pip install "tankctl[ni]" '
-        "(the nidaqmx package), then the NI-DAQmx driver"
+        f"tankctl {args[0]}: NI-DAQmx support is not installed: pip install nidaqmx "
+        "(the 'ni' extra), then the NI-DAQmx driver"
     )
     assert not log.exists()
 

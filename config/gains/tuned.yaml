@@ -1,4 +1,4 @@
-# Gain set 'tuned': gains that regulate the Eq 29 and Eq 31 plants (default for tankctl run)
+# Gain set 'tuned': gains that regulate the Eq 29 and Eq 31 plants (nominal-optimal)
 #
 # ntsmc: tankctl tune 2026-12-13T11:17:16Z, CMA-ES, plants eq29, eq31, seeds [1], budget 3200, seed 1, profile paper
 # tsmc: tankctl tune 2026-12-13T11:40:25Z, CMA-ES, plants eq29, eq31, seeds [1], budget 3200, seed 1, profile paper
@@ -9,7 +9,7 @@
 # Per-law provenance (command, objective and weights, start values, metrics per plant)
 # is under provenance.<law>. Use: tankctl run --controller LAW --gains NAME|PATH
 name: tuned
-description: gains that regulate the Eq 29 and Eq 31 plants (default for tankctl run)
+description: gains that regulate the Eq 29 and Eq 31 plants (nominal-optimal)
 provenance:
   ntsmc:
     tool: tankctl tune

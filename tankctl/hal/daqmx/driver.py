@@ -20,8 +20,9 @@ from typing import Any, NamedTuple, Protocol
 from tankctl.core.errors import RigError, RigUnavailableError
 
 NI_EXTRA_MISSING = (
-    'NI-DAQmx support is not installed: pip install "tankctl[ni]" '
-    "(the nidaqmx package), then the NI-DAQmx driver"
+    # Not `pip install "tankctl[ni]"`: tankctl is not on the package index (docs/install.md).
+    "NI-DAQmx support is not installed: pip install nidaqmx (the 'ni' extra), "
+    "then the NI-DAQmx driver"
 )
 DRIVER_MISSING = (
     "the NI-DAQmx driver is not installed: install NI-DAQmx from ni.com/downloads "
