@@ -1,0 +1,38 @@
+"""examples/*.ipynb run top to bottom in a real Jupyter kernel (nbclient), in an empty
+folder, so the examples never rot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from mcap_check import read_validated
+
+ROOT = Path(__file__).resolve().parent.parent
+NOTEBOOKS = sorted((ROOT / "examples").glob("*.ipynb"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_the_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.setenv("TANKCTL_HOME", str(tmp_path / "no-user-config"))
+    monkeypatch.delenv("TANKCTL_RIG", raising=False)
+    nb = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(
+        nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    )
+    client.execute()  # raises CellExecutionError, with the cell and its traceback
+    outputs = [o for cell in nb.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
+    assert any(o.get("output_type") == "display_data" and "image/png" in o.get("data", {})
+               for o in outputs)  # fmt: skip
+    logs = sorted((tmp_path / "runs").glob("*.mcap"))
+    assert len(logs) == 2
+    for log in logs:
+        assert len(read_validated(log)["/tank/sample"]) == 3001
+
+
+def test_there_is_a_notebook() -> None:
+    assert NOTEBOOKS, "examples/ has no notebook"
