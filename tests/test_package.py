@@ -134,6 +134,13 @@ def test_the_installed_wheel_runs_from_an_empty_folder(installed: Path, tmp_path
     assert paths.returncode == 0, paths.stderr
     assert "shipped defaults" in paths.stdout and "tankctl/data" in paths.stdout
 
+    calibrate = tankctl(
+        installed, work, env,
+        "check", "--rig", "lab-tank", "--calibrate", "--empty-v", "0.02", "--known-v", "2.47",
+        "--known-level", "50", "--yes",
+    )  # fmt: skip
+    assert calibrate.returncode == 2 and "shipped inside the installed tankctl" in calibrate.stderr
+
     init = tankctl(installed, work, env, "init", "lab")
     assert init.returncode == 0, init.stderr
     lab = work / "lab"

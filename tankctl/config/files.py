@@ -18,6 +18,7 @@ from tankctl.core.errors import ConfigError
 __all__ = [
     "SearchRoot",
     "available",
+    "is_package_data",
     "labelled_roots",
     "load_file",
     "load_gains",
@@ -63,6 +64,15 @@ def shipped_dir() -> Path:
     if data.is_dir():
         return Path(str(data))  # installed as plain files (wheels unpack; zip imports don't)
     return Path(__file__).resolve().parents[2]  # tankctl/config/ is 2 deep in the checkout
+
+
+def is_package_data(path: Path) -> bool:
+    """True for a file inside an installed tankctl's shipped defaults (not a clone's):
+    rewriting it would change the installation, and the next install would undo it."""
+    shipped = shipped_dir()
+    if shipped.name != "data":
+        return False  # a source checkout: its hardware/ and config/ are the editable files
+    return path.resolve().is_relative_to(shipped.resolve())
 
 
 def labelled_roots() -> list[SearchRoot]:

@@ -141,6 +141,14 @@ def main(args: argparse.Namespace) -> int:
 
     rig_cfg, rig_path = load_rig(args.rig or os.environ.get("TANKCTL_RIG") or "sim")
     _check_flags(args, rig_cfg)
+    if args.calibrate:
+        from tankctl.config.files import is_package_data
+
+        if is_package_data(rig_path):
+            raise UsageError(
+                f"--calibrate: {rig_path} is a file shipped inside the installed tankctl; "
+                "make an editable lab folder first (tankctl init lab && cd lab), then calibrate"
+            )
     if args.calibrate and args.empty_v is not None:
         return _write_calibration(args, rig_cfg, rig_path, args.empty_v, args.known_v)
     if args.output_test is not None and not _confirm(
