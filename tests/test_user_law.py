@@ -164,3 +164,27 @@ def test_the_batch_simulator_runs_a_user_law_as_the_runtime_does(lab: Path) -> N
         "broken_laws:Nan", [gains], [rig.hardware.plant], rig=rig, profile=profile, duration_s=20
     )
     assert broken.tripped[0] and broken.columns["u_v"][0, -1] == 0.0
+
+
+def test_the_operator_console_shows_a_user_law(lab: Path) -> None:
+    import io
+
+    from rich.console import Console
+
+    from tankctl.console.live import ConsoleDriver
+    from tankctl.console.snapshot import observe, static_from, take
+    from tankctl.runtime.assembly import build_runtime
+    from tankctl.runtime.clock import VirtualClock
+    from tankctl.runtime.lockstep import sim_plan
+
+    plan = sim_plan(controller="my_law:MyPi", setpoint_pct=40.0, duration_s=20.0)
+    runtime, _ = build_runtime(plan, clock=VirtualClock())
+    runtime.run()
+    static = static_from(runtime, plan.gains.name, "", plan.speed)
+    con = Console(file=io.StringIO(), width=120, height=40, record=True, color_system=None)
+    driver = ConsoleDriver(runtime, static, console=con, keys=False, screen=False)
+    observe(driver.trend, runtime)
+    snap = take(runtime, static, driver.trend)
+    assert snap.controller == "my_law:MyPi" and snap.gains == {}
+    con.print(driver.frame())
+    assert "MY_LAW:MYPI" in con.export_text()

@@ -128,6 +128,8 @@ def static_from(
 
 
 def gains_of(gains: GainSet, law: str) -> dict[str, Any]:
+    if law not in LAWS:
+        return {}  # a user's law (MODULE:CLASS) carries its parameters itself
     params = gains.for_law(law)
     if dataclasses.is_dataclass(params) and not isinstance(params, type):
         return dataclasses.asdict(params)
