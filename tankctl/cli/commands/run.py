@@ -9,11 +9,22 @@ from typing import Any
 from tankctl.core.names import LAWS
 
 
-def register(sub: Any) -> None:
-    from tankctl.config.run import RunConfig
-    from tankctl.core.names import FAULT_HELP
+class DefaultsFromCode(argparse.HelpFormatter):
+    """Fills ``{run.FIELD}`` in a flag's help with the code's default (``RunConfig``) when
+    help is printed: the help states the values the code uses, and building the parser
+    (every command line) does not import the config package."""
 
-    defaults = RunConfig()  # the help states the values the code uses
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = super()._get_help_string(action)
+        if text is None or "{run." not in text:
+            return text
+        from tankctl.config.run import RunConfig
+
+        return text.format(run=RunConfig())
+
+
+def register(sub: Any) -> None:
+    from tankctl.core.names import FAULT_HELP
 
     faults = "; ".join(f"{k}: {v}" for k, v in FAULT_HELP.items())
     p = sub.add_parser(
@@ -22,20 +33,21 @@ def register(sub: Any) -> None:
         description="Run the control loop on the virtual tank (default) or the rig. "
         "Every sample is logged to MCAP.",
         epilog="Exit codes: 0 done, 1 runtime fault, 2 usage or config error, 130 interrupted.",
+        formatter_class=DefaultsFromCode,
     )
     p.add_argument(
         "--controller",
         metavar="LAW",
         help=f"control law: {', '.join(LAWS)}, your own as MODULE:CLASS (docs/laws-custom.md) "
         f"or an installed tankctl.laws entry point (default from the run config: "
-        f"{defaults.controller})",
+        f"{{run.controller}})",
     )
     p.add_argument("--setpoint", type=float, metavar="PCT", help="level setpoint, percent")
     p.add_argument("--rig", metavar="NAME|PATH", help="rig file (default: sim, or $TANKCTL_RIG)")
     p.add_argument(
         "--gains",
         metavar="NAME|PATH",
-        help=f"gain set (default from the run config: {defaults.gains}; 'paper' = Table 1)",
+        help="gain set (default from the run config: {run.gains}; 'paper' = Table 1)",
     )
     p.add_argument(
         "--config",
@@ -49,7 +61,7 @@ def register(sub: Any) -> None:
         "--period",
         type=float,
         metavar="S",
-        help=f"sample period (default {defaults.period_s:g} s)",
+        help="sample period (default {run.period_s:g} s)",
     )
     p.add_argument(
         "--speed",
@@ -59,12 +71,12 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--log",
         metavar="PATH",
-        help=f"MCAP log path (default {defaults.log_dir}/<UTC>-<law>.mcap in the current folder)",
+        help="MCAP log path (default {run.log_dir}/<UTC>-<law>.mcap in the current folder)",
     )
     p.add_argument(
         "--log-dir",
         metavar="DIR",
-        help=f"folder for the log (default: the run config's log_dir, {defaults.log_dir})",
+        help="folder for the log (default: the run config's log_dir, {run.log_dir})",
     )
     p.add_argument(
         "--seed", type=int, metavar="N", help="sim noise seed (default from the rig file)"
