@@ -31,6 +31,8 @@ RULES: dict[str, tuple[set[str] | None, tuple[str, ...]]] = {
     "runtime": (None, ("tankctl.console", "tankctl.cli")),
     "console": (None, ("tankctl.cli",)),
     "experiments": (None, ("tankctl.cli", "tankctl.console")),
+    # The Python API drives the runtime as the command line does, without its screen half.
+    "api": (None, ("tankctl.cli", "tankctl.console")),
 }
 TOP_LEVEL_ALLOWED = {"__init__.py", "__main__.py"}
 
