@@ -48,6 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="tankctl",
         description="Real-time control of the level-tank rig (virtual tank or NI-DAQmx).",
+        epilog="Named rigs, gain sets and profiles are looked up in the lab folder (./hardware, "
+        "./config), the user config folder, then the shipped defaults: tankctl paths. "
+        "Start a lab folder with tankctl init DIR.",
     )
     parser.add_argument("--version", action="version", version=f"tankctl {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
