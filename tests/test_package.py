@@ -2,10 +2,10 @@
 (built from that sdist), the wheel installs into a fresh venv and runs from an empty
 folder with only its shipped files (docs/install.md).
 
-Offline and fast: ``--no-isolation`` builds with this venv's setuptools, the wheel is
-installed ``--no-deps --no-index``, and the fresh venv finds the dependencies through a
-``.pth`` line naming this venv's site-packages (a plain path: the clone's editable
-tankctl is not on it).
+Offline and fast: ``--no-isolation`` builds with this venv's setuptools, the wheel and
+the sdist are installed ``--no-deps --no-index`` by this venv's pip (``--python``), and
+the fresh venvs find the dependencies through a ``.pth`` line naming this venv's
+site-packages (a plain path: the clone's editable tankctl is not on it).
 """
 
 from __future__ import annotations
@@ -41,27 +41,37 @@ def built(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return wheel, sdist
 
 
-@pytest.fixture(scope="module")
-def installed(built: tuple[Path, Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A fresh venv with the wheel installed; returns its bin/ folder."""
-    wheel, _ = built
-    venv = tmp_path_factory.mktemp("venv") / "v"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
+def fresh_venv(where: Path, package: Path) -> Path:
+    """A fresh venv with ``package`` (a wheel or an sdist) installed; its bin/ folder."""
+    venv = where / "v"
+    # Without its own pip or setuptools: this venv's pip installs into it (--python), and
+    # an sdist builds with this venv's setuptools (the one pyproject.toml asks for).
+    subprocess.run(
+        [sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120
+    )
     bindir = venv / ("Scripts" if os.name == "nt" else "bin")
     py = bindir / "python"
-    subprocess.run(
-        [str(py), "-m", "pip", "install", "-q", "--no-deps", "--no-index", str(wheel)],
-        check=True,
-        timeout=120,
-    )
     site = subprocess.run(
         [str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
         capture_output=True,
         text=True,
         check=True,
     ).stdout.strip()
+    # The dependencies (and, for an sdist, setuptools to build it) from this venv.
     (Path(site) / "_tankctl_test_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-deps",
+         "--no-index", "--no-build-isolation", str(package)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     return bindir
+
+
+@pytest.fixture(scope="module")
+def installed(built: tuple[Path, Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh venv with the wheel installed; returns its bin/ folder."""
+    return fresh_venv(tmp_path_factory.mktemp("venv"), built[0])
 
 
 def user_env(home: Path) -> dict[str, str]:
@@ -152,3 +162,20 @@ def test_the_installed_wheel_runs_from_an_empty_folder(installed: Path, tmp_path
     # The lab folder is searched first: an edit there is the one a run uses.
     again = tankctl(installed, work, env, "init", "lab")
     assert again.returncode == 2 and "exists already" in again.stderr
+
+
+def test_the_sdist_installs_and_runs_too(built: tuple[Path, Path], tmp_path: Path) -> None:
+    bindir = fresh_venv(tmp_path, built[1])
+    home = tmp_path / "home"
+    home.mkdir()
+    work = tmp_path / "empty"
+    work.mkdir()
+    out = tankctl(
+        bindir, work, user_env(home),
+        "run", "--setpoint", "40", "--speed", "max", "--duration", "5", "--no-console",
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    (log,) = (work / "runs").glob("*.mcap")
+    assert len(read_validated(log)["/tank/sample"]) == 51
+    paths = tankctl(bindir, work, user_env(home), "paths")
+    assert "tankctl/data" in paths.stdout  # the installed copy, not this clone
