@@ -1,4 +1,4 @@
-"""Typed, frozen configuration and where its files live (SPEC §2 "Config").
+"""Typed, frozen configuration and where its files live (docs/configuration.md).
 
 Each file owns its part:
 

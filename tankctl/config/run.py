@@ -29,7 +29,7 @@ class RunConfig:
     setpoint_ramp_pct_per_s: float = field(default=0.0, metadata=NONNEGATIVE)
     """Setpoint ramp rate; 0 applies steps as steps."""
     predictor: Literal["none", "smith"] = "none"
-    """Dead-time compensation in front of the law (SPEC §3): none or a Smith predictor."""
+    """Dead-time compensation in front of the law (docs/laws.md): none or a Smith predictor."""
     predictor_model: str | None = None
     """File with a ``predictor:`` FOPDT section (gain, tau_s, dead_time_s), e.g. from
     ``tankctl identify``; default: the rig file's ``predictor:``, else the sim plant's."""
