@@ -9,6 +9,20 @@ from typing import Any
 from tankctl.core.names import LAWS
 
 
+class DefaultsFromCode(argparse.HelpFormatter):
+    """Fills ``{run.FIELD}`` in a flag's help with the code's default (``RunConfig``) when
+    help is printed: the help states the values the code uses, and building the parser
+    (every command line) does not import the config package."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = super()._get_help_string(action)
+        if text is None or "{run." not in text:
+            return text
+        from tankctl.config.run import RunConfig
+
+        return text.format(run=RunConfig())
+
+
 def register(sub: Any) -> None:
     from tankctl.core.names import FAULT_HELP
 
@@ -19,25 +33,51 @@ def register(sub: Any) -> None:
         description="Run the control loop on the virtual tank (default) or the rig. "
         "Every sample is logged to MCAP.",
         epilog="Exit codes: 0 done, 1 runtime fault, 2 usage or config error, 130 interrupted.",
+        formatter_class=DefaultsFromCode,
     )
     p.add_argument(
-        "--controller", choices=LAWS, help="control law (default from the run config: ntsmc)"
+        "--controller",
+        metavar="LAW",
+        help=f"control law: {', '.join(LAWS)}, your own as MODULE:CLASS (docs/laws-custom.md) "
+        f"or an installed tankctl.laws entry point (default from the run config: "
+        f"{{run.controller}})",
     )
     p.add_argument("--setpoint", type=float, metavar="PCT", help="level setpoint, percent")
     p.add_argument("--rig", metavar="NAME|PATH", help="rig file (default: sim, or $TANKCTL_RIG)")
     p.add_argument(
-        "--gains", metavar="NAME|PATH", help="gain set (default: tuned; 'paper' = Table 1)"
+        "--gains",
+        metavar="NAME|PATH",
+        help="gain set (default from the run config: {run.gains}; 'paper' = Table 1)",
     )
-    p.add_argument("--config", metavar="PATH", help="run config (default: config/run.yaml)")
+    p.add_argument(
+        "--config",
+        metavar="PATH",
+        help="run config (default: the first config/run.yaml in the search order, "
+        "see tankctl paths)",
+    )
     p.add_argument("--profile", metavar="NAME|PATH", help="experiment profile, e.g. paper")
     p.add_argument("--duration", type=float, metavar="S", help="run length in seconds")
-    p.add_argument("--period", type=float, metavar="S", help="sample period (default 0.1 s)")
+    p.add_argument(
+        "--period",
+        type=float,
+        metavar="S",
+        help="sample period (default {run.period_s:g} s)",
+    )
     p.add_argument(
         "--speed",
         metavar="1|N|max",
         help="real time (1), N× real time, or lock-step (max); sim only",
     )
-    p.add_argument("--log", metavar="PATH", help="MCAP log path (default runs/<UTC>-<law>.mcap)")
+    p.add_argument(
+        "--log",
+        metavar="PATH",
+        help="MCAP log path (default {run.log_dir}/<UTC>-<law>.mcap in the current folder)",
+    )
+    p.add_argument(
+        "--log-dir",
+        metavar="DIR",
+        help="folder for the log (default: the run config's log_dir, {run.log_dir})",
+    )
     p.add_argument(
         "--seed", type=int, metavar="N", help="sim noise seed (default from the rig file)"
     )
@@ -119,6 +159,7 @@ def main(args: argparse.Namespace) -> int:
         period_s=args.period,
         speed=args.speed,
         log=args.log,
+        log_dir=args.log_dir,
         realtime=args.realtime,
         seed=args.seed,
         faults=[parse_fault(f) for f in args.fault],
