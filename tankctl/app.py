@@ -18,11 +18,12 @@ from typing import TYPE_CHECKING
 from tankctl import __version__, typedload
 from tankctl.clock import Clock, make_clock
 from tankctl.config import SimHardware
-from tankctl.errors import EXIT_INTERRUPTED, UsageError
+from tankctl.errors import EXIT_FAULT, EXIT_INTERRUPTED, UsageError
 from tankctl.hal import Rig
 from tankctl.hal.faults import FaultSet
 from tankctl.heartbeat import Heartbeat, HeartbeatError
 from tankctl.log.writer import Publisher, RunLog
+from tankctl.parentwatch import ParentWatch, death_signal
 from tankctl.plan import RunPlan, plan_run
 from tankctl.runtime import Commands, RunResult, Runtime
 
@@ -157,6 +158,7 @@ def build_runtime(
         max_consecutive_misses=run.max_consecutive_misses,
         realtime=run.realtime,
         heartbeat=_attach_heartbeat(plan.heartbeat_path),
+        parent=None if plan.supervisor_pid is None else ParentWatch(plan.supervisor_pid),
     )
     return runtime, log
 
@@ -224,6 +226,11 @@ def install_signals(runtime: Runtime) -> Callable[[], None]:
             raise KeyboardInterrupt
         runtime.request_stop("interrupted (Ctrl-C)", EXIT_INTERRUPTED)
 
+    def on_parent_death(signum: int, frame: FrameType | None) -> None:
+        parent = runtime.parent
+        if parent is not None and parent.gone():  # PR_SET_PDEATHSIG: the supervisor died
+            runtime.request_stop(parent.why(), EXIT_FAULT)
+
     def on_sigterm(signum: int, frame: FrameType | None) -> None:
         name = "hang-up (SIGHUP)" if signum == getattr(signal, "SIGHUP", None) else "SIGTERM"
         runtime.request_stop(f"terminated ({name})", EXIT_INTERRUPTED)
@@ -235,6 +242,9 @@ def install_signals(runtime: Runtime) -> Callable[[], None]:
         signum = getattr(signal, name, None)
         if signum is not None:
             old.append((signum, signal.signal(signum, on_sigterm)))
+    death = death_signal()
+    if runtime.parent is not None and death is not None:
+        old.append((death, signal.signal(death, on_parent_death)))
 
     def restore() -> None:
         for signum, handler in old:
@@ -310,6 +320,8 @@ def execute(
         if stream is not None:
             stream.stop()
         restore()
+        if runtime.parent is not None and runtime.parent.gone():
+            _remove_supervisor_files(plan, runtime.parent.pid)
     farewell = getattr(view, "farewell", None)
     try:
         if farewell is not None:
@@ -318,6 +330,17 @@ def execute(
     except OSError:
         pass  # the terminal is gone (hangup): the run itself ended safely and is logged
     return result.exit_code
+
+
+def _remove_supervisor_files(plan: RunPlan, supervisor_pid: int) -> None:
+    """The supervisor died: its heartbeat and temp register (named for its pid) would
+    leak; the loop is the last one that knows them. A ``--sim-ao`` file of the user's
+    stays."""
+    from tankctl.supervisor import owner_pid
+
+    for path in (plan.heartbeat_path, plan.sim_ao_path):
+        if path is not None and owner_pid(path) == supervisor_pid:
+            path.unlink(missing_ok=True)
 
 
 def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:

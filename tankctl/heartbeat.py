@@ -10,7 +10,8 @@ number has stood still long enough to kill the loop process and drive 0 V from
 outside.
 
 Layout (little-endian): magic ``TKHB``, version (uint32), beat (int64):
-``NOT_STARTED`` until the first cycle, then the cycle number k, ``DONE`` at the end.
+``NOT_STARTED`` until the loop starts, ``LOOP_STARTED``, then the cycle number k,
+``DONE`` at the end.
 """
 
 from __future__ import annotations
@@ -32,14 +33,23 @@ SIZE = _HEADER.size + _BEAT.size
 
 NOT_STARTED = -2
 DONE = -1
+LOOP_STARTED = -3
+"""Beaten once the rig is open, just before the first cycle: from here a loop that does
+not cycle (``--fault hang@0``, a first read that never returns) is hung."""
+
+STARTUP_S = 60.0
+"""Before LOOP_STARTED (interpreter start, imports, opening the device) the limit is this."""
 
 STALL_MIN_S = 2.0
 STALL_PERIODS = 10
 """The loop is hung after max(STALL_MIN_S, STALL_PERIODS periods) without a cycle."""
 
 
-def stall_limit_s(period_s: float) -> float:
-    return max(STALL_MIN_S, STALL_PERIODS * period_s)
+def stall_limit_s(period_s: float, speed: float = 1.0) -> float:
+    """The hung-loop limit in wall-clock seconds: ``STALL_PERIODS`` periods as the clock
+    runs them (``--speed 0.04`` makes a 0.1 s period last 2.5 s), at least STALL_MIN_S."""
+    wall_period_s = period_s / speed if 0.0 < speed < float("inf") else 0.0
+    return max(STALL_MIN_S, STALL_PERIODS * wall_period_s)
 
 
 class HeartbeatError(OSError):
@@ -87,10 +97,11 @@ class Heartbeat:
 class StallWatch:
     """Successive heartbeat readings → "hung for S seconds" or None.
 
-    Armed by the first cycle, disarmed for good by ``DONE``. A gap between two
-    observations much longer than the polling interval means the supervisor was
-    not running either (the whole job suspended with Ctrl-Z, a frozen VM): the
-    count starts again rather than blaming the loop for it."""
+    Armed from the start (with ``STARTUP_S`` until the loop says it started),
+    disarmed for good by ``DONE``. A gap between two observations much longer than
+    the polling interval means the supervisor was not running either (the whole job
+    suspended with Ctrl-Z, a frozen VM): the count starts again rather than blaming
+    the loop for it."""
 
     stall_s: float
     poll_s: float = 0.25
@@ -104,13 +115,12 @@ class StallWatch:
         if self.finished or beat == DONE:
             self.finished = True
             return None
-        if beat != self._beat:
+        if beat != self._beat or last_s is None:  # a new beat, or the first look
             self._beat, self._since_s = beat, now_s
             return None
         if last_s is not None and now_s - last_s > 3 * self.poll_s:
             self._since_s = now_s  # we were stopped too: this gap says nothing about the loop
             return None
-        if beat == NOT_STARTED:
-            return None
         stalled_s = now_s - self._since_s
-        return stalled_s if stalled_s >= self.stall_s else None
+        limit_s = max(self.stall_s, STARTUP_S) if beat == NOT_STARTED else self.stall_s
+        return stalled_s if stalled_s >= limit_s else None

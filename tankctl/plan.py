@@ -58,6 +58,8 @@ class RunPlan:
     """The Smith predictor's model (``--predictor smith``), None without one."""
     heartbeat_path: Path | None = None
     """Set by the supervisor: the file the loop beats for its hung-loop watchdog."""
+    supervisor_pid: int | None = None
+    """Set in a supervised loop process: the loop stops at 0 V if this process ends."""
 
     @property
     def backend(self) -> str:

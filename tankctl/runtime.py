@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Sequence
@@ -27,9 +28,10 @@ from tankctl.controller import Controller
 from tankctl.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, ConfigError, TankctlError
 from tankctl.hal import Rig
 from tankctl.hal.faults import FaultSet
-from tankctl.heartbeat import Heartbeat
+from tankctl.heartbeat import LOOP_STARTED, Heartbeat
 from tankctl.laws import clamp
 from tankctl.log.writer import Publisher
+from tankctl.parentwatch import ParentWatch
 from tankctl.safety import SafetyMonitor, Verdict
 from tankctl.units import pct_to_v, v_to_pct
 
@@ -56,25 +58,43 @@ class Command:
     source: str = "operator"
 
 
+COMMANDS_PER_CYCLE = 8
+"""At most this many operator commands are applied in one cycle; the rest wait."""
+
+COMMANDS_PENDING = 256
+"""A source that has this many commands waiting is held (``put`` blocks): a flood
+slows its writer down, never the loop."""
+
+
 class Commands:
-    """Thread-safe inbox from the console, a pipe or a test; the loop drains it each cycle."""
+    """Thread-safe inbox from the console, a pipe or a test; the loop takes at most
+    ``COMMANDS_PER_CYCLE`` a cycle (``drain``), never blocking; ``put`` blocks a source
+    while ``capacity`` commands wait."""
 
-    def __init__(self) -> None:
+    def __init__(self, capacity: int = COMMANDS_PENDING) -> None:
         self._q: SimpleQueue[Command] = SimpleQueue()
+        self._room = threading.BoundedSemaphore(capacity)
 
-    def put(self, command: Command) -> None:
+    def put(self, command: Command, timeout: float | None = None) -> bool:
+        """Queue ``command``; wait (the source's thread) while the inbox is full. False if
+        ``timeout`` passed first (the command was not queued)."""
+        if not self._room.acquire(timeout=timeout):
+            return False
         self._q.put(command)
+        return True
 
     def empty(self) -> bool:
         return self._q.empty()
 
-    def drain(self) -> list[Command]:
-        out = []
-        while True:
+    def drain(self, limit: int | None = None) -> list[Command]:
+        out: list[Command] = []
+        while limit is None or len(out) < limit:
             try:
                 out.append(self._q.get_nowait())
             except Empty:
-                return out
+                break
+            self._room.release()
+        return out
 
 
 @dataclass
@@ -87,6 +107,10 @@ class RunResult:
     final_level_pct: float
     final_mode: str
     trips: int
+
+
+_FLOOD_QUIET = frozenset({"operator", "setpoint", "controller"})
+"""Event kinds a command flood's commands make; mode changes are always logged."""
 
 
 class _LawFault(Exception):
@@ -115,6 +139,7 @@ class Runtime:
         max_consecutive_misses: int = 10,
         realtime: bool = False,
         heartbeat: Heartbeat | None = None,
+        parent: ParentWatch | None = None,
     ):
         self.rig = rig
         self.clock = clock
@@ -133,6 +158,10 @@ class Runtime:
         """--realtime: SCHED_FIFO, CPU pinning and gc off for the loop thread."""
         self.heartbeat = heartbeat
         """Beaten after every write; DONE once 0 V is written (the supervisor's watchdog)."""
+        self.parent = parent
+        """The supervisor, polled every few cycles: the loop stops at 0 V if it died."""
+        self._flood: list[int] | None = None
+        """During a command flood: [commands applied, events left out]."""
         self.mode = Mode.AUTO
         self.u_v = 0.0
         self.manual_u_v = 0.0
@@ -156,6 +185,9 @@ class Runtime:
     # --- events and modes ----------------------------------------------------------------------
 
     def _event(self, kind: str, message: str, **details: Any) -> None:
+        if self._flood is not None and kind in _FLOOD_QUIET:
+            self._flood[1] += 1  # summarised when the flood is over
+            return
         self.publisher.event(self.t_s, kind, message, details)
 
     def _set_mode(self, mode: Mode, why: str) -> None:
@@ -179,8 +211,30 @@ class Runtime:
         self._event("setpoint", f"setpoint {old:g} → {pct:g} %", source=source, old=old, new=pct)
 
     def _apply_commands(self) -> None:
-        for cmd in self.commands.drain():
+        commands = self.commands
+        batch = commands.drain(COMMANDS_PER_CYCLE)
+        if self._flood is None and len(batch) == COMMANDS_PER_CYCLE and not commands.empty():
+            self._event(
+                "operator",
+                f"command flood: more than {COMMANDS_PER_CYCLE} commands in one cycle; "
+                f"applying {COMMANDS_PER_CYCLE} a cycle, their events summarised at the end",
+                per_cycle=COMMANDS_PER_CYCLE,
+            )
+            self._flood = [0, 0]
+        for cmd in batch:
             self._apply(cmd)
+        if self._flood is not None:
+            self._flood[0] += len(batch)
+            if commands.empty():
+                applied, quiet = self._flood
+                self._flood = None
+                self._event(
+                    "operator",
+                    f"command flood over: {applied} commands applied, {quiet} events left out; "
+                    f"setpoint {self.setpoint_pct:g} %, mode {self.mode}",
+                    applied=applied,
+                    events_left_out=quiet,
+                )
 
     def _apply(self, cmd: Command) -> None:
         src = cmd.source
@@ -347,6 +401,9 @@ class Runtime:
         next_setpoint_s = setpoints[0][0] if setpoints else math.inf
         end_k = self.end_k if self.end_k is not None else math.inf
         beat = self.heartbeat.beat if self.heartbeat is not None else _no_beat
+        parent_gone = self.parent.gone if self.parent is not None else None
+        # getppid is ~0.1 µs: every cycle in real time, every 64th in lock-step (µs cycles)
+        parent_mask = 0 if clock.realtime else 63
         publish_us = 0.0
         k = 0
         last_k = -1
@@ -355,9 +412,12 @@ class Runtime:
         if isinstance(clock, RealTimeClock):
             pub.phase.lock(start, period_ns)
         self._event("run", "loop started", period_s=period_s)
+        beat(LOOP_STARTED)
         while True:
             if self._stop is not None:
                 return self._stop
+            if parent_gone is not None and not k & parent_mask and parent_gone():
+                return self._orphaned()
             if pub.failed is not None:
                 self._event("fault", pub.failed)
                 return pub.failed, EXIT_FAULT
@@ -457,6 +517,12 @@ class Runtime:
             k += 1
             if self.consecutive_misses and now_ns() < start + k * period_ns:
                 self.consecutive_misses = 0  # this cycle finished in time
+
+    def _orphaned(self) -> tuple[str, int]:
+        assert self.parent is not None
+        why = self.parent.why()
+        self._event("fault", why, supervisor_pid=self.parent.pid)
+        return why, EXIT_FAULT
 
     def _missed(self, k: int, start: int) -> int:
         """Deadline k passed a full period ago: count the misses, return the next future k

@@ -24,9 +24,9 @@ class ScheduledCommands(Commands):
     def bind(self, now_s: Callable[[], float]) -> None:
         self.now_s = now_s
 
-    def _due(self) -> list[Command]:
+    def _due(self, limit: int | None) -> list[Command]:
         now = self.now_s() + 1e-9
-        due = [cmd for t, cmd in self._pending if t <= now]
+        due = [cmd for t, cmd in self._pending if t <= now][:limit]
         if due:
             self._pending = self._pending[len(due) :]
         return due
@@ -36,5 +36,6 @@ class ScheduledCommands(Commands):
             return False
         return super().empty()
 
-    def drain(self) -> list[Command]:
-        return self._due() + super().drain()
+    def drain(self, limit: int | None = None) -> list[Command]:
+        due = self._due(limit)
+        return due + super().drain(None if limit is None else limit - len(due))

@@ -38,6 +38,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -217,13 +218,52 @@ def _how(returncode: int) -> str:
     return f"exited with code {returncode} without its exit path"
 
 
-def _shared_file(prefix: str, suffix: str) -> Path:
-    """A new file in memory (/dev/shm) where there is one, else in the temp folder."""
+def shared_folder() -> Path | None:
+    """Memory (/dev/shm) where there is one, else None: the temp folder."""
     shm = Path("/dev/shm")
-    folder = shm if shm.is_dir() and os.access(shm, os.W_OK) else None
-    fd, name = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=folder)
+    return shm if shm.is_dir() and os.access(shm, os.W_OK) else None
+
+
+def _shared_file(prefix: str, suffix: str, folder: Path | None = None) -> Path:
+    """A new file named for this process (``<prefix><pid>-<random><suffix>``) in memory
+    where there is one, else in the temp folder. The pid in the name tells a stale file
+    (its run is dead) from a live one."""
+    fd, name = tempfile.mkstemp(
+        prefix=f"{prefix}{os.getpid()}-", suffix=suffix, dir=folder or shared_folder()
+    )
     os.close(fd)
     return Path(name)
+
+
+_TEMP_NAME = re.compile(r"^tankctl-(?:hb|ao)-(\d+)-[^/\\]*\.(?:beat|reg)$")
+
+
+def owner_pid(path: Path) -> int | None:
+    """The supervisor pid in the name of one of its temp files, or None."""
+    match = _TEMP_NAME.match(path.name)
+    return int(match.group(1)) if match else None
+
+
+def clean_stale(folders: Sequence[Path | None] = ()) -> list[Path]:
+    """Remove heartbeat and register temp files left by runs that are dead (a supervisor
+    killed with its loop). Returns what was removed."""
+    from tankctl.parentwatch import pid_alive
+
+    removed = []
+    for folder in folders or (shared_folder(), Path(tempfile.gettempdir())):
+        if folder is None or not folder.is_dir():
+            continue
+        try:
+            candidates = [*folder.glob("tankctl-hb-*.beat"), *folder.glob("tankctl-ao-*.reg")]
+        except OSError:
+            continue
+        for path in candidates:
+            pid = owner_pid(path)
+            if pid is not None and pid != os.getpid() and not pid_alive(pid):
+                with contextlib.suppress(OSError):
+                    path.unlink()
+                    removed.append(path)
+    return removed
 
 
 def supervise(
@@ -481,26 +521,33 @@ def run_supervised(
     sim_ao: Path | None,
     period_s: float = 0.1,
     loop: Callable[[Path | None, Path], int] | None = None,
+    speed: float = 1.0,
+    temp_folder: Path | None = None,
 ) -> int:
     """``tankctl run`` (the parent): the loop in a child, under supervision.
 
     ``loop(register, heartbeat)`` runs the planned loop in a fork where the OS has
-    ``fork``; otherwise (or without ``loop``) the child is the same command line again.
-    The loop beats ``heartbeat`` every cycle; one that stops for
-    ``stall_limit_s(period_s)`` is killed and the output driven to 0 V."""
+    ``fork``; otherwise (or without ``loop``) the child is the same command line again
+    (the spawn path Windows takes). The loop beats ``heartbeat`` every cycle; one that
+    stops for ``stall_limit_s(period_s, speed)`` is killed and the output driven to 0 V.
+    Heartbeat and register temp files carry this process's pid in their name; those of
+    dead runs are removed first, ours on every way out (the loop removes them itself if
+    this process dies)."""
     from tankctl.heartbeat import Heartbeat, stall_limit_s
 
+    clean_stale((temp_folder,) if temp_folder is not None else ())
     register = sim_ao
     own_register = False
-    if rig.hardware.backend == "sim":
-        from tankctl.hal.register import OutputRegister
-
-        if register is None:
-            register = _shared_file("tankctl-ao-", ".reg")
-            own_register = True
-        OutputRegister.create(register).close()
-    heartbeat = _shared_file("tankctl-hb-", ".beat")
+    heartbeat: Path | None = None
     try:
+        if rig.hardware.backend == "sim":
+            from tankctl.hal.register import OutputRegister
+
+            if register is None:
+                register = _shared_file("tankctl-ao-", ".reg", temp_folder)
+                own_register = True
+            OutputRegister.create(register).close()
+        heartbeat = _shared_file("tankctl-hb-", ".beat", temp_folder)
         Heartbeat.create(heartbeat).close()
         child: list[str] | Callable[[], int]
         if loop is not None and can_fork():
@@ -511,7 +558,7 @@ def run_supervised(
                 child += ["--log", str(log_path)]  # the path the parent checked, not a new one
             if register is not None:
                 child += ["--sim-ao", str(register)]
-            child += ["--heartbeat", str(heartbeat)]
+            child += ["--heartbeat", str(heartbeat), "--supervisor-pid", str(os.getpid())]
         outcome = supervise(
             child,
             rig=rig,
@@ -519,10 +566,11 @@ def run_supervised(
             register=register,
             env=_child_env(),
             heartbeat=heartbeat,
-            stall_s=stall_limit_s(period_s),
+            stall_s=stall_limit_s(period_s, speed),
         )
         return outcome.exit_code
     finally:
-        heartbeat.unlink(missing_ok=True)
+        if heartbeat is not None:
+            heartbeat.unlink(missing_ok=True)
         if own_register and register is not None:
             register.unlink(missing_ok=True)

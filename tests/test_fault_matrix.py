@@ -19,6 +19,7 @@ import resource
 import signal
 import struct
 import subprocess
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -308,6 +309,33 @@ def hung_loop_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Obser
     )
 
 
+def hang_at_start_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
+    """``--fault hang@0``: the very first read never returns. The watchdog is armed when
+    the loop starts (before its first beat), so this is killed like any hung loop."""
+    log, reg = tmp_path / "run.mcap", tmp_path / "ao.reg"
+    out = subprocess.run(
+        [*cmd, "run", "--setpoint", "40", "--no-console", "--log", str(log), "--sim-ao", str(reg)]
+        + ["--fault", "hang@0"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
+    after = read_register(reg)
+    assert after.writer_name == "supervisor" and after.u_v == 0.0
+    note = read_validated(log)["/tank/event"][-2]
+    stalled_s = float(note["message"].split("no cycle for ")[1].split(" s")[0])
+    return Observed(
+        exit_code=out.returncode,
+        mode="STOPPED",
+        detect_s=None,
+        zero_s=None,
+        onset_s=0.0,
+        event=note["message"],
+        extra={"stderr": out.stderr, "stalled_s": stalled_s},
+    )
+
+
 def sigkill_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
     proc, log, reg = start_cli(cmd, env, tmp_path)
     assert proc.stdout is not None
@@ -362,6 +390,34 @@ def sigkill_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observe
             "in_file": len(raw_samples),
             "zero_latency_us": note["details"]["zero_latency_us"],
         },
+    )
+
+
+def supervisor_kill_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
+    """``kill -9`` of the supervisor alone: the loop sees it (PR_SET_PDEATHSIG, and its
+    parent check), writes 0 V, logs why, finishes its log, removes the supervisor's
+    heartbeat file and exits."""
+    proc, log, reg = start_cli(cmd, env, tmp_path)
+    loop = read_register(reg)
+    assert loop.writer_name == "loop" and loop.pid != proc.pid and loop.u_v > 0.0
+    kill_ns = time.monotonic_ns()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)  # the supervisor is gone; its pipes stay open in the loop
+    assert proc.stdout is not None
+    out = proc.stdout.read()  # EOF: the loop process has ended too
+    after = read_register(reg)
+    assert after.writer_name == "loop" and after.u_v == 0.0 and after.t_ns > kill_ns
+    last = stopped_event(log)
+    assert not list(Path("/dev/shm").glob(f"tankctl-hb-{proc.pid}-*"))
+    assert not list(Path(tempfile.gettempdir()).glob(f"tankctl-hb-{proc.pid}-*"))
+    return Observed(
+        exit_code=last["details"]["exit_code"],
+        mode="STOPPED",
+        detect_s=0.0,
+        zero_s=(after.t_ns - kill_ns) / 1e9,
+        onset_s=None,
+        event=last["message"],
+        extra={"stdout": out, "samples": len(read_validated(log)["/tank/sample"])},
     )
 
 
@@ -593,6 +649,20 @@ CASES = [
         hung_loop_case,
     ),
     Case(
+        "hung loop at its first read (hang@0)",
+        "STOPPED",
+        EXIT_FAULT,
+        "stopped cycling (no cycle for 2.",
+        hang_at_start_case,
+    ),
+    Case(
+        "SIGKILL of the supervisor alone",
+        "STOPPED",
+        EXIT_FAULT,
+        "STOPPED: the supervisor (pid",
+        supervisor_kill_case,
+    ),
+    Case(
         "SIGKILL of the loop process",
         "STOPPED",
         EXIT_FAULT,
@@ -641,6 +711,9 @@ def test_fault_matrix(
     elif "stalled_s" in seen.extra:  # hung: killed after the stall limit, not before
         assert 2.0 <= seen.extra["stalled_s"] < 30.0, seen.extra  # never before the limit
         assert "supervisor: virtual output register at 0 V" in seen.extra["stderr"]
+    elif case.run is supervisor_kill_case:  # 0 V from the loop itself, within a second
+        assert seen.to_zero_s is not None and seen.to_zero_s < 1.0, seen
+        assert "run ended: the supervisor (pid" in seen.extra["stdout"]
     elif "lost_s" in seen.extra:  # SIGKILL: the supervisor's 0 V and the log's loss
         assert 0 <= seen.extra["lost_s"] <= 1.0, seen.extra  # SPEC §6: at most 1 s of samples
         assert "tankctl run: the loop process" in seen.extra["stderr"]

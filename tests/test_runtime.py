@@ -219,9 +219,9 @@ class ScriptedCommands(Commands):
     def empty(self) -> bool:
         return not (self.script and self.ref[0].t_s >= self.script[0][0])
 
-    def drain(self) -> list[Command]:
-        out = []
-        while self.script and self.ref[0].t_s >= self.script[0][0]:
+    def drain(self, limit: int | None = None) -> list[Command]:
+        out: list[Command] = []
+        while self.script and self.ref[0].t_s >= self.script[0][0] and len(out) != limit:
             out.append(self.script.pop(0)[1])
         return out
 

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tankctl.names import LAWS
+
+if TYPE_CHECKING:
+    from tankctl.plan import RunPlan
 
 
 def register(sub: Any) -> None:
@@ -100,6 +104,9 @@ def register(sub: Any) -> None:
     # Internal: the supervisor's hung-loop watchdog file, for a loop it starts as a new
     # interpreter (a forked loop gets it directly).
     p.add_argument("--heartbeat", metavar="PATH", help=argparse.SUPPRESS)
+    # Internal: the supervisor's pid, for a loop started as a new interpreter; it stops at
+    # 0 V if that process ends.
+    p.add_argument("--supervisor-pid", type=int, help=argparse.SUPPRESS)
     p.set_defaults(handler=main)
 
 
@@ -149,10 +156,13 @@ def main(args: argparse.Namespace) -> int:
     if args.no_supervisor:
         if args.heartbeat:
             plan.heartbeat_path = Path(args.heartbeat)
+        if args.supervisor_pid is not None:
+            watch_supervisor(plan, args.supervisor_pid)
         return run_loop()
     from tankctl.config import DaqmxHardware
     from tankctl.supervisor import run_supervised
 
+    supervisor_pid = os.getpid()
     hardware = isinstance(plan.rig.hardware, DaqmxHardware)
     if hardware:
         from tankctl.hal.daqmx_driver import load_driver
@@ -165,6 +175,7 @@ def main(args: argparse.Namespace) -> int:
 
         plan.sim_ao_path = register
         plan.heartbeat_path = heartbeat
+        watch_supervisor(plan, supervisor_pid)
         return report_errors("run", run_loop)
 
     return run_supervised(
@@ -173,7 +184,17 @@ def main(args: argparse.Namespace) -> int:
         log_path=plan.log_path,
         sim_ao=plan.sim_ao_path,
         period_s=plan.run.period_s,
+        speed=plan.speed,
         # On the rig the loop gets a fresh interpreter: this process has loaded the NI
         # driver library, and NI does not say that a fork of it is safe to use.
         loop=None if hardware else loop_in_fork,
     )
+
+
+def watch_supervisor(plan: RunPlan, supervisor_pid: int) -> None:
+    """In the loop process: stop at 0 V when the supervisor dies (SIGTERM from the kernel
+    on Linux, and the loop's own check every few cycles everywhere)."""
+    from tankctl.parentwatch import arm_death_signal
+
+    arm_death_signal()
+    plan.supervisor_pid = supervisor_pid  # a supervisor already gone is seen at cycle 0

@@ -26,6 +26,8 @@ from tankctl.runtime import Command, Commands
 
 SOURCE = "file"
 MAX_LINE = 200
+READ_CHUNKS = 4
+"""At most this many 4 KiB reads per poll: a flood is read a bit at a time."""
 _NO_ARG = ("auto", "ack", "stop")
 
 
@@ -56,6 +58,8 @@ def parse_line(line: str, *, where: str = "", source: str = SOURCE) -> Command |
             unit = "PCT" if kind == "setpoint" else "VOLTS"
             return invalid(f"expected: {kind} {unit}")
         try:
+            if not args[0].isascii():  # float() takes '٣٠' and '３０'; an operator means ASCII
+                raise ValueError
             value = float(args[0])
         except ValueError:
             return invalid(f"{args[0]!r} is not a number")
@@ -130,7 +134,11 @@ class CommandFile:
                 raw.decode("utf-8", errors="replace"), where=f"{self.path.name}:{self.lines}"
             )
             if cmd is not None:
-                self.commands.put(cmd)
+                # Blocks while the loop's inbox is full: a flood waits here (and in the
+                # FIFO behind us, which then blocks its writer), never in the loop.
+                while not self.commands.put(cmd, timeout=self.interval_s):
+                    if self._stop.is_set():
+                        return n
                 n += 1
         return n
 
@@ -146,6 +154,8 @@ class CommandFile:
                 if not chunk:
                     break
                 chunks.append(chunk)
+                if len(chunks) >= READ_CHUNKS:  # the rest stays in the FIFO for next time
+                    break
             return b"".join(chunks)
         size = os.fstat(self._fd).st_size
         if size < self._pos:  # truncated: start again from the top
@@ -154,7 +164,7 @@ class CommandFile:
         if size == self._pos:
             return b""
         os.lseek(self._fd, self._pos, os.SEEK_SET)  # not pread: Windows has none
-        data = os.read(self._fd, size - self._pos)
+        data = os.read(self._fd, min(size - self._pos, READ_CHUNKS * 4096))
         self._pos += len(data)
         return data
 
