@@ -244,7 +244,7 @@ def install_signals(runtime: Runtime) -> Callable[[], None]:
             old.append((signum, signal.signal(signum, on_sigterm)))
     death = death_signal()
     if runtime.parent is not None and death is not None:
-        old.append((death, signal.signal(death, on_parent_death)))
+        old.append((signal.Signals(death), signal.signal(death, on_parent_death)))
 
     def restore() -> None:
         for signum, handler in old:

@@ -31,6 +31,26 @@ _POS = {"gt": 0.0}
 _NONNEG = {"ge": 0.0}
 _PCT = {"ge": 0.0, "le": 100.0}
 
+# Physically meaningful ranges, so a value that is a typo (1e12 s of dead time, a
+# 1e-300 s period) is one line before anything is opened, not a MemoryError after.
+MAX_RUN_S = 1e7
+"""Longest run, profile time or fault time: ~116 days."""
+MAX_DEAD_TIME_S = 3600.0
+MAX_TAU_S = 1e5
+MAX_PLANT_GAIN = 100.0
+MIN_PERIOD_S = 1e-3
+MIN_SPEED = 0.01
+MAX_SPEED = 1e4
+MAX_SEED = 2**63 - 1
+_RUN_T = {"ge": 0.0, "le": MAX_RUN_S}
+_RUN_D = {"gt": 0.0, "le": MAX_RUN_S}
+_DEAD = {"ge": 0.0, "le": MAX_DEAD_TIME_S}
+_TAU = {"gt": 0.0, "le": MAX_TAU_S}
+_GAIN = {"gt": 0.0, "le": MAX_PLANT_GAIN}
+_VOLTS = {"ge": -100.0, "le": 100.0}
+_HOLD_S = {"ge": 0.0, "le": 3600.0}
+_RATE = {"ge": 0.0, "le": 1e4}
+
 
 # --- plant models (sim backend) ------------------------------------------------------------
 
@@ -40,9 +60,9 @@ class FopdtPlant:
     """Eq 29: G(s) = gain·e^(−dead_time·s)/(tau·s + 1), level volts per pump volt."""
 
     model: Literal["fopdt"] = "fopdt"
-    gain: float = field(default=0.64, metadata=_POS)
-    tau_s: float = field(default=35.0, metadata=_POS)
-    dead_time_s: float = field(default=4.0, metadata=_NONNEG)
+    gain: float = field(default=0.64, metadata=_GAIN)
+    tau_s: float = field(default=35.0, metadata=_TAU)
+    dead_time_s: float = field(default=4.0, metadata=_DEAD)
     initial_level_pct: float = field(default=0.0, metadata=_PCT)
 
 
@@ -51,9 +71,9 @@ class SecondOrderPlant:
     """Eq 30/32: θ'' = −a·θ' − b·θ + c·u (the Taylor reduction the laws are built on)."""
 
     model: Literal["second_order"] = "second_order"
-    a: float = field(default=0.2744, metadata=_NONNEG)
-    b: float = field(default=0.0061, metadata=_POS)
-    c: float = field(default=0.0049, metadata=_POS)
+    a: float = field(default=0.2744, metadata={"ge": 0.0, "le": 1e3})
+    b: float = field(default=0.0061, metadata={"gt": 0.0, "le": 1e3})
+    c: float = field(default=0.0049, metadata={"gt": 0.0, "le": 1e3})
     initial_level_pct: float = field(default=0.0, metadata=_PCT)
 
 
@@ -67,9 +87,9 @@ class TorricelliPlant:
     """
 
     model: Literal["torricelli"] = "torricelli"
-    identified_gain: float = field(default=0.64, metadata=_POS)
-    identified_tau_s: float = field(default=35.0, metadata=_POS)
-    identified_dead_time_s: float = field(default=4.0, metadata=_NONNEG)
+    identified_gain: float = field(default=0.64, metadata=_GAIN)
+    identified_tau_s: float = field(default=35.0, metadata=_TAU)
+    identified_dead_time_s: float = field(default=4.0, metadata=_DEAD)
     step_v: float = field(default=3.5, metadata={"gt": 0.0, "le": 5.0})
     initial_level_pct: float = field(default=0.0, metadata=_PCT)
 
@@ -81,10 +101,10 @@ Plant = FopdtPlant | SecondOrderPlant | TorricelliPlant
 class SensorSim:
     """The simulated level-transmitter chain: 4–20 mA → I/V → AI (SPEC §4)."""
 
-    noise_rms_v: float = field(default=0.002, metadata=_NONNEG)
-    offset_v: float = 0.0
-    ai_min_v: float = -10.0
-    ai_max_v: float = 10.0
+    noise_rms_v: float = field(default=0.002, metadata={"ge": 0.0, "le": 10.0})
+    offset_v: float = field(default=0.0, metadata=_VOLTS)
+    ai_min_v: float = field(default=-10.0, metadata=_VOLTS)
+    ai_max_v: float = field(default=10.0, metadata=_VOLTS)
     bits: int = field(default=12, metadata={"ge": 1, "le": 24})
     latency_s: float = field(default=0.0, metadata={"ge": 0.0, "le": 10.0})
 
@@ -98,7 +118,7 @@ class SimHardware:
     backend: Literal["sim"] = "sim"
     plant: Plant = field(default_factory=FopdtPlant)
     sensor: SensorSim = field(default_factory=SensorSim)
-    seed: int = field(default=1, metadata=_NONNEG)
+    seed: int = field(default=1, metadata={"ge": 0, "le": MAX_SEED})
 
 
 @dataclass(frozen=True)
@@ -163,8 +183,8 @@ Hardware = SimHardware | DaqmxHardware
 class Scaling:
     """AI volts → level: level_v = gain·(ai_raw_v − offset_v). Nominal: gain 1, offset 0."""
 
-    gain: float = field(default=1.0, metadata=_POS)
-    offset_v: float = 0.0
+    gain: float = field(default=1.0, metadata={"gt": 0.0, "le": 1e3})
+    offset_v: float = field(default=0.0, metadata=_VOLTS)
 
 
 @dataclass(frozen=True)
@@ -185,8 +205,8 @@ class Alarms:
     h_pct: float = field(default=80.0, metadata=_PCT)
     l_pct: float = field(default=5.0, metadata=_PCT)
     ll_pct: float = field(default=2.0, metadata=_PCT)
-    deadband_pct: float = field(default=1.0, metadata=_NONNEG)
-    delay_s: float = field(default=2.0, metadata=_NONNEG)
+    deadband_pct: float = field(default=1.0, metadata=_PCT)
+    delay_s: float = field(default=2.0, metadata=_HOLD_S)
 
     def check(self) -> None:
         if not self.ll_pct <= self.l_pct < self.h_pct <= self.hh_pct:
@@ -197,11 +217,11 @@ class Alarms:
 class Validation:
     """Sensor validation (NAMUR NE43) and loop-health trips."""
 
-    persistence_s: float = field(default=0.5, metadata=_NONNEG)
+    persistence_s: float = field(default=0.5, metadata=_HOLD_S)
     """An NE43 fault (below 3.6 mA, above 21 mA) trips once it lasts this long."""
-    stuck_s: float = field(default=0.0, metadata=_NONNEG)
+    stuck_s: float = field(default=0.0, metadata=_HOLD_S)
     """A reading that does not change for this long is a fault; 0 turns it off."""
-    no_response_s: float = field(default=20.0, metadata=_NONNEG)
+    no_response_s: float = field(default=20.0, metadata=_HOLD_S)
     """Pump-failure check: how long the output must be high enough to raise the level
     (see no_response_gain) while the level falls; 0 turns it off."""
     no_response_gain: float = field(default=0.32, metadata={"gt": 0.0, "le": 10.0})
@@ -313,9 +333,9 @@ class SmcrGains:
     K_D = (0.51/|K|)(τ/t0)^0.76, δ = 0.68 + 0.12·|K|·K_D·λ1.
     """
 
-    gain: float = 0.64
-    tau_s: float = field(default=35.0, metadata=_POS)
-    dead_time_s: float = field(default=4.0, metadata=_POS)
+    gain: float = field(default=0.64, metadata={"ge": -MAX_PLANT_GAIN, "le": MAX_PLANT_GAIN})
+    tau_s: float = field(default=35.0, metadata=_TAU)
+    dead_time_s: float = field(default=4.0, metadata={"gt": 0.0, "le": MAX_DEAD_TIME_S})
     lambda1: float | None = field(default=None, metadata=_POS)
     """Surface weight on e (1/s)."""
     lambda0: float | None = field(default=None, metadata=_POS)
@@ -336,9 +356,9 @@ class SmcrGains:
 class PredictorModel:
     """The FOPDT model a Smith predictor runs: gain·e^(−dead_time·s)/(tau·s + 1)."""
 
-    gain: float = field(default=0.64, metadata=_POS)
-    tau_s: float = field(default=35.0, metadata=_POS)
-    dead_time_s: float = field(default=4.0, metadata=_NONNEG)
+    gain: float = field(default=0.64, metadata=_GAIN)
+    tau_s: float = field(default=35.0, metadata=_TAU)
+    dead_time_s: float = field(default=4.0, metadata=_DEAD)
 
 
 @dataclass(frozen=True)
@@ -371,7 +391,7 @@ class GainSet:
 
 @dataclass(frozen=True)
 class SetpointChange:
-    t_s: float = field(default=0.0, metadata=_NONNEG)
+    t_s: float = field(default=0.0, metadata=_RUN_T)
     pct: float = field(default=0.0, metadata=_PCT)
 
 
@@ -379,9 +399,9 @@ class SetpointChange:
 class Disturbance:
     """A level disturbance in the sim: the tank level is raised by level_pct for duration_s."""
 
-    t_s: float = field(default=0.0, metadata=_NONNEG)
-    duration_s: float = field(default=10.0, metadata=_POS)
-    level_pct: float = 1.2
+    t_s: float = field(default=0.0, metadata=_RUN_T)
+    duration_s: float = field(default=10.0, metadata=_RUN_D)
+    level_pct: float = field(default=1.2, metadata={"ge": -100.0, "le": 100.0})
 
 
 FaultKind = Literal[
@@ -401,12 +421,12 @@ FaultKind = Literal[
 
 
 FAULT_VALUES = {
-    "spike": (-math.inf, "volts added to the AI"),
-    "slow_read": (0.0, "seconds per read"),
-    "disturbance": (-math.inf, "level percent"),
-    "over_range": (0.0, "loop current in mA"),
+    "spike": (-20.0, "volts added to the AI", 20.0),
+    "slow_read": (0.0, "seconds per read", 60.0),
+    "disturbance": (-100.0, "level percent", 100.0),
+    "over_range": (0.0, "loop current in mA", 100.0),
 }
-"""Fault kinds that take a value: (lowest allowed value, what it means)."""
+"""Fault kinds that take a value: (lowest allowed value, what it means, highest)."""
 
 
 @dataclass(frozen=True)
@@ -414,8 +434,8 @@ class FaultSpec:
     """A fault injected into the sim at t_s; without duration_s it lasts to the end."""
 
     kind: FaultKind = "nan"
-    t_s: float = field(default=0.0, metadata=_NONNEG)
-    duration_s: float | None = field(default=None, metadata=_POS)
+    t_s: float = field(default=0.0, metadata=_RUN_T)
+    duration_s: float | None = field(default=None, metadata=_RUN_D)
     value: float | None = None
     """Kind-specific size: spike volts, slow_read seconds, disturbance percent, over_range mA."""
 
@@ -425,24 +445,26 @@ class FaultSpec:
         rule = FAULT_VALUES.get(self.kind)
         if rule is None:
             raise ValueError(f"fault {self.kind} takes no value")
-        lowest, what = rule
+        lowest, what, highest = rule
         if not math.isfinite(self.value) or self.value < lowest:
             raise ValueError(f"fault {self.kind}: the value ({what}) must be >= {lowest:g}")
+        if self.value > highest:
+            raise ValueError(f"fault {self.kind}: the value ({what}) must be <= {highest:g}")
 
 
 @dataclass(frozen=True)
 class Profile:
     name: str = ""
     description: str = ""
-    duration_s: float | None = field(default=None, metadata=_POS)
+    duration_s: float | None = field(default=None, metadata=_RUN_D)
     setpoints: tuple[SetpointChange, ...] = ()
     disturbances: tuple[Disturbance, ...] = ()
     faults: tuple[FaultSpec, ...] = ()
     plant: Plant | None = None
     """Replaces the sim rig's plant for this experiment (e.g. the Eq 31 plant)."""
-    setpoint_ramp_pct_per_s: float | None = field(default=None, metadata=_POS)
+    setpoint_ramp_pct_per_s: float | None = field(default=None, metadata={"gt": 0.0, "le": 1e4})
     """Setpoint changes ramp at this rate (replaces the run config's setting)."""
-    setpoint_filter_tau_s: float | None = field(default=None, metadata=_POS)
+    setpoint_filter_tau_s: float | None = field(default=None, metadata=_TAU)
     """Setpoint changes go through a first-order filter (replaces the run config's)."""
 
     def check(self) -> None:
@@ -475,13 +497,13 @@ class RunConfig:
     rig: str = "sim"
     profile: str | None = None
     setpoint_pct: float | None = field(default=None, metadata=_PCT)
-    period_s: float = field(default=0.1, metadata={"gt": 0.0, "le": 10.0})
-    duration_s: float | None = field(default=None, metadata=_NONNEG)
+    period_s: float = field(default=0.1, metadata={"ge": MIN_PERIOD_S, "le": 10.0})
+    duration_s: float | None = field(default=None, metadata=_RUN_T)
     speed: str = "1"
     """'1' real time, 'N' N times real time (sim only), 'max' lock-step."""
-    setpoint_filter_tau_s: float = field(default=0.0, metadata=_NONNEG)
+    setpoint_filter_tau_s: float = field(default=0.0, metadata={"ge": 0.0, "le": MAX_TAU_S})
     """First-order setpoint filter; 0 applies steps as steps."""
-    setpoint_ramp_pct_per_s: float = field(default=0.0, metadata=_NONNEG)
+    setpoint_ramp_pct_per_s: float = field(default=0.0, metadata=_RATE)
     """Setpoint ramp rate; 0 applies steps as steps."""
     predictor: Literal["none", "smith"] = "none"
     """Dead-time compensation in front of the law (SPEC §3): none or a Smith predictor."""
@@ -490,12 +512,12 @@ class RunConfig:
     ``tankctl identify``; default: the rig file's ``predictor:``, else the sim plant's."""
     log_dir: str = "runs"
     log: str | None = None
-    queue_capacity: int = field(default=65536, metadata={"ge": 16})
+    queue_capacity: int = field(default=65536, metadata={"ge": 16, "le": 1 << 24})
     writer_interval_s: float = field(default=0.02, metadata={"gt": 0.0, "le": 1.0})
     chunk_interval_s: float = field(default=1.0, metadata={"gt": 0.0, "le": 1.0})
     """A sample reaches the file within this much time: the loss bound if killed."""
-    max_consecutive_misses: int = field(default=10, metadata={"ge": 1})
-    status_interval_s: float = field(default=1.0, metadata=_POS)
+    max_consecutive_misses: int = field(default=10, metadata={"ge": 1, "le": 1_000_000})
+    status_interval_s: float = field(default=1.0, metadata={"gt": 0.0, "le": 60.0})
     realtime: bool = False
     """SCHED_FIFO, CPU pinning and gc off for the loop thread (where permitted)."""
 
@@ -510,11 +532,18 @@ def parse_speed(text: str) -> float:
     if text == "max":
         return math.inf
     try:
+        if not text.isascii():
+            raise ValueError
         value = float(text)
     except ValueError:
         raise ValueError(f"speed must be 1, a factor N or max, got {text!r}") from None
     if not math.isfinite(value) or value <= 0:
         raise ValueError(f"speed must be 1, a factor N > 0 or max, got {text!r}")
+    if not MIN_SPEED <= value <= MAX_SPEED:
+        raise ValueError(
+            f"speed must be between {MIN_SPEED:g} and {MAX_SPEED:g} times real time "
+            f"(or max), got {text!r}"
+        )
     return value
 
 
@@ -554,7 +583,42 @@ def available(folder: str) -> list[str]:
     return sorted(names)
 
 
+MAX_YAML_BYTES = 1 << 20
+"""A tankctl file is a few KiB (the largest gain set with provenance ~12 KiB)."""
+MAX_YAML_NODES = 100_000
+"""Scalars, lists and mappings in one file: caps list lengths (a profile with 1M
+setpoints) and the memory a file can ask for."""
+MAX_YAML_DEPTH = 32
+
+
 def read_yaml(path: Path) -> Any:
+    try:
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise ConfigError(
+                f"file is {size} bytes; a tankctl file is at most {MAX_YAML_BYTES} bytes",
+                file=str(path),
+            )
+        with open(path, "rb") as f:
+            raw = f.read(MAX_YAML_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(f"cannot read: {exc.strerror or exc}", file=str(path)) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError("not a UTF-8 text file", file=str(path)) from None
+    data = parse_yaml(text, str(path))
+    if data is None:
+        # An empty file is a mistake (a truncated copy), not "all defaults": say so.
+        raise ConfigError("the file is empty (no settings)", file=str(path))
+    return data
+
+
+def parse_yaml(text: str, name: str) -> Any:
+    """YAML text → plain data, hardened: no tags beyond the safe ones, no aliases (an
+    alias bomb expands 432 bytes into gigabytes), at most MAX_YAML_NODES nodes nested at
+    most MAX_YAML_DEPTH deep, no duplicate or unhashable keys. Every failure is one
+    ``ConfigError`` naming ``name``."""
     import yaml
 
     # libyaml's parser where PyYAML has it (~10x faster: gain sets carry provenance).
@@ -567,28 +631,56 @@ def read_yaml(path: Path) -> Any:
         seen = set()
         for key_node, _ in node.value:
             key = loader.construct_object(key_node)
-            if key in seen:
+            line = key_node.start_mark.line + 1
+            try:
+                duplicate = key in seen
+            except TypeError:
                 raise ConfigError(
-                    f"duplicate key {key!r} (line {key_node.start_mark.line + 1})", file=str(path)
-                )
+                    f"line {line}: a key must be a plain value, not a list or mapping", file=name
+                ) from None
+            if duplicate:
+                raise ConfigError(f"duplicate key {key!r} (line {line})", file=name)
             seen.add(key)
         return loader.construct_mapping(node)
 
     StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, no_duplicates)
+    if len(text) > MAX_YAML_BYTES:
+        raise ConfigError(f"more than {MAX_YAML_BYTES} characters of YAML", file=name)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read: {exc.strerror}", file=str(path)) from None
-    except UnicodeDecodeError:
-        raise ConfigError("not a UTF-8 text file", file=str(path)) from None
-    try:
+        _check_yaml_events(yaml.parse(text, Loader=base), name)
         return yaml.load(text, Loader=StrictLoader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         line = f"line {mark.line + 1}: " if mark is not None else ""
-        raise ConfigError(f"{line}invalid YAML ({exc.problem})", file=str(path)) from None
+        raise ConfigError(f"{line}invalid YAML ({exc.problem})", file=name) from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"invalid YAML ({exc})", file=str(path)) from None
+        raise ConfigError(f"invalid YAML ({exc})", file=name) from None
+    except (RecursionError, MemoryError, OverflowError, ValueError) as exc:
+        raise ConfigError(f"invalid YAML ({type(exc).__name__})", file=name) from None
+
+
+def _check_yaml_events(events: Any, name: str) -> None:
+    """One pass over the parser's events (libyaml, no objects built) before loading."""
+    import yaml
+
+    nodes = depth = 0
+    for event in events:
+        if isinstance(event, yaml.AliasEvent):
+            line = event.start_mark.line + 1 if event.start_mark else "?"
+            raise ConfigError(
+                f"line {line}: YAML aliases (*{event.anchor}) are not allowed in tankctl files",
+                file=name,
+            )
+        if isinstance(event, yaml.NodeEvent):
+            nodes += 1
+            if nodes > MAX_YAML_NODES:
+                raise ConfigError(f"more than {MAX_YAML_NODES} values in one file", file=name)
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_YAML_DEPTH:
+                raise ConfigError(f"nested more than {MAX_YAML_DEPTH} levels deep", file=name)
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
 
 
 def load_file(cls: type[typedload.T], path: Path) -> typedload.T:

@@ -17,6 +17,7 @@ from typing import Any
 
 from tankctl import __version__, typedload
 from tankctl.config import (
+    MAX_SEED,
     FaultSpec,
     GainSet,
     Plant,
@@ -136,11 +137,29 @@ def plan_run(
     predictor: str | None = None,
     predictor_model: str | None = None,
 ) -> RunPlan:
+    # Flags first, before any file is read: an empty value is a mistake (a shell variable
+    # that was not set), not "use the default" (--rig '' would pick $TANKCTL_RIG: the rig).
+    for name, text in (
+        ("--config", config),
+        ("--rig", rig),
+        ("--gains", gains),
+        ("--profile", profile),
+        ("--log", log),
+        ("--sim-ao", sim_ao),
+        ("--predictor-model", predictor_model),
+        ("--speed", speed),
+    ):
+        if text is not None:
+            check_flag_text(name, text, path=name != "--speed")
+    if seed is not None and not 0 <= seed <= MAX_SEED:
+        raise UsageError(f"--seed: expected an integer 0..2^63-1, got {seed}")
+    if log == "-":
+        raise UsageError("--log -: the log is an MCAP file, it cannot go to standard output")
     run, _ = load_run_config(config)
     flags = {
         "controller": controller,
         "setpoint_pct": setpoint_pct,
-        "rig": rig or os.environ.get("TANKCTL_RIG") or None,
+        "rig": rig if rig is not None else os.environ.get("TANKCTL_RIG") or None,
         "gains": gains,
         "profile": profile,
         "duration_s": duration_s,
@@ -282,7 +301,8 @@ def _unique(path: Path) -> Path:
 
 
 def _check_register_path(path: Path) -> Path:
-    from tankctl.hal.register import MAGIC
+    from tankctl.hal.register import MAGIC, RegisterError, read_register
+    from tankctl.parentwatch import pid_alive
 
     if path.exists():
         try:
@@ -292,13 +312,46 @@ def _check_register_path(path: Path) -> Path:
             raise UsageError(f"--sim-ao {path}: {exc.strerror}") from None
         if not ok:
             raise UsageError(f"--sim-ao {path}: exists and is not an output register")
+        try:
+            holder = read_register(path).pid
+        except RegisterError as exc:
+            raise UsageError(f"--sim-ao {path}: {exc}") from None
+        # The register holds the pid of its last writer (or creator): a live one other
+        # than us (or our supervisor, that created it) is another run's pump output.
+        if holder not in (0, os.getpid(), os.getppid()) and pid_alive(holder):
+            raise UsageError(f"--sim-ao {path}: in use by another run (pid {holder})")
     elif not path.parent.is_dir() or not os.access(path.parent, os.W_OK):
         raise UsageError(f"--sim-ao {path}: directory {path.parent} is not writable")
     return path
 
 
+MAX_NAME_BYTES = 255
+MAX_PATH_BYTES = 4096
+
+
+def check_flag_text(flag: str, text: str, *, path: bool = True) -> None:
+    """One line (exit 2) for a flag value no file system or parser takes: empty, a NUL,
+    a path component over 255 bytes (ENAMETOOLONG would be a traceback later)."""
+    if not text.strip():
+        raise UsageError(f"{flag}: empty value (leave the flag out for the default)")
+    if "\0" in text:
+        raise UsageError(f"{flag}: the value contains a NUL character")
+    if not path:
+        return
+    encoded = os.fsencode(text) if text.isascii() else text.encode("utf-8", "surrogateescape")
+    if len(encoded) > MAX_PATH_BYTES:
+        raise UsageError(f"{flag}: path longer than {MAX_PATH_BYTES} bytes")
+    for part in encoded.replace(b"\\", b"/").split(b"/"):
+        if len(part) > MAX_NAME_BYTES:
+            raise UsageError(
+                f"{flag}: a path component is {len(part)} bytes; at most {MAX_NAME_BYTES}"
+            )
+
+
 def _check_log_path(path: Path) -> None:
     """Refuse an unusable log path before any rig is opened."""
+    if path.is_dir():
+        raise LogPathError(f"--log {path}: is a directory (give a file name, e.g. {path}/run.mcap)")
     if path.exists():
         raise LogPathError(f"--log {path}: file already exists (refusing to overwrite)")
     parent = path.parent

@@ -23,6 +23,11 @@ from tankctl.errors import ConfigError
 
 T = TypeVar("T")
 
+INT_LIMIT = 10**18
+"""Integer fields (seeds, counts) are below this in magnitude (fits int64)."""
+MAX_ITEMS = 10_000
+"""A list (setpoints, faults, disturbances) has at most this many items."""
+
 _hints_cache: dict[type, dict[str, Any]] = {}
 
 
@@ -46,7 +51,10 @@ def _join(path: str, key: object) -> str:
 
 
 def _show(value: object) -> str:
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an integer too long to print (Python refuses > 4300 digits)
+        return "a very long integer"
     return text if len(text) <= 60 else text[:57] + "..."
 
 
@@ -121,6 +129,8 @@ def _convert(value: Any, tp: Any, path: str, meta: Mapping[str, Any]) -> Any:
         if not isinstance(value, list | tuple):
             raise _Fail(path, f"expected a list, got {_show(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
+            if len(value) > MAX_ITEMS:
+                raise _Fail(path, f"at most {MAX_ITEMS} items, got {len(value)}")
             return tuple(_convert(v, args[0], _join(path, i), meta) for i, v in enumerate(value))
         if len(value) != len(args):
             raise _Fail(path, f"expected a list of {len(args)} items, got {len(value)}")
@@ -145,12 +155,17 @@ def _convert(value: Any, tp: Any, path: str, meta: Mapping[str, Any]) -> Any:
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise _Fail(path, f"expected an integer, got {_show(value)}")
+        if not -INT_LIMIT < value < INT_LIMIT:
+            raise _Fail(path, f"expected an integer of at most 18 digits, got {_show(value)}")
         _check_bounds(value, meta, path, tp)
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise _Fail(path, f"expected a finite number, got {_show(value)}")
-        number = float(value)
+        try:
+            number = float(value)
+        except OverflowError:  # a 400-digit integer
+            number = math.inf
         if not math.isfinite(number):
             raise _Fail(path, f"expected a finite number, got {_show(value)}")
         _check_bounds(number, meta, path, tp)
@@ -166,6 +181,12 @@ def _plain(value: Any, path: str) -> Any:
     """Free-form data (provenance notes): only JSON-like values, finite numbers."""
     if isinstance(value, float) and not math.isfinite(value):
         raise _Fail(path, f"expected a finite number, got {_show(value)}")
+    if (
+        isinstance(value, int)
+        and not isinstance(value, bool)
+        and not -INT_LIMIT < value < INT_LIMIT
+    ):
+        raise _Fail(path, f"expected an integer of at most 18 digits, got {_show(value)}")
     if value is None or isinstance(value, str | int | float | bool):
         return value
     if isinstance(value, list | tuple):

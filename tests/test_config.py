@@ -82,7 +82,7 @@ def test_non_finite_gain_is_refused(tmp_path: Path, value: str) -> None:
 
 def test_bounds_are_checked(tmp_path: Path) -> None:
     p = write(tmp_path, "period_s: -0.1\n")
-    with pytest.raises(ConfigError, match=r"period_s: expected a finite number > 0"):
+    with pytest.raises(ConfigError, match=r"period_s: expected a finite number >= 0.001"):
         load_file(RunConfig, p)
 
 

@@ -731,7 +731,33 @@ BAD_FILES = {
     "run-law": ("controller: lqr\n", "--config"),
     "profile-above-h": ("duration_s: 10\nsetpoints: [{t_s: 0, pct: 85}]\n", "--profile"),
     "not-a-register": ("just text\n", "--sim-ao"),
+    # issue 16: bounded inputs (each was a traceback, or a fault after the rig opened)
+    "alias-bomb": (
+        "provenance:\n  a: &a [x, x, x, x, x, x, x, x, x]\n"
+        + "".join(
+            f"  {n}: &{n} [{', '.join(['*' + p] * 9)}]\n"
+            for p, n in zip("abcde", "bcdef", strict=True)
+        ),
+        "--gains",
+    ),
+    "unhashable-key": ("? [a, b]\n: 1\n", "--gains"),
+    "huge-int": (f"period_s: 1{'0' * 400}\n", "--config"),
+    "predictor-dead-time": (
+        "predictor: {gain: 0.64, tau_s: 35.0, dead_time_s: 1.0e+12}\n",
+        "--predictor-model",
+    ),
+    "status-interval": ("status_interval_s: 1.0e+300\n", "--config"),
+    "rig-dead-time": ("hardware:\n  plant: {model: fopdt, dead_time_s: 1.0e+9}\n", "--rig"),
+    "tiny-period": ("period_s: 1.0e-300\n", "--config"),
+    "empty-rig": ("", "--rig"),
+    "empty-config": ("# nothing but a comment\n", "--config"),
+    "many-setpoints": (
+        "duration_s: 10\nsetpoints:\n" + "  - {t_s: 0, pct: 40}\n" * 10_001,
+        "--profile",
+    ),
+    "deep": ("provenance: " + "[" * 100 + "]" * 100 + "\n", "--gains"),
 }
+LONG = "x" * 300
 
 BAD_INPUT = [
     ("malformed YAML", ["@rig"], "line 3: invalid YAML"),
@@ -739,9 +765,9 @@ BAD_INPUT = [
     ("wrong type", ["@run-type"], "period_s: expected a finite number"),
     ("NaN gain", ["@gains-nan"], "ntsmc.h1: expected a finite number, got nan"),
     ("inf gain", ["@gains-inf"], "ntsmc.k: expected a finite number, got inf"),
-    ("negative period", ["--period", "-0.1"], "--period: expected a finite number > 0"),
-    ("zero period (flag)", ["--period", "0"], "--period: expected a finite number > 0"),
-    ("zero period (run config)", ["@run-zero"], "period_s: expected a finite number > 0"),
+    ("negative period", ["--period", "-0.1"], "--period: expected a finite number >= 0.001"),
+    ("zero period (flag)", ["--period", "0"], "--period: expected a finite number >= 0.001"),
+    ("zero period (run config)", ["@run-zero"], "period_s: expected a finite number >= 0.001"),
     ("NaN period", ["--period", "nan"], "--period: expected a finite number"),
     ("setpoint above 100 %", ["--setpoint", "120"], "--setpoint: expected a finite number"),
     ("negative setpoint", ["--setpoint", "-5"], "--setpoint: expected a finite number"),
@@ -755,6 +781,45 @@ BAD_INPUT = [
     ("fault without a value", ["--fault", "nan@5=2"], "fault nan takes no value"),
     ("unknown fault", ["--fault", "gremlin@5"], "unknown kind 'gremlin'"),
     ("not an output register", ["@not-a-register"], "exists and is not an output register"),
+    ("YAML alias bomb", ["@alias-bomb"], "YAML aliases (*a) are not allowed"),
+    ("unhashable YAML key", ["@unhashable-key"], "a key must be a plain value"),
+    ("400-digit integer", ["@huge-int"], "period_s: expected a finite number"),
+    (
+        "predictor dead time 1e12",
+        ["--predictor", "smith", "@predictor-dead-time"],
+        "predictor.dead_time_s: expected a finite number >= 0.0 and <= 3600",
+    ),
+    (
+        "status interval 1e300",
+        ["@status-interval"],
+        "status_interval_s: expected a finite number > 0.0 and <= 60",
+    ),
+    (
+        "rig dead time 1e9",
+        ["@rig-dead-time"],
+        "plant.dead_time_s: expected a finite number >= 0.0 and <= 3600",
+    ),
+    ("period 1e-300 (run config)", ["@tiny-period"], "period_s: expected a finite number >= 0.001"),
+    ("period 1e-9 (flag)", ["--period", "1e-9"], "--period: expected a finite number >= 0.001"),
+    ("empty rig file", ["@empty-rig"], "the file is empty"),
+    ("empty run config", ["@empty-config"], "the file is empty"),
+    ("profile with 10,001 setpoints", ["@many-setpoints"], "setpoints: at most 10000 items"),
+    ("YAML nested 100 deep", ["@deep"], "nested more than 32 levels deep"),
+    ("duration 1e308", ["--duration", "1e308"], "--duration: expected a finite number >= 0"),
+    ("negative seed", ["--seed", "-1"], "--seed: expected an integer 0..2^63-1"),
+    ("speed 1e-300", ["--speed", "1e-300"], "--speed: speed must be between 0.01 and 10000"),
+    ("speed 1e308", ["--speed", "1e308"], "--speed: speed must be between 0.01 and 10000"),
+    ("over-range 1e308 mA", ["--fault", "over_range@1=1e308"], "must be <= 100"),
+    ("fault at t = 1e300", ["--fault", "nan@1e300"], "t_s: expected a finite number >= 0.0"),
+    ("long path: --log", ["--log", f"/tmp/{LONG}/a.mcap"], "--log: a path component is 300"),
+    ("long path: --rig", ["--rig", f"/tmp/{LONG}.yaml"], "--rig: a path component is 305"),
+    ("long path: --gains", ["--gains", LONG], "--gains: a path component is 300"),
+    ("long path: --sim-ao", ["--sim-ao", f"/tmp/{LONG}"], "--sim-ao: a path component is 300"),
+    ("--foxglove with a Unicode digit", ["--foxglove", "²"], "--foxglove ²: expected [HOST:]PORT"),
+    ("--setpoint in Arabic-Indic digits", ["--setpoint", "٣٠"], "expected a number in ASCII"),
+    ("--rig ''", ["--rig", ""], "--rig: empty value"),
+    ("--log -", ["--log", "-"], "--log -: the log is an MCAP file"),
+    ("--log DIR", ["--log", "/"], "--log /: is a directory"),
 ]
 
 
@@ -788,6 +853,8 @@ def test_bad_input_is_one_line_exit_2_and_nothing_is_opened(
             argv += [flag, str(path)]
         else:
             argv.append(arg)
+    if "" in argv:  # an empty --rig must not fall back to $TANKCTL_RIG (the hardware)
+        monkeypatch.setenv("TANKCTL_RIG", "lab-tank")
     log = tmp_path / "never.mcap"
     base = ["run", "--speed", "max", "--duration", "10", "--no-console", "--log", str(log)]
     if "--setpoint" not in argv and "--profile" not in argv:

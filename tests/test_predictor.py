@@ -82,7 +82,7 @@ def test_manual_to_auto_restarts_the_models_without_a_bump() -> None:
             t = rt.t_s  # type: ignore[attr-defined]
             return not ((t >= 300 and "m" not in self.sent) or (t >= 400 and "a" not in self.sent))
 
-        def drain(self) -> list[Command]:
+        def drain(self, limit: int | None = None) -> list[Command]:
             rt = self.box[0]
             t = rt.t_s  # type: ignore[attr-defined]
             if t >= 400 and "a" not in self.sent:

@@ -57,7 +57,7 @@ def test_manual_at_zero_then_auto_recovers_the_setpoint(law_name: str) -> None:
             t = self.runtime.t_s  # type: ignore[attr-defined]
             return not ((t >= 300 and "m" not in self.done) or (t >= 330 and "a" not in self.done))
 
-        def drain(self) -> list[Command]:
+        def drain(self, limit: int | None = None) -> list[Command]:
             return self._due()
 
     commands = Timed()

@@ -92,7 +92,7 @@ class Operator(Commands):
         assert self.runtime is not None
         return self.runtime.t_s < self._next_due and self.runtime.mode != Mode.TRIPPED
 
-    def drain(self) -> list[Command]:
+    def drain(self, limit: int | None = None) -> list[Command]:
         rt = self.runtime
         assert rt is not None
         t = rt.t_s

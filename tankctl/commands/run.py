@@ -13,6 +13,22 @@ if TYPE_CHECKING:
     from tankctl.plan import RunPlan
 
 
+def ascii_number(text: str) -> float:
+    """float() for a flag, ASCII only: float() also takes '٣٠' and '３０'."""
+    if not text.isascii():
+        raise argparse.ArgumentTypeError(f"expected a number in ASCII digits, got {text!r}")
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def ascii_int(text: str) -> int:
+    if not (text.isascii() and text.lstrip("+-").isdigit()) or len(text) > 40:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+    return int(text)
+
+
 def register(sub: Any) -> None:
     from tankctl.faultkinds import HELP
 
@@ -27,15 +43,15 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--controller", choices=LAWS, help="control law (default from the run config: ntsmc)"
     )
-    p.add_argument("--setpoint", type=float, metavar="PCT", help="level setpoint, percent")
+    p.add_argument("--setpoint", type=ascii_number, metavar="PCT", help="level setpoint, percent")
     p.add_argument("--rig", metavar="NAME|PATH", help="rig file (default: sim, or $TANKCTL_RIG)")
     p.add_argument(
         "--gains", metavar="NAME|PATH", help="gain set (default: tuned; 'paper' = Table 1)"
     )
     p.add_argument("--config", metavar="PATH", help="run config (default: config/run.yaml)")
     p.add_argument("--profile", metavar="NAME|PATH", help="experiment profile, e.g. paper")
-    p.add_argument("--duration", type=float, metavar="S", help="run length in seconds")
-    p.add_argument("--period", type=float, metavar="S", help="sample period (default 0.1 s)")
+    p.add_argument("--duration", type=ascii_number, metavar="S", help="run length in seconds")
+    p.add_argument("--period", type=ascii_number, metavar="S", help="sample period (default 0.1 s)")
     p.add_argument(
         "--speed",
         metavar="1|N|max",
@@ -43,7 +59,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--log", metavar="PATH", help="MCAP log path (default runs/<UTC>-<law>.mcap)")
     p.add_argument(
-        "--seed", type=int, metavar="N", help="sim noise seed (default from the rig file)"
+        "--seed", type=ascii_int, metavar="N", help="sim noise seed (default from the rig file)"
     )
     p.add_argument(
         "--fault",

@@ -43,16 +43,16 @@ RATE_HZ = 25.0
 def parse_address(text: str) -> tuple[str, int]:
     """'PORT', 'HOST:PORT', '[IPv6]:PORT' or 'HOST' → (host, port); one-line UsageError."""
     text = text.strip()
-    if text.isdigit():
+    if text.isascii() and text.isdigit():  # isdigit alone takes '²' and '٣'
         host, port_text = "", text
     elif ":" in text and not text.endswith("]"):
         host, _, port_text = text.rpartition(":")
     else:
         host, port_text = text, str(DEFAULT_PORT)
-    if not port_text.isdigit() or int(port_text) > 65535:
+    if not (port_text.isascii() and port_text.isdigit()) or int(port_text) > 65535:
         raise UsageError(f"--foxglove {text}: expected [HOST:]PORT with PORT 0..65535")
     host = host.strip("[]") or DEFAULT_HOST
-    if any(c.isspace() for c in host):
+    if not host.isascii() or any(c.isspace() for c in host):
         raise UsageError(f"--foxglove {text}: expected [HOST:]PORT")
     return host, int(port_text)
 

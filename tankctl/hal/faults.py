@@ -11,8 +11,9 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from tankctl import typedload
 from tankctl.config import Disturbance, FaultSpec
-from tankctl.errors import UsageError
+from tankctl.errors import ConfigError, UsageError
 from tankctl.faultkinds import DEFAULT_VALUE, FAULT_KINDS
 
 
@@ -82,6 +83,8 @@ def parse_fault(text: str) -> FaultSpec:
 
     def number(part: str, what: str, positive: bool) -> float:
         try:
+            if not part.isascii():
+                raise ValueError
             value = float(part)
         except ValueError:
             raise UsageError(f"--fault {text!r}: {what} must be a number, got {part!r}") from None
@@ -94,12 +97,14 @@ def parse_fault(text: str) -> FaultSpec:
     value = None
     if m["v"]:
         try:
+            if not m["v"].isascii():
+                raise ValueError
             value = float(m["v"])
         except ValueError:
             raise UsageError(f"--fault {text!r}: value must be a number") from None
-    spec = FaultSpec(kind=kind, t_s=t_s, duration_s=duration, value=value)  # type: ignore[arg-type]
+    # Through the loader: the field bounds (times up to MAX_RUN_S) and check() apply.
+    data = {"kind": kind, "t_s": t_s, "duration_s": duration, "value": value}
     try:
-        spec.check()
-    except ValueError as exc:
+        return typedload.load(FaultSpec, data)
+    except ConfigError as exc:
         raise UsageError(f"--fault {text!r}: {exc}") from None
-    return spec

@@ -72,7 +72,8 @@ class OutputRegister:
                 if f.read(4) != MAGIC:
                     raise RegisterError(f"{path} exists and is not an output register")
         with open(path, "wb") as f:
-            f.write(_LAYOUT.pack(MAGIC, VERSION, 0, 0, 0.0, 0, 0, 0))
+            # The creator's pid as the writer: another run sees the register as held.
+            f.write(_LAYOUT.pack(MAGIC, VERSION, 0, 0, 0.0, 0, os.getpid(), time.monotonic_ns()))
         return cls.attach(path)
 
     @classmethod
