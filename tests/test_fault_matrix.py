@@ -315,7 +315,7 @@ def hang_at_start_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> O
     log, reg = tmp_path / "run.mcap", tmp_path / "ao.reg"
     out = subprocess.run(
         [*cmd, "run", "--setpoint", "40", "--no-console", "--log", str(log), "--sim-ao", str(reg)]
-        + ["--fault", "hang@0"],
+        + ["--sim-ao", str(reg), "--fault", "hang@0"],
         capture_output=True,
         text=True,
         env=env,
