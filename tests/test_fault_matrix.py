@@ -313,9 +313,9 @@ def hang_at_start_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> O
     """``--fault hang@0``: the very first read never returns. The watchdog is armed when
     the loop starts (before its first beat), so this is killed like any hung loop."""
     log, reg = tmp_path / "run.mcap", tmp_path / "ao.reg"
+    args = ["--no-console", "--log", str(log), "--sim-ao", str(reg), "--fault", "hang@0"]
     out = subprocess.run(
-        [*cmd, "run", "--setpoint", "40", "--no-console", "--log", str(log), "--sim-ao", str(reg)]
-        + ["--sim-ao", str(reg), "--fault", "hang@0"],
+        [*cmd, "run", "--setpoint", "40", *args],
         capture_output=True,
         text=True,
         env=env,
