@@ -162,6 +162,8 @@ class Runtime:
         """The supervisor, polled every few cycles: the loop stops at 0 V if it died."""
         self._flood: list[int] | None = None
         """During a command flood: [commands applied, events left out]."""
+        self._quiet = False
+        """Applying a flood's commands: their events are counted, not logged."""
         self.mode = Mode.AUTO
         self.u_v = 0.0
         self.manual_u_v = 0.0
@@ -185,7 +187,7 @@ class Runtime:
     # --- events and modes ----------------------------------------------------------------------
 
     def _event(self, kind: str, message: str, **details: Any) -> None:
-        if self._flood is not None and kind in _FLOOD_QUIET:
+        if self._quiet and self._flood is not None and kind in _FLOOD_QUIET:
             self._flood[1] += 1  # summarised when the flood is over
             return
         self.publisher.event(self.t_s, kind, message, details)
@@ -221,8 +223,12 @@ class Runtime:
                 per_cycle=COMMANDS_PER_CYCLE,
             )
             self._flood = [0, 0]
-        for cmd in batch:
-            self._apply(cmd)
+        self._quiet = self._flood is not None
+        try:
+            for cmd in batch:
+                self._apply(cmd)
+        finally:
+            self._quiet = False
         if self._flood is not None:
             self._flood[0] += len(batch)
             if commands.empty():

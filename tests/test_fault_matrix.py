@@ -421,6 +421,59 @@ def supervisor_kill_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) ->
     )
 
 
+def flood_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
+    """100,000 setpoint lines into the --commands FIFO of a 100 Hz run (issue 16: they
+    were drained in one cycle, one event each: 81 ms cycles, TRIPPED). Now the reader
+    takes a few KiB at a time, the inbox holds the reader when full, the loop applies a
+    few a cycle: the writer is slowed down, the loop keeps its period."""
+    import threading
+
+    fifo, log = tmp_path / "ctl", tmp_path / "run.mcap"
+    os.mkfifo(fifo)
+    args = ["--no-console", "--commands", str(fifo), "--log", str(log)]
+    proc = subprocess.Popen(
+        [*cmd, "run", "--period", "0.01", "--duration", "4", "--setpoint", "40", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    written = [0]
+
+    def flood() -> None:
+        lines = "".join(f"setpoint {30 + i % 20}\n" for i in range(100_000)).encode()
+        try:
+            with open(fifo, "wb") as f:  # waits for tankctl to open its end
+                for i in range(0, len(lines), 4096):
+                    f.write(lines[i : i + 4096])
+                    written[0] = i
+        except BrokenPipeError:
+            pass  # the run ended with lines still unread: the reader was throttled
+
+    writer = threading.Thread(target=flood, daemon=True)
+    writer.start()
+    _, err = proc.communicate(timeout=120)
+    writer.join(timeout=10)
+    topics = read_validated(log)
+    events = topics["/tank/event"]
+    flood_events = [e for e in events if "command flood" in e["message"]]
+    return Observed(
+        exit_code=proc.returncode,
+        mode=str(topics["/tank/sample"][-1]["mode"]),
+        detect_s=None,
+        zero_s=None,
+        onset_s=None,
+        event=flood_events[0]["message"] if flood_events else "",
+        extra={
+            "events": len(events),
+            "bytes_written": written[0],
+            "stderr": err,
+            "max_cycle_us": max(s["cycle_us"] for s in topics["/tank/sample"]),
+            "trips": sum(e["details"].get("new") == "TRIPPED" for e in events),
+        },
+    )
+
+
 def disk_full_cli_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
     """The file-size limit makes every write past 24 KiB fail (EFBIG), like a full disk."""
     log, reg = tmp_path / "run.mcap", tmp_path / "ao.reg"
@@ -614,6 +667,13 @@ CASES = [
         disk_full_cli_case,
     ),
     Case(
+        "command flood (100,000 lines into the FIFO)",
+        "AUTO",
+        EXIT_OK,
+        "command flood: more than",
+        flood_case,
+    ),
+    Case(
         "SIGINT (Ctrl-C to the process group)",
         "STOPPED",
         EXIT_INTERRUPTED,
@@ -711,6 +771,9 @@ def test_fault_matrix(
     elif "stalled_s" in seen.extra:  # hung: killed after the stall limit, not before
         assert 2.0 <= seen.extra["stalled_s"] < 30.0, seen.extra  # never before the limit
         assert "supervisor: virtual output register at 0 V" in seen.extra["stderr"]
+    elif case.run is flood_case:  # summarised, not one event a line; the loop kept going
+        assert seen.extra["trips"] == 0 and seen.extra["events"] < 200, seen.extra
+        assert seen.extra["bytes_written"] < 1_000_000  # the writer was held back
     elif case.run is supervisor_kill_case:  # 0 V from the loop itself, within a second
         assert seen.to_zero_s is not None and seen.to_zero_s < 1.0, seen
         assert "run ended: the supervisor (pid" in seen.extra["stdout"]

@@ -312,3 +312,37 @@ def test_default_gains_regulate_ntsmc() -> None:
     last = s["t_s"] >= 500.0
     assert np.max(np.abs(s["level_pct"][last] - 40.0)) < 0.5
     assert np.all((s["u_v"] >= 0.0) & (s["u_v"] <= 5.0))
+
+
+def test_a_command_flood_is_applied_a_few_a_cycle_and_summarised() -> None:
+    """Issue 16: 1,000 queued setpoints are not drained in one cycle (one event each) but
+    COMMANDS_PER_CYCLE a cycle, with one event when the flood starts and one when it ends."""
+    from tankctl.runtime import COMMANDS_PER_CYCLE
+
+    commands = Commands(capacity=2000)
+    for i in range(1000):
+        assert commands.put(Command("setpoint", 30.0 + (i % 20), source="file"))
+    runtime, _ = make(duration_s=200.0, commands=commands)
+    result = runtime.run()
+    assert result.exit_code == EXIT_OK and result.misses == 0
+    ev = events(runtime)
+    flood = [e for e in ev if "command flood" in e]
+    assert len(flood) == 2, flood
+    assert "command flood over: 1000 commands applied, 1000 events left out" in flood[1]
+    from_file = [e for e in runtime.publisher.recent_events if e.details.get("source") == "file"]
+    assert from_file == []  # no per-line events
+    # the setpoint column shows the commands arriving COMMANDS_PER_CYCLE a cycle
+    # (cycle 0 ends with the run's own setpoint, 40 %, applied after the commands)
+    n = COMMANDS_PER_CYCLE
+    got = (samples(runtime)[1][2], samples(runtime)[2][2])
+    assert got == pytest.approx((30.0 + (2 * n - 1) % 20, 30.0 + (3 * n - 1) % 20))
+    assert runtime.setpoint_pct == 30.0 + (999 % 20)
+
+
+def test_a_full_inbox_holds_the_source_not_the_loop() -> None:
+    commands = Commands(capacity=2)
+    assert commands.put(Command("ack")) and commands.put(Command("ack"))
+    assert not commands.put(Command("ack"), timeout=0.0)  # the source waits (here: gives up)
+    assert len(commands.drain(1)) == 1
+    assert commands.put(Command("ack"), timeout=0.0)  # room again
+    assert len(commands.drain()) == 2 and commands.empty()
