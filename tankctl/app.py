@@ -120,7 +120,9 @@ def build_runtime(
         log.attach(
             "config.yaml",
             "application/yaml",
-            yaml.safe_dump(plan.resolved(), sort_keys=False, allow_unicode=True).encode(),
+            yaml.dump(
+                plan.resolved(), Dumper=_no_alias_dumper(), sort_keys=False, allow_unicode=True
+            ).encode(),
             wall0,
         )
     run = plan.run
@@ -161,6 +163,19 @@ def build_runtime(
         parent=None if plan.supervisor_pid is None else ParentWatch(plan.supervisor_pid),
     )
     return runtime, log
+
+
+def _no_alias_dumper() -> type:
+    import yaml
+
+    class NoAliases(yaml.SafeDumper):
+        """The log's config.yaml is read back by a parser that refuses aliases (an
+        alias bomb is a few hundred bytes): a value used twice is written out twice."""
+
+        def ignore_aliases(self, data: object) -> bool:
+            return True
+
+    return NoAliases
 
 
 def _attach_heartbeat(path: Path | None) -> Heartbeat | None:

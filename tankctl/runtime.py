@@ -356,6 +356,17 @@ class Runtime:
         )
 
     def _shutdown(self, code: int, reason: str) -> tuple[int, str]:
+        if self._flood is not None:  # ended mid-flood: its summary still belongs in the log
+            applied, quiet = self._flood
+            self._flood = None
+            self._event(
+                "operator",
+                f"command flood cut short by the end of the run: {applied} commands applied, "
+                f"{quiet} events left out, {'more' if not self.commands.empty() else 'none'} "
+                "waiting",
+                applied=applied,
+                events_left_out=quiet,
+            )
         try:
             self.rig.safe()
             safe_note = "output 0 V"

@@ -111,7 +111,7 @@ def test_a_file_that_is_not_mcap(tmp_path: Path, capsys: pytest.CaptureFixture[s
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(b"not an mcap file")
     code, _, err = run(capsys, "analyze", str(bad))
-    assert code == 1 and "not a readable MCAP log" in err and len(err.strip().splitlines()) == 1
+    assert code == 2 and "not a readable MCAP log" in err and len(err.strip().splitlines()) == 1
 
 
 def test_plot_overlays_runs_as_png(

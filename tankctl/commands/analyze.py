@@ -27,11 +27,11 @@ def main(args: argparse.Namespace) -> int:
     from tankctl.analysis.render import print_metrics
     from tankctl.analysis.steps import analyze_run, to_json
     from tankctl.errors import TankctlError
-    from tankctl.log.read import read_run
+    from tankctl.log.read import exit_code, read_log
 
     options = options_from(args)
     disturbances = disturbances_from(args)
-    data = read_run(args.log)
+    data = read_log(args.log, "analyze")
     try:
         metrics = analyze_run(data, options, disturbances=disturbances)
     except ValueError as exc:
@@ -40,4 +40,4 @@ def main(args: argparse.Namespace) -> int:
         print(to_json([metrics]))
     else:
         print_metrics(metrics)
-    return 0
+    return exit_code(0, data)

@@ -24,13 +24,15 @@ def main(args: argparse.Namespace) -> int:
     from tankctl.analysis.render import print_comparison
     from tankctl.analysis.steps import analyze_run, to_json
     from tankctl.errors import TankctlError
-    from tankctl.log.read import read_run
+    from tankctl.log.read import exit_code, read_log
 
     options = options_from(args)
     disturbances = disturbances_from(args)
     metrics = []
+    runs = []
     for path in args.logs:
-        data = read_run(path)
+        data = read_log(path, "compare")
+        runs.append(data)
         try:
             metrics.append(analyze_run(data, options, disturbances=disturbances))
         except ValueError as exc:
@@ -39,4 +41,4 @@ def main(args: argparse.Namespace) -> int:
         print(to_json(metrics, single=False))
     else:
         print_comparison(metrics)
-    return 0
+    return exit_code(0, *runs)

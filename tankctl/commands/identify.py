@@ -63,7 +63,7 @@ def main(args: argparse.Namespace) -> int:
     from tankctl.config import LawModel
     from tankctl.errors import EXIT_FAULT, TankctlError, UsageError
     from tankctl.identify import fit_all, step_response, taylor_reduction
-    from tankctl.log.read import read_run
+    from tankctl.log.read import exit_code, read_log
     from tankctl.model_file import model_file, write_model
     from tankctl.openloop import find_output_step, run_step_test
 
@@ -102,7 +102,7 @@ def main(args: argparse.Namespace) -> int:
         source = str(log_path)
     else:
         log_path, source = Path(args.log), args.log
-    data = read_run(log_path)
+    data = read_log(log_path, "identify")
     step = find_output_step(data.samples, args.at)
     if step.t_end_s - step.t_step_s < 10.0:
         raise TankctlError(
@@ -197,4 +197,4 @@ def main(args: argparse.Namespace) -> int:
             print(f"plot written: {args.plot}")
     if args.json:
         print(json.dumps(doc, indent=2))
-    return 0
+    return exit_code(0, data)

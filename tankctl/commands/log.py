@@ -22,7 +22,8 @@ def register(sub: Any) -> None:
         help="finish a log whose writer was killed",
         description="Copy every complete chunk of a killed (unfinished) log into a new, "
         "finished and indexed MCAP file that any reader opens. The input is not changed.",
-        epilog="Exit codes: 0 written, 1 nothing recoverable, 2 bad arguments.",
+        epilog="Exit codes: 0 written, 1 written with damaged chunks skipped (or nothing "
+        "recoverable), 2 bad arguments or not an MCAP file.",
     )
     rec.add_argument("broken", metavar="BROKEN.mcap", help="the unfinished log")
     rec.add_argument(
@@ -44,4 +45,4 @@ def main(args: argparse.Namespace) -> int:
     dst = Path(args.output) if args.output else src.with_name(f"{src.stem}.recovered.mcap")
     report = recover(src, dst)
     print(f"recovered {src} → {dst}: {report.describe()}")
-    return 0
+    return 1 if report.damage.damaged else 0  # written, but damaged chunks were lost

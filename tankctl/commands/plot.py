@@ -34,7 +34,7 @@ def _label(data: Any, others: list[Any]) -> str:
 def main(args: argparse.Namespace) -> int:
     from tankctl.analysis.plot import figure_class, plot_runs
     from tankctl.errors import LogPathError, UsageError
-    from tankctl.log.read import read_run
+    from tankctl.log.read import exit_code, read_log
 
     figure_class()  # one clear line before reading any log if matplotlib is missing
     for flag, value in (("--from", args.t_from), ("--to", args.t_to)):
@@ -45,7 +45,7 @@ def main(args: argparse.Namespace) -> int:
         raise UsageError(f"-o {out}: the output is a PNG file (name it .png)")
     if not out.parent.is_dir():
         raise LogPathError(f"-o {out}: directory {out.parent} does not exist")
-    runs = [read_run(path) for path in args.logs]
+    runs = [read_log(path, "plot") for path in args.logs]  # no samples: no PNG
     t_range = None
     if args.t_from is not None or args.t_to is not None:
         t_range = (args.t_from or 0.0, math.inf if args.t_to is None else args.t_to)
@@ -56,4 +56,4 @@ def main(args: argparse.Namespace) -> int:
         t_range_s=t_range,
     )
     print(f"wrote {out}")
-    return 0
+    return exit_code(0, *runs)

@@ -44,19 +44,19 @@ def main(args: argparse.Namespace) -> int:
 
     from tankctl.config import load_gains
     from tankctl.errors import UsageError
-    from tankctl.log.read import read_run
+    from tankctl.log.read import exit_code, read_log
     from tankctl.replay import replay
 
     if not math.isfinite(args.tolerance) or args.tolerance < 0:
         raise UsageError(f"--tolerance: expected a finite number >= 0, got {args.tolerance:g}")
     gains = load_gains(args.gains)[0] if args.gains else None
-    data = read_run(args.log)
+    data = read_log(args.log, "replay")
     result = replay(data, controller=args.controller, gains=gains)
     diffs = (result.u_v, result.u_unclamped_v, result.s)
     match = result.compared > 0 and all(d.max_abs <= args.tolerance for d in diffs)
     if args.json:
         print(json.dumps({**result.to_dict(), "match": match, "tolerance": args.tolerance}))
-        return 0 if match else 1
+        return exit_code(0 if match else 1, data)
     print(
         f"replay of {data.path.name}: law {result.controller}, gains {result.gains}; "
         f"{result.compared} of {result.cycles} cycles compared (the law ran in AUTO)"
@@ -69,4 +69,4 @@ def main(args: argparse.Namespace) -> int:
         print(f"  note: {note}")
     verdict = "MATCH" if match else "DIFFERS"
     print(f"{verdict}: tolerance {args.tolerance:g}")
-    return 0 if match else 1
+    return exit_code(0 if match else 1, data)

@@ -3,8 +3,8 @@
 A killed writer leaves the header, the metadata, the attachment and every chunk
 it flushed, then possibly a partial chunk, and no summary: the seeking reader
 fails, the non-seeking reader returns the complete chunks and then raises.
-``salvage`` reads records in one pass with the standard ``mcap`` stream reader
-(CRCs checked) and stops quietly at the first incomplete or damaged record;
+``salvage`` reads records in one pass (``tankctl.log.scan``: CRCs checked, a
+damaged chunk skipped and reading goes on with the next, bounded decompression);
 ``recover`` copies what it got into a new, finished, indexed file and can add
 events (the supervisor's note of what it did).
 """
@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from tankctl.errors import LogError, UsageError
+from tankctl.log.scan import Damage, NotMcap, scan
 from tankctl.log.schema import EVENT_TOPIC, SAMPLE_TOPIC, Event, schema_bytes
 
 
@@ -44,6 +45,8 @@ class Salvage:
     """A footer was found: the file was not broken."""
     stopped: str | None = None
     """Why reading stopped early, or None at a clean end."""
+    damage: Damage = field(default_factory=Damage)
+    """Damaged chunks and records skipped on the way (``tankctl.log.scan``)."""
 
     def describe(self) -> str:
         span = (
@@ -51,67 +54,48 @@ class Salvage:
             if self.first_t_s is not None and self.last_t_s is not None
             else ""
         )
-        state = "the file was already finished" if self.finished else (self.stopped or "")
-        return f"{self.messages} messages ({self.samples} samples{span}); {state}"
-
-
-def _why(exc: BaseException, report: Salvage, read_to_end: bool) -> str:
-    from mcap.exceptions import EndOfFile
-
-    rest = report.total_bytes - report.good_bytes
-    if rest == 0:
-        return "the file ends without a summary (the writer did not finish)"
-    if isinstance(exc, EndOfFile) or read_to_end:  # ran out of bytes inside a record
-        return f"the last {rest} bytes are an incomplete record (the writer stopped mid-write)"
-    return f"the last {rest} bytes are damaged ({type(exc).__name__}: {exc})"
+        states = [self.damage.describe()] if self.damage.damaged else []
+        if self.finished and not self.damage.damaged:
+            states.append("the file was already finished")
+        elif self.stopped and not self.finished:
+            states.append(self.stopped)
+        return f"{self.messages} messages ({self.samples} samples{span}); " + "; ".join(states)
 
 
 def salvage(f: IO[bytes], report: Salvage) -> Iterator[Any]:
-    """Every complete record of the stream, in order; fills ``report`` as it goes."""
-    from mcap.records import Channel, Footer, Message
-    from mcap.stream_reader import StreamReader
+    """Every readable record of the stream, in order (damaged chunks skipped, see
+    ``tankctl.log.scan``); fills ``report`` as it goes."""
+    from mcap.records import Channel, Message
 
-    start = f.tell()
-    f.seek(0, os.SEEK_END)
-    report.total_bytes = f.tell()
-    f.seek(start)
-    records = StreamReader(
-        f, validate_crcs=True, record_size_limit=max(report.total_bytes, 1)
-    ).records
+    damage = report.damage
     sample_channels: set[int] = set()
     last_sample: bytes | None = None  # decoded once at the end, not per message
     try:
-        while True:
-            try:
-                record = next(records)
-            except StopIteration:
-                return
-            except Exception as exc:  # the tail of a killed file is arbitrary: stop, say why
-                if report.records == 0:
-                    from mcap.exceptions import InvalidMagic
-
-                    if isinstance(exc, InvalidMagic):
-                        name = getattr(f, "name", "input")
-                        raise UsageError(f"{name}: not an MCAP file") from None
-                report.stopped = _why(exc, report, f.tell() >= report.total_bytes)
-                return
-            report.records += 1
-            report.good_bytes = f.tell()
-            if isinstance(record, Message):
-                report.messages += 1
-                if record.channel_id in sample_channels:
-                    report.samples += 1
-                    last_sample = record.data
-                    if report.first_t_s is None:
-                        report.first_t_s = _t_s(record.data)
-                        if report.first_t_s is not None:
-                            report.wall0_ns = record.log_time - round(report.first_t_s * 1e9)
-            elif isinstance(record, Channel) and record.topic == SAMPLE_TOPIC:
-                sample_channels.add(record.id)
-            elif isinstance(record, Footer):
-                report.finished = True
-            yield record
+        try:
+            records = scan(f, damage)
+            for record in records:
+                report.records += 1
+                if isinstance(record, Message):
+                    report.messages += 1
+                    if record.channel_id in sample_channels:
+                        report.samples += 1
+                        last_sample = record.data
+                        if report.first_t_s is None:
+                            report.first_t_s = _t_s(record.data)
+                            if report.first_t_s is not None:
+                                first_ns = round(report.first_t_s * 1e9)
+                                report.wall0_ns = record.log_time - first_ns
+                elif isinstance(record, Channel) and record.topic == SAMPLE_TOPIC:
+                    sample_channels.add(record.id)
+                yield record
+        except NotMcap:
+            name = getattr(f, "name", "input")
+            raise UsageError(f"{name}: not an MCAP file") from None
     finally:
+        report.total_bytes = damage.size_bytes
+        report.good_bytes = damage.good_bytes
+        report.finished = damage.finished
+        report.stopped = damage.tail
         if last_sample is not None:
             report.last_t_s = _t_s(last_sample)
 
@@ -119,7 +103,7 @@ def salvage(f: IO[bytes], report: Salvage) -> Iterator[Any]:
 def _t_s(data: bytes) -> float | None:
     try:
         value = json.loads(data).get("t_s")
-    except (ValueError, AttributeError):
+    except (ValueError, AttributeError, RecursionError):  # hostile JSON: no time from it
         return None
     return float(value) if isinstance(value, int | float) else None
 

@@ -4,7 +4,7 @@ The loop hands each sample (a plain tuple) to ``Publisher.sample``: an append to
 a deque, ~0.1 µs, no lock, no wake-up. In real time a writer thread drains the
 deque in batches every ``interval_s`` (it never wakes per sample), encodes with
 msgspec and writes MCAP; if the deque is full the sample is dropped and counted.
-In lock-step there is no thread: the loop drains inline every few thousand
+In lock-step there is no thread: the loop drains inline every INLINE_BATCH
 samples, so nothing is ever dropped and the run stays deterministic.
 
 Crash safety: in real time the writer closes and flushes a chunk as soon as
@@ -40,7 +40,9 @@ from tankctl.log.schema import (
     schema_bytes,
 )
 
-INLINE_BATCH = 4096
+INLINE_BATCH = 1000
+"""Lock-step: samples per inline drain, each one chunk. A damaged chunk, or a full
+disk, costs at most this many samples (100 s at 10 Hz)."""
 
 
 def _percentiles(values: list[float]) -> Percentiles:
