@@ -25,6 +25,7 @@ from tankctl.errors import TankctlError
 from tankctl.log.scan import Damage, NotMcap, scan
 from tankctl.log.schema import EVENT_TOPIC, SAMPLE_FIELDS, SAMPLE_TOPIC, STATS_TOPIC
 
+_INT64 = 2**63
 MAX_SAMPLES = 20_000_000
 """Samples kept from one file (~3 GB of columns; 55 h at 100 Hz): the rest are counted."""
 EXIT_DAMAGED = 1
@@ -67,9 +68,12 @@ class RunData:
             return 0.1
         return value if 1e-4 <= value <= 3600 else 0.1
 
+    skipped_backwards: int = 0
+    """Samples skipped because their t_s or k did not move forward."""
+
     @property
     def damaged(self) -> bool:
-        return self.damage.damaged or bool(self.bad_messages)
+        return self.damage.damaged or bool(self.bad_messages) or self.skipped_backwards > 0
 
     def __len__(self) -> int:
         return len(self.samples.get("t_s", ()))
@@ -189,10 +193,10 @@ def read_log(path: str | Path, command: str) -> RunData:
         data = read_run(path)
     except TankctlError as exc:
         raise UnreadableLogError(str(exc)) from None
-    report_damage(data, command)
     if len(data) == 0:
-        how = "no valid samples" + (" (damaged)" if data.damaged else "")
-        raise UnreadableLogError(f"{data.path}: {how}: nothing to {command}")
+        why = f" ({'; '.join(data.problems)})" if data.problems else ""
+        raise UnreadableLogError(f"{data.path}: no valid samples{why}: nothing to {command}")
+    report_damage(data, command)
     return data
 
 
@@ -228,6 +232,8 @@ class _Collector:
         self.topics: dict[int, str] = {}
         self.bad: dict[str, int] = {}
         self.over_limit = 0
+        self.backwards = 0
+        self._int_fields = [n for n, (kind, _) in self.columns.kinds.items() if kind == "i"]
         self._last: tuple[float, int] | None = None
         self._decoders: dict[str, Any] = {
             SAMPLE_TOPIC: msgspec.json.Decoder(Sample),
@@ -263,11 +269,12 @@ class _Collector:
             self._skip(topic)
             return
         if topic == SAMPLE_TOPIC:
+            if any(not -_INT64 <= getattr(value, name) < _INT64 for name in self._int_fields):
+                self._skip(topic)  # JSON integers have no size; a column of int64 has
+                return
             t_s, k = value.t_s, value.k
-            if not np.isfinite(t_s) or (
-                self._last is not None and not (t_s > self._last[0] and k > self._last[1])
-            ):
-                self._skip(topic)  # time must move forward (a constant t_s divides by 0)
+            if self._last is not None and not (t_s > self._last[0] and k > self._last[1]):
+                self.backwards += 1  # time must move forward (a constant t_s divides by 0)
                 return
             if self.columns.count >= MAX_SAMPLES:
                 self.over_limit += 1
@@ -303,6 +310,8 @@ class _Collector:
         if bad:
             topics = ", ".join(f"{n} {t}" for t, n in self.bad.items())
             problems.append(f"{bad} message(s) that do not match their schema skipped ({topics})")
+        if self.backwards:
+            problems.append(f"{self.backwards} samples whose t_s or k did not move forward skipped")
         if self.over_limit:
             problems.append(f"{self.over_limit} samples past the first {MAX_SAMPLES} not read")
         if self.config_problem:
@@ -319,4 +328,5 @@ class _Collector:
             damage=damage,
             bad_messages=dict(self.bad),
             problems=problems,
+            skipped_backwards=self.backwards,
         )
