@@ -142,44 +142,46 @@ def _run_baseline(period_s: float, duration_s: float) -> np.ndarray:
 
 def _spawn_on_pty(cmd: list[str], env: dict[str, str]) -> int:
     """Run cmd with a pseudo-terminal as stdin/stdout (so the console is on when it exists)."""
-    import fcntl
-    import pty
-    import struct
-    import termios
+    if sys.platform != "win32":
+        import fcntl
+        import pty
+        import struct
+        import termios
 
-    master, slave = pty.openpty()
-    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))
+        master, slave = pty.openpty()
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))
 
-    def own_the_terminal() -> None:
-        # A new session whose controlling terminal is the pty, so the child is in its
-        # foreground process group: what a user's terminal gives, and what the console needs.
-        os.setsid()
-        fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+        def own_the_terminal() -> None:
+            # A new session whose controlling terminal is the pty, so the child is in its
+            # foreground process group: what a user's terminal gives, and what the console needs.
+            os.setsid()
+            fcntl.ioctl(0, termios.TIOCSCTTY, 0)
 
-    proc = subprocess.Popen(
-        cmd,
-        stdin=slave,
-        stdout=slave,
-        stderr=slave,
-        env=env,
-        close_fds=True,
-        preexec_fn=own_the_terminal,  # the bench has no threads at this point
-    )
-    os.close(slave)
+        proc = subprocess.Popen(
+            cmd,
+            stdin=slave,
+            stdout=slave,
+            stderr=slave,
+            env=env,
+            close_fds=True,
+            preexec_fn=own_the_terminal,  # the bench has no threads at this point
+        )
+        os.close(slave)
 
-    def drain() -> None:
-        try:
-            while os.read(master, 65536):
+        def drain() -> None:
+            try:
+                while os.read(master, 65536):
+                    pass
+            except OSError:
                 pass
-        except OSError:
-            pass
 
-    reader = threading.Thread(target=drain, daemon=True)
-    reader.start()
-    code = proc.wait()
-    reader.join(timeout=5)
-    os.close(master)
-    return code
+        reader = threading.Thread(target=drain, daemon=True)
+        reader.start()
+        code = proc.wait()
+        reader.join(timeout=5)
+        os.close(master)
+        return code
+    raise OSError("tankctl bench: the console runs need a POSIX pseudo-terminal")
 
 
 def _tankctl_run(args: list[str], log: Path, *, tty: bool) -> dict[str, Any]:

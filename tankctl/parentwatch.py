@@ -30,11 +30,12 @@ _STILL_ACTIVE = 259
 
 def death_signal() -> int | None:
     """The signal the kernel sends when the parent dies (Linux), None elsewhere."""
-    if not sys.platform.startswith("linux"):
-        return None
-    import signal
+    if sys.platform == "linux":
+        import signal
 
-    return int(signal.SIGUSR2)
+        return int(signal.SIGUSR2)
+    else:
+        return None
 
 
 def arm_death_signal() -> bool:
@@ -76,7 +77,8 @@ class ParentWatch:
             import _winapi
 
             return bool(_winapi.WaitForSingleObject(self._handle, 0) != _WAIT_TIMEOUT)
-        return os.getppid() != self.pid
+        else:
+            return os.getppid() != self.pid
 
     def why(self) -> str:
         return f"the supervisor (pid {self.pid}) died: nobody would drive 0 V if this loop died"
@@ -97,10 +99,11 @@ def pid_alive(pid: int) -> bool:
             return bool(_winapi.GetExitCodeProcess(handle) == _STILL_ACTIVE)
         finally:
             _winapi.CloseHandle(handle)
-    try:
-        os.kill(pid, 0)  # POSIX: signal 0 only checks (on Windows os.kill would terminate)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True  # someone else's live process
-    return True
+    else:
+        try:
+            os.kill(pid, 0)  # POSIX: signal 0 only checks (on Windows os.kill would terminate)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True  # someone else's live process
+        return True

@@ -41,39 +41,51 @@ def enter(realtime: bool) -> RealtimeState:
         return state
     gc.disable()
     state.notes.append("gc disabled for the run (setup objects frozen)")
-    if not hasattr(os, "sched_setscheduler"):
+    if sys.platform != "linux":
         state.notes.append(f"SCHED_FIFO not available on {sys.platform}: normal priority")
         return state
-    try:
-        state._old_policy = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
-        state.notes.append(f"loop thread SCHED_FIFO priority {FIFO_PRIORITY}")
-    except PermissionError:
-        state._old_policy = None
-        state.notes.append(
-            "SCHED_FIFO not permitted (needs root or CAP_SYS_NICE, e.g. "
-            "`setcap cap_sys_nice+ep $(readlink -f .venv/bin/python)`): normal priority"
-        )
-    try:
-        cpus = sorted(os.sched_getaffinity(0))
-        if len(cpus) > 1:
-            state._old_affinity = set(cpus)
-            os.sched_setaffinity(0, {cpus[-1]})
-            state.notes.append(f"loop thread pinned to CPU {cpus[-1]}")
-    except OSError as exc:
-        state.notes.append(f"CPU affinity not set: {exc.strerror}")
-    return state
+    else:
+        _enter_linux(state)
+        return state
+
+
+def _enter_linux(state: RealtimeState) -> None:
+    if sys.platform == "linux":
+        try:
+            state._old_policy = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(FIFO_PRIORITY))
+            state.notes.append(f"loop thread SCHED_FIFO priority {FIFO_PRIORITY}")
+        except PermissionError:
+            state._old_policy = None
+            state.notes.append(
+                "SCHED_FIFO not permitted (needs root or CAP_SYS_NICE, e.g. "
+                "`setcap cap_sys_nice+ep $(readlink -f .venv/bin/python)`): normal priority"
+            )
+        try:
+            cpus = sorted(os.sched_getaffinity(0))
+            if len(cpus) > 1:
+                state._old_affinity = set(cpus)
+                os.sched_setaffinity(0, {cpus[-1]})
+                state.notes.append(f"loop thread pinned to CPU {cpus[-1]}")
+        except OSError as exc:
+            state.notes.append(f"CPU affinity not set: {exc.strerror}")
 
 
 def leave(state: RealtimeState) -> None:
     """Undo ``enter`` (same thread)."""
-    if state._old_policy is not None:
-        policy, priority = state._old_policy
-        with contextlib.suppress(OSError):
-            os.sched_setscheduler(0, policy, os.sched_param(priority))
-    if state._old_affinity is not None:
-        with contextlib.suppress(OSError):
-            os.sched_setaffinity(0, state._old_affinity)
+    if sys.platform == "linux":
+        _leave_linux(state)
     gc.unfreeze()
     if state._gc_was_enabled:
         gc.enable()
+
+
+def _leave_linux(state: RealtimeState) -> None:
+    if sys.platform == "linux":
+        if state._old_policy is not None:
+            policy, priority = state._old_policy
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(0, policy, os.sched_param(priority))
+        if state._old_affinity is not None:
+            with contextlib.suppress(OSError):
+                os.sched_setaffinity(0, state._old_affinity)

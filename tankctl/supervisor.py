@@ -50,7 +50,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from tankctl.config import RigConfig, SimHardware
 from tankctl.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RigError
@@ -110,15 +110,15 @@ class ForkedChild:
         for stream in (sys.stdout, sys.stderr):  # or the child repeats what is buffered
             with contextlib.suppress(Exception):
                 stream.flush()
-        pid = os.fork()
+        pid = _posix("fork")()
         if pid == 0:
             _run_forked(body)
-        self.pid = pid
+        self.pid: int = pid
         self.returncode: int | None = None
 
     def poll(self) -> int | None:
         if self.returncode is None:
-            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            pid, status = os.waitpid(self.pid, _posix("WNOHANG"))
             if pid:
                 self.returncode = os.waitstatus_to_exitcode(status)
         return self.returncode
@@ -145,7 +145,13 @@ class ForkedChild:
             os.kill(self.pid, signum)
 
     def kill(self) -> None:
-        self.send_signal(signal.SIGKILL)
+        self.send_signal(getattr(signal, "SIGKILL"))  # noqa: B009 - POSIX only, like fork
+
+
+def _posix(name: str) -> Any:
+    """``os.<name>`` that exists on POSIX only (ForkedChild is never made elsewhere:
+    ``can_fork``); by name, so ``mypy --platform win32`` checks the rest of the module."""
+    return getattr(os, name)
 
 
 def _run_forked(body: Callable[[], int]) -> NoReturn:
@@ -188,23 +194,24 @@ def _terminal_mode() -> Callable[[], None]:
 
     The console sets the keyboard to no echo, no line editing; a loop killed with
     SIGKILL cannot undo that, so the supervisor does. Only in the foreground (a
-    background process changing the mode would be stopped by SIGTTOU)."""
-    try:
-        import termios
+    background process changing the mode would be stopped by SIGTTOU). Windows has
+    no termios (and its console leaves no mode behind)."""
+    restore: Callable[[], None] = lambda: None  # noqa: E731
+    if sys.platform != "win32":
+        try:
+            import termios
 
-        fd = sys.stdin.fileno()
-        saved = termios.tcgetattr(fd) if os.isatty(fd) else None
-    except Exception:  # no termios (Windows), no stdin, or termios.error
-        return lambda: None
-    if saved is None:
-        return lambda: None
+            fd = sys.stdin.fileno()
+            saved = termios.tcgetattr(fd) if os.isatty(fd) else None
+        except Exception:  # no stdin, or termios.error
+            saved = None
+        if saved is not None:
+            from tankctl.console.terminal import is_foreground
 
-    from tankctl.console.terminal import is_foreground
-
-    def restore() -> None:
-        with contextlib.suppress(Exception):
-            if is_foreground(fd):
-                termios.tcsetattr(fd, termios.TCSADRAIN, saved)
+            def restore() -> None:
+                with contextlib.suppress(Exception):
+                    if is_foreground(fd):
+                        termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
     return restore
 

@@ -110,7 +110,8 @@ class CommandFile:
         self._fifo = stat.S_ISFIFO(st.st_mode)
         if self._fifo:
             # Read-write: we are a writer ourselves, so no EOF when the last writer leaves.
-            self._fd = os.open(self.path, os.O_RDWR | os.O_NONBLOCK)
+            # (FIFOs are POSIX: on Windows stat never says FIFO, O_NONBLOCK does not exist)
+            self._fd = os.open(self.path, os.O_RDWR | getattr(os, "O_NONBLOCK", 0))
         else:
             self._fd = os.open(self.path, os.O_RDONLY)
             self._pos = st.st_size

@@ -242,12 +242,13 @@ class ConsoleDriver:
 def lower_thread_priority(nice: int) -> bool:
     """Linux: set the calling thread's nice value (threads have their own there; raising
     it needs no privilege). Elsewhere setpriority acts on the whole process: left alone."""
-    if not sys.platform.startswith("linux"):
-        return False
-    tid = threading.get_native_id()
-    try:
-        if os.getpriority(os.PRIO_PROCESS, tid) < nice:  # only ever lower the priority
-            os.setpriority(os.PRIO_PROCESS, tid, nice)
-    except OSError:
-        return False
-    return True
+    lowered = False
+    if sys.platform == "linux":
+        tid = threading.get_native_id()
+        try:
+            if os.getpriority(os.PRIO_PROCESS, tid) < nice:  # only ever lower the priority
+                os.setpriority(os.PRIO_PROCESS, tid, nice)
+            lowered = True
+        except OSError:
+            lowered = False
+    return lowered

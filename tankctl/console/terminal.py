@@ -88,12 +88,13 @@ def decode(data: str) -> list[str]:
 
 def is_foreground(fd: int) -> bool:
     """True when this process may use the terminal on ``fd`` (always on Windows)."""
-    if not hasattr(os, "tcgetpgrp"):
-        return True
-    try:
-        return os.tcgetpgrp(fd) == os.getpgrp()
-    except OSError:
-        return False
+    foreground = True
+    if sys.platform != "win32":
+        try:
+            foreground = os.tcgetpgrp(fd) == os.getpgrp()
+        except OSError:
+            foreground = False
+    return foreground
 
 
 class KeyReader:
@@ -126,34 +127,34 @@ class KeyReader:
     # --- POSIX ---------------------------------------------------------------------------------
 
     def _enter_cbreak(self) -> None:
-        import termios
+        if sys.platform != "win32":
+            import termios
 
-        fd = self._fd
-        self._saved = termios.tcgetattr(fd)
-        atexit.register(self.restore)
-        mode = termios.tcgetattr(fd)
-        mode[3] &= ~(termios.ECHO | termios.ICANON)  # lflag; ISIG stays: Ctrl-C → SIGINT
-        cc = mode[6]
-        cc[termios.VMIN] = 1
-        cc[termios.VTIME] = 0
-        off = _vdisable(fd)
-        for name in ("VSUSP", "VDSUSP", "VQUIT"):
-            index = getattr(termios, name, None)
-            if index is not None and index < len(cc):
-                cc[index] = off
-        termios.tcsetattr(fd, termios.TCSANOW, mode)
+            fd = self._fd
+            self._saved = termios.tcgetattr(fd)
+            atexit.register(self.restore)
+            mode = termios.tcgetattr(fd)
+            mode[3] &= ~(termios.ECHO | termios.ICANON)  # lflag; ISIG stays: Ctrl-C → SIGINT
+            cc = mode[6]
+            cc[termios.VMIN] = 1
+            cc[termios.VTIME] = 0
+            off = _vdisable(fd)
+            for name in ("VSUSP", "VDSUSP", "VQUIT"):
+                index = getattr(termios, name, None)
+                if index is not None and index < len(cc):
+                    cc[index] = off
+            termios.tcsetattr(fd, termios.TCSANOW, mode)
 
     def restore(self) -> None:
         """Put the terminal back as it was. Safe to call more than once, from any path."""
         saved, self._saved = self._saved, None
-        if saved is None:
-            return
-        import termios
+        if saved is not None and sys.platform != "win32":
+            import termios
 
-        # A terminal that is gone (SSH dropped) has nothing left to restore.
-        with contextlib.suppress(OSError, termios.error):
-            termios.tcsetattr(self._fd, termios.TCSADRAIN, saved)
-        atexit.unregister(self.restore)
+            # A terminal that is gone (SSH dropped) has nothing left to restore.
+            with contextlib.suppress(OSError, termios.error):
+                termios.tcsetattr(self._fd, termios.TCSADRAIN, saved)
+            atexit.unregister(self.restore)
 
     def _run_posix(self) -> None:
         import select
@@ -177,25 +178,34 @@ class KeyReader:
     def _run_windows(self) -> None:  # pragma: no cover - exercised on Windows only
         import msvcrt
 
+        getwch = getattr(msvcrt, "getwch")  # noqa: B009 - the stubs have it on win32 only
+        kbhit = getattr(msvcrt, "kbhit")  # noqa: B009
         while not self._stop.is_set():
-            if not msvcrt.kbhit():  # type: ignore[attr-defined]
+            if not kbhit():
                 self._stop.wait(0.03)
                 continue
-            ch = msvcrt.getwch()  # type: ignore[attr-defined]
-            if ch in ("\x00", "\xe0"):
-                name = WINDOWS_KEYS.get(msvcrt.getwch())  # type: ignore[attr-defined]
-                if name:
-                    self.on_key(name)
-                continue
-            for key in decode(ch):
+            for key in windows_keys(getwch):
                 self.on_key(key)
 
 
+def windows_keys(getwch: Callable[[], str]) -> list[str]:
+    """The key names for what ``msvcrt.getwch`` returns for one key press: a prefix
+    (``\\x00`` or ``\\xe0``) then a scan code for arrows and function keys, else the
+    character itself (the same names as the POSIX decoder gives)."""
+    ch = getwch()
+    if ch in ("\x00", "\xe0"):
+        name = WINDOWS_KEYS.get(getwch())
+        return [name] if name else []
+    return decode(ch)
+
+
 def _vdisable(fd: int) -> bytes:
-    try:
-        value = os.fpathconf(fd, "PC_VDISABLE")
-    except (OSError, ValueError, AttributeError):
-        value = 0
+    value = 0
+    if sys.platform != "win32":
+        try:
+            value = os.fpathconf(fd, "PC_VDISABLE")
+        except (OSError, ValueError, AttributeError):
+            value = 0
     return bytes([value if 0 <= value < 256 else 0])
 
 

@@ -214,10 +214,11 @@ def main() -> int:
 def _more(stream: IO[bytes]) -> bool:
     if sys.platform == "win32":  # select() takes sockets only there
         return False
-    try:
-        return bool(select.select([stream], [], [], 0)[0])
-    except (OSError, ValueError):
-        return False
+    else:
+        try:
+            return bool(select.select([stream], [], [], 0)[0])
+        except (OSError, ValueError):
+            return False
 
 
 if __name__ == "__main__":
