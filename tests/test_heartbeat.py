@@ -89,3 +89,29 @@ def test_a_gap_in_the_supervisors_own_polling_restarts_the_count() -> None:
 @pytest.mark.parametrize(("period_s", "limit_s"), [(0.01, 2.0), (0.1, 2.0), (1.0, 10.0)])
 def test_stall_limit(period_s: float, limit_s: float) -> None:
     assert stall_limit_s(period_s) == limit_s
+
+
+@pytest.mark.parametrize(
+    ("period_s", "speed", "limit_s"),
+    [(0.1, 0.04, 25.0), (0.1, 1.0, 2.0), (0.1, 10.0, 2.0), (0.1, float("inf"), 2.0)],
+)
+def test_the_stall_limit_follows_the_speed(period_s: float, speed: float, limit_s: float) -> None:
+    """--speed 0.04 stretches a 0.1 s period to 2.5 s of wall time: 10 of them is 25 s
+    (issue 16: the 2 s limit killed a healthy slowed-down loop)."""
+    assert stall_limit_s(period_s, speed) == pytest.approx(limit_s)
+
+
+def test_armed_from_the_start_and_tight_once_the_loop_started() -> None:
+    """A loop that never cycles is caught: before it starts (a driver that never opens)
+    after STARTUP_S; once it said LOOP_STARTED (hang@0: its first read never returns)
+    after the usual limit."""
+    from tankctl.heartbeat import LOOP_STARTED, STARTUP_S
+
+    never = StallWatch(stall_s=2.0, poll_s=0.25)
+    seen = feed(never, [(0.25 * i, NOT_STARTED) for i in range(1, int(STARTUP_S / 0.25) + 2)])
+    assert seen[-1] is not None and seen[-1] >= STARTUP_S
+    assert all(v is None for v in seen[: int((STARTUP_S - 0.25) / 0.25) - 1])
+    started = StallWatch(stall_s=2.0, poll_s=0.25)
+    seen = feed(started, [(0.25, NOT_STARTED), (0.5, LOOP_STARTED)])
+    seen += feed(started, [(0.5 + 0.25 * i, LOOP_STARTED) for i in range(1, 9)])
+    assert seen[-1] == pytest.approx(2.0) and all(v is None for v in seen[:-1])
