@@ -26,8 +26,10 @@ SIGTERM. A child that has not stopped ``grace_s`` after the first stop signal is
 killed and the output driven to 0 V (exit 130). The child stays in the
 terminal's process group so a console in it can read the keyboard.
 
-Not covered here: the supervisor itself killed with SIGKILL together with the
-child (``kill -9 -PGID``), a dead PC, a hung driver that keeps the device
+The supervisor killed alone: the loop sees it (``tankctl.parentwatch``), writes 0 V,
+logs why and ends (docs/hardening.md). Not covered here: the supervisor killed with
+SIGKILL together with the child (``kill -9 -PGID``; their temp files are removed by
+the next run), a dead PC, a hung driver that keeps the device
 reserved. Those need hardware: a relay in the VFD enable circuit held by a
 heartbeat, or the DAQmx watchdog where the device has one (README, "What is and
 is not covered").
