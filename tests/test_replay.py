@@ -103,13 +103,13 @@ def test_a_tampered_log_does_not_match(busy_log: Path, tmp_path: Path) -> None:
 def test_replay_without_a_config_is_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from mcap.writer import Writer
+    from hostile_mcap import crafted
 
-    path = tmp_path / "bare.mcap"
-    with open(path, "wb") as f:
-        w = Writer(f)
-        w.start()
-        w.finish()
+    path = crafted(tmp_path / "bare.mcap", [])  # samples, but no config.yaml attachment
     code = cli.main(["replay", str(path)])
     err = capsys.readouterr().err
     assert code == 1 and "no resolved config" in err and len(err.strip().splitlines()) == 1
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"\x89MCAP0\r\n")
+    assert cli.main(["replay", str(empty)]) == 2  # no samples at all: nothing to replay
+    assert "no valid samples" in capsys.readouterr().err
