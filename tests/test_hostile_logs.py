@@ -32,7 +32,11 @@ BAD_SAMPLES = {n for n in ("sample-not-object", "sample-without-k", "sample-dict
     "sample-not-json",
 }
 COMMANDS = ("analyze", "compare", "plot", "replay", "identify", "log recover")
-TIME_LIMIT_S = 20.0  # per command, in-process, on a loaded 2-core machine (typically < 1 s)
+TIME_LIMIT_S = 60.0
+"""Per command, in-process: catches a hang or a bomb (the 1 GiB one took 100 s before);
+a loaded 2-core CI machine needs up to ~25 s to plot 4,500 samples, typically < 3 s."""
+PLOTTED = {"good", "bitflip-chunk3", "sample-not-object", "config-python-tag", *UNREADABLE}
+"""plot renders a PNG (1-3 s each): on these cases only, to keep CI short."""
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +77,8 @@ def test_every_log_command_survives(
     tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
+    if command == "plot" and case not in PLOTTED:
+        pytest.skip("plot: covered by the other cases (rendering is slow)")
     path = corpus[case]
     start = time.perf_counter()
     code = cli.main(run(command, path, corpus, tmp_path))
