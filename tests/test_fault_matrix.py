@@ -19,6 +19,7 @@ import resource
 import signal
 import struct
 import subprocess
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -308,6 +309,33 @@ def hung_loop_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Obser
     )
 
 
+def hang_at_start_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
+    """``--fault hang@0``: the very first read never returns. The watchdog is armed when
+    the loop starts (before its first beat), so this is killed like any hung loop."""
+    log, reg = tmp_path / "run.mcap", tmp_path / "ao.reg"
+    args = ["--no-console", "--log", str(log), "--sim-ao", str(reg), "--fault", "hang@0"]
+    out = subprocess.run(
+        [*cmd, "run", "--setpoint", "40", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
+    after = read_register(reg)
+    assert after.writer_name == "supervisor" and after.u_v == 0.0
+    note = read_validated(log)["/tank/event"][-2]
+    stalled_s = float(note["message"].split("no cycle for ")[1].split(" s")[0])
+    return Observed(
+        exit_code=out.returncode,
+        mode="STOPPED",
+        detect_s=None,
+        zero_s=None,
+        onset_s=0.0,
+        event=note["message"],
+        extra={"stderr": out.stderr, "stalled_s": stalled_s},
+    )
+
+
 def sigkill_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
     proc, log, reg = start_cli(cmd, env, tmp_path)
     assert proc.stdout is not None
@@ -361,6 +389,89 @@ def sigkill_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observe
             "produced": produced,
             "in_file": len(raw_samples),
             "zero_latency_us": note["details"]["zero_latency_us"],
+        },
+    )
+
+
+def supervisor_kill_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
+    """``kill -9`` of the supervisor alone: the loop sees it (PR_SET_PDEATHSIG, and its
+    parent check), writes 0 V, logs why, finishes its log, removes the supervisor's
+    heartbeat file and exits."""
+    proc, log, reg = start_cli(cmd, env, tmp_path)
+    loop = read_register(reg)
+    assert loop.writer_name == "loop" and loop.pid != proc.pid and loop.u_v > 0.0
+    kill_ns = time.monotonic_ns()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)  # the supervisor is gone; its pipes stay open in the loop
+    assert proc.stdout is not None
+    out = proc.stdout.read()  # EOF: the loop process has ended too
+    after = read_register(reg)
+    assert after.writer_name == "loop" and after.u_v == 0.0 and after.t_ns > kill_ns
+    last = stopped_event(log)
+    assert not list(Path("/dev/shm").glob(f"tankctl-hb-{proc.pid}-*"))
+    assert not list(Path(tempfile.gettempdir()).glob(f"tankctl-hb-{proc.pid}-*"))
+    return Observed(
+        exit_code=last["details"]["exit_code"],
+        mode="STOPPED",
+        detect_s=0.0,
+        zero_s=(after.t_ns - kill_ns) / 1e9,
+        onset_s=None,
+        event=last["message"],
+        extra={"stdout": out, "samples": len(read_validated(log)["/tank/sample"])},
+    )
+
+
+def flood_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
+    """100,000 setpoint lines into the --commands FIFO of a run (issue 16, at 100 Hz: they
+    were drained in one cycle, one event each: 81 ms cycles, TRIPPED). Now the reader
+    takes a few KiB at a time, the inbox holds the reader when full, the loop applies a
+    few a cycle: the writer is slowed down, the loop keeps its period."""
+    import threading
+
+    fifo, log = tmp_path / "ctl", tmp_path / "run.mcap"
+    os.mkfifo(fifo)
+    args = ["--no-console", "--commands", str(fifo), "--log", str(log)]
+    proc = subprocess.Popen(
+        # 20 Hz, not the issue's 100 Hz: on a shared 2-core CI machine a 10 ms period misses
+        # deadlines from load alone; the flood's cost per cycle is what is checked here.
+        [*cmd, "run", "--period", "0.05", "--duration", "4", "--setpoint", "40", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    written = [0]
+
+    def flood() -> None:
+        lines = "".join(f"setpoint {30 + i % 20}\n" for i in range(100_000)).encode()
+        try:
+            with open(fifo, "wb") as f:  # waits for tankctl to open its end
+                for i in range(0, len(lines), 4096):
+                    f.write(lines[i : i + 4096])
+                    written[0] = i
+        except BrokenPipeError:
+            pass  # the run ended with lines still unread: the reader was throttled
+
+    writer = threading.Thread(target=flood, daemon=True)
+    writer.start()
+    _, err = proc.communicate(timeout=120)
+    writer.join(timeout=10)
+    topics = read_validated(log)
+    events = topics["/tank/event"]
+    flood_events = [e for e in events if "command flood" in e["message"]]
+    return Observed(
+        exit_code=proc.returncode,
+        mode=str(topics["/tank/sample"][-1]["mode"]),
+        detect_s=None,
+        zero_s=None,
+        onset_s=None,
+        event=flood_events[0]["message"] if flood_events else "",
+        extra={
+            "events": len(events),
+            "bytes_written": written[0],
+            "stderr": err,
+            "max_cycle_us": max(s["cycle_us"] for s in topics["/tank/sample"]),
+            "trips": sum(e["details"].get("new") == "TRIPPED" for e in events),
         },
     )
 
@@ -558,6 +669,13 @@ CASES = [
         disk_full_cli_case,
     ),
     Case(
+        "command flood (100,000 lines into the FIFO)",
+        "AUTO",
+        EXIT_OK,
+        "command flood: more than",
+        flood_case,
+    ),
+    Case(
         "SIGINT (Ctrl-C to the process group)",
         "STOPPED",
         EXIT_INTERRUPTED,
@@ -591,6 +709,20 @@ CASES = [
         EXIT_FAULT,
         "stopped cycling (no cycle for 2.",
         hung_loop_case,
+    ),
+    Case(
+        "hung loop at its first read (hang@0)",
+        "STOPPED",
+        EXIT_FAULT,
+        "stopped cycling (no cycle for 2.",
+        hang_at_start_case,
+    ),
+    Case(
+        "SIGKILL of the supervisor alone",
+        "STOPPED",
+        EXIT_FAULT,
+        "STOPPED: the supervisor (pid",
+        supervisor_kill_case,
     ),
     Case(
         "SIGKILL of the loop process",
@@ -641,6 +773,12 @@ def test_fault_matrix(
     elif "stalled_s" in seen.extra:  # hung: killed after the stall limit, not before
         assert 2.0 <= seen.extra["stalled_s"] < 30.0, seen.extra  # never before the limit
         assert "supervisor: virtual output register at 0 V" in seen.extra["stderr"]
+    elif case.run is flood_case:  # summarised, not one event a line; the loop kept going
+        assert seen.extra["trips"] == 0 and seen.extra["events"] < 200, seen.extra
+        assert seen.extra["bytes_written"] < 1_000_000  # the writer was held back
+    elif case.run is supervisor_kill_case:  # 0 V from the loop itself, within a second
+        assert seen.to_zero_s is not None and seen.to_zero_s < 1.0, seen
+        assert "run ended: the supervisor (pid" in seen.extra["stdout"]
     elif "lost_s" in seen.extra:  # SIGKILL: the supervisor's 0 V and the log's loss
         assert 0 <= seen.extra["lost_s"] <= 1.0, seen.extra  # docs/log-format.md: <= 1 s lost
         assert "tankctl run: the loop process" in seen.extra["stderr"]
@@ -658,7 +796,33 @@ BAD_FILES = {
     "run-law": ("controller: lqr\n", "--config"),
     "profile-above-h": ("duration_s: 10\nsetpoints: [{t_s: 0, pct: 85}]\n", "--profile"),
     "not-a-register": ("just text\n", "--sim-ao"),
+    # issue 16: bounded inputs (each was a traceback, or a fault after the rig opened)
+    "alias-bomb": (
+        "provenance:\n  a: &a [x, x, x, x, x, x, x, x, x]\n"
+        + "".join(
+            f"  {n}: &{n} [{', '.join(['*' + p] * 9)}]\n"
+            for p, n in zip("abcde", "bcdef", strict=True)
+        ),
+        "--gains",
+    ),
+    "unhashable-key": ("? [a, b]\n: 1\n", "--gains"),
+    "huge-int": (f"period_s: 1{'0' * 400}\n", "--config"),
+    "predictor-dead-time": (
+        "predictor: {gain: 0.64, tau_s: 35.0, dead_time_s: 1.0e+12}\n",
+        "--predictor-model",
+    ),
+    "status-interval": ("status_interval_s: 1.0e+300\n", "--config"),
+    "rig-dead-time": ("hardware:\n  plant: {model: fopdt, dead_time_s: 1.0e+9}\n", "--rig"),
+    "tiny-period": ("period_s: 1.0e-300\n", "--config"),
+    "empty-rig": ("", "--rig"),
+    "empty-config": ("# nothing but a comment\n", "--config"),
+    "many-setpoints": (
+        "duration_s: 10\nsetpoints:\n" + "  - {t_s: 0, pct: 40}\n" * 10_001,
+        "--profile",
+    ),
+    "deep": ("provenance: " + "[" * 100 + "]" * 100 + "\n", "--gains"),
 }
+LONG = "x" * 300
 
 BAD_INPUT = [
     ("malformed YAML", ["@rig"], "line 3: invalid YAML"),
@@ -666,9 +830,9 @@ BAD_INPUT = [
     ("wrong type", ["@run-type"], "period_s: expected a finite number"),
     ("NaN gain", ["@gains-nan"], "ntsmc.h1: expected a finite number, got nan"),
     ("inf gain", ["@gains-inf"], "ntsmc.k: expected a finite number, got inf"),
-    ("negative period", ["--period", "-0.1"], "--period: expected a finite number > 0"),
-    ("zero period (flag)", ["--period", "0"], "--period: expected a finite number > 0"),
-    ("zero period (run config)", ["@run-zero"], "period_s: expected a finite number > 0"),
+    ("negative period", ["--period", "-0.1"], "--period: expected a finite number >= 0.001"),
+    ("zero period (flag)", ["--period", "0"], "--period: expected a finite number >= 0.001"),
+    ("zero period (run config)", ["@run-zero"], "period_s: expected a finite number >= 0.001"),
     ("NaN period", ["--period", "nan"], "--period: expected a finite number"),
     ("setpoint above 100 %", ["--setpoint", "120"], "--setpoint: expected a finite number"),
     ("negative setpoint", ["--setpoint", "-5"], "--setpoint: expected a finite number"),
@@ -686,6 +850,45 @@ BAD_INPUT = [
     ("fault without a value", ["--fault", "nan@5=2"], "fault nan takes no value"),
     ("unknown fault", ["--fault", "gremlin@5"], "unknown kind 'gremlin'"),
     ("not an output register", ["@not-a-register"], "exists and is not an output register"),
+    ("YAML alias bomb", ["@alias-bomb"], "YAML aliases (*a) are not allowed"),
+    ("unhashable YAML key", ["@unhashable-key"], "a key must be a plain value"),
+    ("400-digit integer", ["@huge-int"], "period_s: expected a finite number"),
+    (
+        "predictor dead time 1e12",
+        ["--predictor", "smith", "@predictor-dead-time"],
+        "predictor.dead_time_s: expected a finite number >= 0.0 and <= 3600",
+    ),
+    (
+        "status interval 1e300",
+        ["@status-interval"],
+        "status_interval_s: expected a finite number > 0.0 and <= 60",
+    ),
+    (
+        "rig dead time 1e9",
+        ["@rig-dead-time"],
+        "plant.dead_time_s: expected a finite number >= 0.0 and <= 3600",
+    ),
+    ("period 1e-300 (run config)", ["@tiny-period"], "period_s: expected a finite number >= 0.001"),
+    ("period 1e-9 (flag)", ["--period", "1e-9"], "--period: expected a finite number >= 0.001"),
+    ("empty rig file", ["@empty-rig"], "the file is empty"),
+    ("empty run config", ["@empty-config"], "the file is empty"),
+    ("profile with 10,001 setpoints", ["@many-setpoints"], "setpoints: at most 10000 items"),
+    ("YAML nested 100 deep", ["@deep"], "nested more than 32 levels deep"),
+    ("duration 1e308", ["--duration", "1e308"], "--duration: expected a finite number >= 0"),
+    ("negative seed", ["--seed", "-1"], "--seed: expected an integer 0..2^63-1"),
+    ("speed 1e-300", ["--speed", "1e-300"], "--speed: speed must be between 0.01 and 10000"),
+    ("speed 1e308", ["--speed", "1e308"], "--speed: speed must be between 0.01 and 10000"),
+    ("over-range 1e308 mA", ["--fault", "over_range@1=1e308"], "must be <= 100"),
+    ("fault at t = 1e300", ["--fault", "nan@1e300"], "t_s: expected a finite number >= 0.0"),
+    ("long path: --log", ["--log", f"/tmp/{LONG}/a.mcap"], "--log: a path component is 300"),
+    ("long path: --rig", ["--rig", f"/tmp/{LONG}.yaml"], "--rig: a path component is 305"),
+    ("long path: --gains", ["--gains", LONG], "--gains: a path component is 300"),
+    ("long path: --sim-ao", ["--sim-ao", f"/tmp/{LONG}"], "--sim-ao: a path component is 300"),
+    ("--foxglove with a Unicode digit", ["--foxglove", "²"], "--foxglove ²: expected [HOST:]PORT"),
+    ("--setpoint in Arabic-Indic digits", ["--setpoint", "٣٠"], "expected a number in ASCII"),
+    ("--rig ''", ["--rig", ""], "--rig: empty value"),
+    ("--log -", ["--log", "-"], "--log -: the log is an MCAP file"),
+    ("--log DIR", ["--log", "/"], "--log /: is a directory"),
 ]
 
 
@@ -701,7 +904,7 @@ def test_bad_input_is_one_line_exit_2_and_nothing_is_opened(
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    from tankctl.cli import main as cli
+    from tankctl.cli.main import main as cli
 
     opened: list[str] = []
     monkeypatch.setattr(SimRig, "open", lambda self: opened.append("open"))
@@ -719,6 +922,8 @@ def test_bad_input_is_one_line_exit_2_and_nothing_is_opened(
             argv += [flag, str(path)]
         else:
             argv.append(arg)
+    if "" in argv:  # an empty --rig must not fall back to $TANKCTL_RIG (the hardware)
+        monkeypatch.setenv("TANKCTL_RIG", "lab-tank")
     log = tmp_path / "never.mcap"
     base = ["run", "--speed", "max", "--duration", "10", "--no-console", "--log", str(log)]
     if "--setpoint" not in argv and "--profile" not in argv:

@@ -176,6 +176,8 @@ def execute(
         if stream is not None:
             stream.stop()
         restore()
+        if runtime.parent is not None and runtime.parent.gone():
+            _remove_supervisor_files(plan, runtime.parent.pid)
     farewell = getattr(view, "farewell", None)
     try:
         if farewell is not None:
@@ -184,6 +186,17 @@ def execute(
     except OSError:
         pass  # the terminal is gone (hangup): the run itself ended safely and is logged
     return result.exit_code
+
+
+def _remove_supervisor_files(plan: RunPlan, supervisor_pid: int) -> None:
+    """The supervisor died: its heartbeat and temp register (named for its pid) would
+    leak; the loop is the last one that knows them. A ``--sim-ao`` file of the user's
+    stays."""
+    from tankctl.runtime.supervisor import owner_pid
+
+    for path in (plan.heartbeat_path, plan.sim_ao_path):
+        if path is not None and owner_pid(path) == supervisor_pid:
+            path.unlink(missing_ok=True)
 
 
 def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:

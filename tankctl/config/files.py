@@ -14,6 +14,7 @@ from tankctl.config.profile import Profile
 from tankctl.config.rig import RigConfig
 from tankctl.config.run import RunConfig
 from tankctl.core.errors import ConfigError
+from tankctl.core.yamlsafe import MAX_YAML_BYTES, parse_yaml
 
 __all__ = [
     "SearchRoot",
@@ -48,11 +49,12 @@ def user_config_dir() -> Path:
     if home := os.environ.get("TANKCTL_HOME"):
         return Path(home)
     if sys.platform == "win32":
-        base = os.environ.get("APPDATA") or str(Path.home() / "AppData" / "Roaming")
-        return Path(base) / "tankctl"
-    if sys.platform == "darwin":
-        return Path.home() / "Library" / "Application Support" / "tankctl"
-    return Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config") / "tankctl"
+        base = Path(os.environ.get("APPDATA") or Path.home() / "AppData" / "Roaming")
+    elif sys.platform == "darwin":
+        base = Path.home() / "Library" / "Application Support"
+    else:
+        base = Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config")
+    return base / "tankctl"
 
 
 def shipped_dir() -> Path:
@@ -136,40 +138,26 @@ def available(folder: str) -> list[str]:
 
 
 def read_yaml(path: Path) -> Any:
-    import yaml
-
-    # libyaml's parser where PyYAML has it (~10x faster: gain sets carry provenance).
-    base: type[yaml.SafeLoader] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-
-    class StrictLoader(base):  # type: ignore[valid-type,misc]
-        pass
-
-    def no_duplicates(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict[Any, Any]:
-        seen = set()
-        for key_node, _ in node.value:
-            key = loader.construct_object(key_node)
-            if key in seen:
-                raise ConfigError(
-                    f"duplicate key {key!r} (line {key_node.start_mark.line + 1})", file=str(path)
-                )
-            seen.add(key)
-        return loader.construct_mapping(node)
-
-    StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, no_duplicates)
     try:
-        text = path.read_text(encoding="utf-8")
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise ConfigError(
+                f"file is {size} bytes; a tankctl file is at most {MAX_YAML_BYTES} bytes",
+                file=str(path),
+            )
+        with open(path, "rb") as f:
+            raw = f.read(MAX_YAML_BYTES + 1)
     except OSError as exc:
-        raise ConfigError(f"cannot read: {exc.strerror}", file=str(path)) from None
+        raise ConfigError(f"cannot read: {exc.strerror or exc}", file=str(path)) from None
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ConfigError("not a UTF-8 text file", file=str(path)) from None
-    try:
-        return yaml.load(text, Loader=StrictLoader)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark
-        line = f"line {mark.line + 1}: " if mark is not None else ""
-        raise ConfigError(f"{line}invalid YAML ({exc.problem})", file=str(path)) from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"invalid YAML ({exc})", file=str(path)) from None
+    data = parse_yaml(text, str(path))
+    if data is None:
+        # An empty file is a mistake (a truncated copy), not "all defaults": say so.
+        raise ConfigError("the file is empty (no settings)", file=str(path))
+    return data
 
 
 def load_file(cls: type[typedload.T], path: Path) -> typedload.T:

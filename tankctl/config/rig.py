@@ -7,7 +7,15 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from tankctl.config.gains import PredictorModel
-from tankctl.core.bounds import NONNEGATIVE, PERCENT, POSITIVE
+from tankctl.core.bounds import (
+    DEAD,
+    GAIN,
+    HOLD_S,
+    MAX_SEED,
+    PERCENT,
+    TAU,
+    VOLTS,
+)
 from tankctl.core.units import NE43_HIGH_V, ma_to_v
 from tankctl.laws.base import OutputLimits
 
@@ -33,9 +41,9 @@ class FopdtPlant:
     """Eq 29: G(s) = gain·e^(−dead_time·s)/(tau·s + 1), level volts per pump volt."""
 
     model: Literal["fopdt"] = "fopdt"
-    gain: float = field(default=0.64, metadata=POSITIVE)
-    tau_s: float = field(default=35.0, metadata=POSITIVE)
-    dead_time_s: float = field(default=4.0, metadata=NONNEGATIVE)
+    gain: float = field(default=0.64, metadata=GAIN)
+    tau_s: float = field(default=35.0, metadata=TAU)
+    dead_time_s: float = field(default=4.0, metadata=DEAD)
     initial_level_pct: float = field(default=0.0, metadata=PERCENT)
 
 
@@ -44,9 +52,9 @@ class SecondOrderPlant:
     """Eq 30/32: θ'' = −a·θ' − b·θ + c·u (the Taylor reduction the laws are built on)."""
 
     model: Literal["second_order"] = "second_order"
-    a: float = field(default=0.2744, metadata=NONNEGATIVE)
-    b: float = field(default=0.0061, metadata=POSITIVE)
-    c: float = field(default=0.0049, metadata=POSITIVE)
+    a: float = field(default=0.2744, metadata={"ge": 0.0, "le": 1e3})
+    b: float = field(default=0.0061, metadata={"gt": 0.0, "le": 1e3})
+    c: float = field(default=0.0049, metadata={"gt": 0.0, "le": 1e3})
     initial_level_pct: float = field(default=0.0, metadata=PERCENT)
 
 
@@ -61,9 +69,9 @@ class TorricelliPlant:
     """
 
     model: Literal["torricelli"] = "torricelli"
-    identified_gain: float = field(default=0.64, metadata=POSITIVE)
-    identified_tau_s: float = field(default=35.0, metadata=POSITIVE)
-    identified_dead_time_s: float = field(default=4.0, metadata=NONNEGATIVE)
+    identified_gain: float = field(default=0.64, metadata=GAIN)
+    identified_tau_s: float = field(default=35.0, metadata=TAU)
+    identified_dead_time_s: float = field(default=4.0, metadata=DEAD)
     step_v: float = field(default=3.5, metadata={"gt": 0.0, "le": 5.0})
     initial_level_pct: float = field(default=0.0, metadata=PERCENT)
 
@@ -75,10 +83,10 @@ Plant = FopdtPlant | SecondOrderPlant | TorricelliPlant
 class SensorSim:
     """The simulated level-transmitter chain: 4–20 mA → I/V → AI (docs/units.md)."""
 
-    noise_rms_v: float = field(default=0.002, metadata=NONNEGATIVE)
-    offset_v: float = 0.0
-    ai_min_v: float = -10.0
-    ai_max_v: float = 10.0
+    noise_rms_v: float = field(default=0.002, metadata={"ge": 0.0, "le": 10.0})
+    offset_v: float = field(default=0.0, metadata=VOLTS)
+    ai_min_v: float = field(default=-10.0, metadata=VOLTS)
+    ai_max_v: float = field(default=10.0, metadata=VOLTS)
     bits: int = field(default=12, metadata={"ge": 1, "le": 24})
     latency_s: float = field(default=0.0, metadata={"ge": 0.0, "le": 10.0})
 
@@ -92,7 +100,7 @@ class SimHardware:
     backend: Literal["sim"] = "sim"
     plant: Plant = field(default_factory=FopdtPlant)
     sensor: SensorSim = field(default_factory=SensorSim)
-    seed: int = field(default=1, metadata=NONNEGATIVE)
+    seed: int = field(default=1, metadata={"ge": 0, "le": MAX_SEED})
 
 
 @dataclass(frozen=True)
@@ -157,8 +165,8 @@ Hardware = SimHardware | DaqmxHardware
 class Scaling:
     """AI volts → level: level_v = gain·(ai_raw_v − offset_v). Nominal: gain 1, offset 0."""
 
-    gain: float = field(default=1.0, metadata=POSITIVE)
-    offset_v: float = 0.0
+    gain: float = field(default=1.0, metadata={"gt": 0.0, "le": 1e3})
+    offset_v: float = field(default=0.0, metadata=VOLTS)
 
 
 @dataclass(frozen=True)
@@ -169,8 +177,8 @@ class Alarms:
     h_pct: float = field(default=80.0, metadata=PERCENT)
     l_pct: float = field(default=5.0, metadata=PERCENT)
     ll_pct: float = field(default=2.0, metadata=PERCENT)
-    deadband_pct: float = field(default=1.0, metadata=NONNEGATIVE)
-    delay_s: float = field(default=2.0, metadata=NONNEGATIVE)
+    deadband_pct: float = field(default=1.0, metadata=PERCENT)
+    delay_s: float = field(default=2.0, metadata=HOLD_S)
 
     def check(self) -> None:
         if not self.ll_pct <= self.l_pct < self.h_pct <= self.hh_pct:
@@ -181,11 +189,11 @@ class Alarms:
 class Validation:
     """Sensor validation (NAMUR NE43) and loop-health trips."""
 
-    persistence_s: float = field(default=0.5, metadata=NONNEGATIVE)
+    persistence_s: float = field(default=0.5, metadata=HOLD_S)
     """An NE43 fault (below 3.6 mA, above 21 mA) trips once it lasts this long."""
-    stuck_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    stuck_s: float = field(default=0.0, metadata=HOLD_S)
     """A reading that does not change for this long is a fault; 0 turns it off."""
-    no_response_s: float = field(default=20.0, metadata=NONNEGATIVE)
+    no_response_s: float = field(default=20.0, metadata=HOLD_S)
     """Pump-failure check: how long the output must be high enough to raise the level
     (see no_response_gain) while the level falls; 0 turns it off."""
     no_response_gain: float = field(default=0.32, metadata={"gt": 0.0, "le": 10.0})

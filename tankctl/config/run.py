@@ -6,7 +6,15 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from tankctl.core.bounds import NONNEGATIVE, PERCENT, POSITIVE
+from tankctl.core.bounds import (
+    MAX_SPEED,
+    MAX_TAU_S,
+    MIN_PERIOD_S,
+    MIN_SPEED,
+    PERCENT,
+    RATE,
+    RUN_T,
+)
 from tankctl.core.names import LAWS
 
 __all__ = ["RunConfig", "parse_speed"]
@@ -20,13 +28,13 @@ class RunConfig:
     rig: str = "sim"
     profile: str | None = None
     setpoint_pct: float | None = field(default=None, metadata=PERCENT)
-    period_s: float = field(default=0.1, metadata={"gt": 0.0, "le": 10.0})
-    duration_s: float | None = field(default=None, metadata=NONNEGATIVE)
+    period_s: float = field(default=0.1, metadata={"ge": MIN_PERIOD_S, "le": 10.0})
+    duration_s: float | None = field(default=None, metadata=RUN_T)
     speed: str = "1"
     """'1' real time, 'N' N times real time (sim only), 'max' lock-step."""
-    setpoint_filter_tau_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    setpoint_filter_tau_s: float = field(default=0.0, metadata={"ge": 0.0, "le": MAX_TAU_S})
     """First-order setpoint filter; 0 applies steps as steps."""
-    setpoint_ramp_pct_per_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    setpoint_ramp_pct_per_s: float = field(default=0.0, metadata=RATE)
     """Setpoint ramp rate; 0 applies steps as steps."""
     predictor: Literal["none", "smith"] = "none"
     """Dead-time compensation in front of the law (docs/laws.md): none or a Smith predictor."""
@@ -35,12 +43,12 @@ class RunConfig:
     ``tankctl identify``; default: the rig file's ``predictor:``, else the sim plant's."""
     log_dir: str = "runs"
     log: str | None = None
-    queue_capacity: int = field(default=65536, metadata={"ge": 16})
+    queue_capacity: int = field(default=65536, metadata={"ge": 16, "le": 1 << 24})
     writer_interval_s: float = field(default=0.02, metadata={"gt": 0.0, "le": 1.0})
     chunk_interval_s: float = field(default=1.0, metadata={"gt": 0.0, "le": 1.0})
     """A sample reaches the file within this much time: the loss bound if killed."""
-    max_consecutive_misses: int = field(default=10, metadata={"ge": 1})
-    status_interval_s: float = field(default=1.0, metadata=POSITIVE)
+    max_consecutive_misses: int = field(default=10, metadata={"ge": 1, "le": 1_000_000})
+    status_interval_s: float = field(default=1.0, metadata={"gt": 0.0, "le": 60.0})
     realtime: bool = False
     """SCHED_FIFO, CPU pinning and gc off for the loop thread (where permitted)."""
 
@@ -63,9 +71,16 @@ def parse_speed(text: str) -> float:
     if text == "max":
         return math.inf
     try:
+        if not text.isascii():
+            raise ValueError
         value = float(text)
     except ValueError:
         raise ValueError(f"speed must be 1, a factor N or max, got {text!r}") from None
     if not math.isfinite(value) or value <= 0:
         raise ValueError(f"speed must be 1, a factor N > 0 or max, got {text!r}")
+    if not MIN_SPEED <= value <= MAX_SPEED:
+        raise ValueError(
+            f"speed must be between {MIN_SPEED:g} and {MAX_SPEED:g} times real time "
+            f"(or max), got {text!r}"
+        )
     return value

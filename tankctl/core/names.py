@@ -26,9 +26,9 @@ FAULT_HELP = {
 FAULT_KINDS = tuple(FAULT_HELP)
 
 FAULT_VALUES = {
-    "spike": (2.0, float("-inf"), "volts added to the AI"),
-    "slow_read": (0.25, 0.0, "seconds per read"),
-    "disturbance": (1.2, float("-inf"), "level percent"),
-    "over_range": (22.0, 0.0, "loop current in mA"),
+    "spike": (2.0, -20.0, "volts added to the AI", 20.0),
+    "slow_read": (0.25, 0.0, "seconds per read", 60.0),
+    "disturbance": (1.2, -100.0, "level percent", 100.0),
+    "over_range": (22.0, 0.0, "loop current in mA", 100.0),
 }
-"""Fault kinds that take a value: (default, lowest allowed, what it means)."""
+"""Fault kinds that take a value: (default, lowest allowed, what it means, highest allowed)."""

@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 import os
+import sys
 from typing import Any
 
 
 def is_foreground(fd: int) -> bool:
     """True when this process may use the terminal on ``fd`` (always on Windows)."""
-    if not hasattr(os, "tcgetpgrp"):
-        return True
-    try:
-        return os.tcgetpgrp(fd) == os.getpgrp()
-    except OSError:
-        return False
+    foreground = True
+    if sys.platform != "win32":
+        try:
+            foreground = os.tcgetpgrp(fd) == os.getpgrp()
+        except OSError:
+            foreground = False
+    return foreground
 
 
 def tty_fd(stream: Any) -> int | None:

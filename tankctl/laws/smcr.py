@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from tankctl.core.bounds import NONNEGATIVE, POSITIVE
+from tankctl.core.bounds import MAX_DEAD_TIME_S, MAX_PLANT_GAIN, NONNEGATIVE, POSITIVE, TAU
 from tankctl.core.units import SPAN_V, clamp
 from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or
 
@@ -45,9 +45,9 @@ class SmcrGains:
     K_D = (0.51/|K|)(τ/t0)^0.76, δ = 0.68 + 0.12·|K|·K_D·λ1.
     """
 
-    gain: float = 0.64
-    tau_s: float = field(default=35.0, metadata=POSITIVE)
-    dead_time_s: float = field(default=4.0, metadata=POSITIVE)
+    gain: float = field(default=0.64, metadata={"ge": -MAX_PLANT_GAIN, "le": MAX_PLANT_GAIN})
+    tau_s: float = field(default=35.0, metadata=TAU)
+    dead_time_s: float = field(default=4.0, metadata={"gt": 0.0, "le": MAX_DEAD_TIME_S})
     lambda1: float | None = field(default=None, metadata=POSITIVE)
     """Surface weight on e (1/s)."""
     lambda0: float | None = field(default=None, metadata=POSITIVE)

@@ -15,7 +15,7 @@ from pathlib import Path
 from types import FrameType
 
 from tankctl.config import SimHardware, typedload
-from tankctl.core.errors import EXIT_INTERRUPTED, UsageError
+from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, UsageError
 from tankctl.core.provenance import __version__, git_commit
 from tankctl.core.units import s_to_ns
 from tankctl.hal import Rig
@@ -25,6 +25,7 @@ from tankctl.log.writer import Publisher, RunLog
 from tankctl.runtime.clock import Clock, make_clock
 from tankctl.runtime.heartbeat import Heartbeat, HeartbeatError
 from tankctl.runtime.loop import Commands, Runtime
+from tankctl.runtime.parentwatch import ParentWatch, death_signal
 from tankctl.runtime.plan import RunPlan, plan_run
 
 __all__ = ["RunPlan", "build_runtime", "install_signals", "make_rig", "plan_run"]
@@ -104,7 +105,9 @@ def build_runtime(
         log.attach(
             "config.yaml",
             "application/yaml",
-            yaml.safe_dump(plan.resolved(), sort_keys=False, allow_unicode=True).encode(),
+            yaml.dump(
+                plan.resolved(), Dumper=_no_alias_dumper(), sort_keys=False, allow_unicode=True
+            ).encode(),
             wall0,
         )
     run = plan.run
@@ -141,8 +144,22 @@ def build_runtime(
         max_consecutive_misses=run.max_consecutive_misses,
         realtime=run.realtime,
         heartbeat=_attach_heartbeat(plan.heartbeat_path),
+        parent=None if plan.supervisor_pid is None else ParentWatch(plan.supervisor_pid),
     )
     return runtime, log
+
+
+def _no_alias_dumper() -> type:
+    import yaml
+
+    class NoAliases(yaml.SafeDumper):
+        """The log's config.yaml is read back by a parser that refuses aliases (an
+        alias bomb is a few hundred bytes): a value used twice is written out twice."""
+
+        def ignore_aliases(self, data: object) -> bool:
+            return True
+
+    return NoAliases
 
 
 def _attach_heartbeat(path: Path | None) -> Heartbeat | None:
@@ -166,6 +183,11 @@ def install_signals(runtime: Runtime) -> Callable[[], None]:
             raise KeyboardInterrupt
         runtime.request_stop("interrupted (Ctrl-C)", EXIT_INTERRUPTED)
 
+    def on_parent_death(signum: int, frame: FrameType | None) -> None:
+        parent = runtime.parent
+        if parent is not None and parent.gone():  # PR_SET_PDEATHSIG: the supervisor died
+            runtime.request_stop(parent.why(), EXIT_FAULT)
+
     def on_sigterm(signum: int, frame: FrameType | None) -> None:
         name = "hang-up (SIGHUP)" if signum == getattr(signal, "SIGHUP", None) else "SIGTERM"
         runtime.request_stop(f"terminated ({name})", EXIT_INTERRUPTED)
@@ -177,6 +199,9 @@ def install_signals(runtime: Runtime) -> Callable[[], None]:
         signum = getattr(signal, name, None)
         if signum is not None:
             old.append((signum, signal.signal(signum, on_sigterm)))
+    death = death_signal()
+    if runtime.parent is not None and death is not None:
+        old.append((signal.Signals(death), signal.signal(death, on_parent_death)))
 
     def restore() -> None:
         for signum, handler in old:

@@ -26,8 +26,10 @@ SIGTERM. A child that has not stopped ``grace_s`` after the first stop signal is
 killed and the output driven to 0 V (exit 130). The child stays in the
 terminal's process group so a console in it can read the keyboard.
 
-Not covered here: the supervisor itself killed with SIGKILL together with the
-child (``kill -9 -PGID``), a dead PC, a hung driver that keeps the device
+The supervisor killed alone: the loop sees it (``tankctl.runtime.parentwatch``), writes 0 V,
+logs why and ends (docs/hardening.md). Not covered here: the supervisor killed with
+SIGKILL together with the child (``kill -9 -PGID``; their temp files are removed by
+the next run), a dead PC, a hung driver that keeps the device
 reserved. Those need hardware: a relay in the VFD enable circuit held by a
 heartbeat, or the DAQmx watchdog where the device has one (docs/safety.md, "What
 software does not cover").
@@ -38,6 +40,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -49,7 +52,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from tankctl.config import RigConfig, SimHardware
 from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RigError
@@ -109,15 +112,15 @@ class ForkedChild:
         for stream in (sys.stdout, sys.stderr):  # or the child repeats what is buffered
             with contextlib.suppress(Exception):
                 stream.flush()
-        pid = os.fork()
+        pid = _posix("fork")()
         if pid == 0:
             _run_forked(body)
-        self.pid = pid
+        self.pid: int = pid
         self.returncode: int | None = None
 
     def poll(self) -> int | None:
         if self.returncode is None:
-            pid, status = os.waitpid(self.pid, os.WNOHANG)
+            pid, status = os.waitpid(self.pid, _posix("WNOHANG"))
             if pid:
                 self.returncode = os.waitstatus_to_exitcode(status)
         return self.returncode
@@ -144,7 +147,13 @@ class ForkedChild:
             os.kill(self.pid, signum)
 
     def kill(self) -> None:
-        self.send_signal(signal.SIGKILL)
+        self.send_signal(getattr(signal, "SIGKILL"))  # noqa: B009 - POSIX only, like fork
+
+
+def _posix(name: str) -> Any:
+    """``os.<name>`` that exists on POSIX only (ForkedChild is never made elsewhere:
+    ``can_fork``); by name, so ``mypy --platform win32`` checks the rest of the module."""
+    return getattr(os, name)
 
 
 def _run_forked(body: Callable[[], int]) -> NoReturn:
@@ -187,23 +196,24 @@ def _terminal_mode() -> Callable[[], None]:
 
     The console sets the keyboard to no echo, no line editing; a loop killed with
     SIGKILL cannot undo that, so the supervisor does. Only in the foreground (a
-    background process changing the mode would be stopped by SIGTTOU)."""
-    try:
-        import termios
+    background process changing the mode would be stopped by SIGTTOU). Windows has
+    no termios (and its console leaves no mode behind)."""
+    restore: Callable[[], None] = lambda: None  # noqa: E731
+    if sys.platform != "win32":
+        try:
+            import termios
 
-        fd = sys.stdin.fileno()
-        saved = termios.tcgetattr(fd) if os.isatty(fd) else None
-    except Exception:  # no termios (Windows), no stdin, or termios.error
-        return lambda: None
-    if saved is None:
-        return lambda: None
+            fd = sys.stdin.fileno()
+            saved = termios.tcgetattr(fd) if os.isatty(fd) else None
+        except Exception:  # no stdin, or termios.error
+            saved = None
+        if saved is not None:
+            from tankctl.core.tty import is_foreground
 
-    from tankctl.core.tty import is_foreground
-
-    def restore() -> None:
-        with contextlib.suppress(Exception):
-            if is_foreground(fd):
-                termios.tcsetattr(fd, termios.TCSADRAIN, saved)
+            def restore() -> None:
+                with contextlib.suppress(Exception):
+                    if is_foreground(fd):
+                        termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
     return restore
 
@@ -217,13 +227,52 @@ def _how(returncode: int) -> str:
     return f"exited with code {returncode} without its exit path"
 
 
-def _shared_file(prefix: str, suffix: str) -> Path:
-    """A new file in memory (/dev/shm) where there is one, else in the temp folder."""
+def shared_folder() -> Path | None:
+    """Memory (/dev/shm) where there is one, else None: the temp folder."""
     shm = Path("/dev/shm")
-    folder = shm if shm.is_dir() and os.access(shm, os.W_OK) else None
-    fd, name = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=folder)
+    return shm if shm.is_dir() and os.access(shm, os.W_OK) else None
+
+
+def _shared_file(prefix: str, suffix: str, folder: Path | None = None) -> Path:
+    """A new file named for this process (``<prefix><pid>-<random><suffix>``) in memory
+    where there is one, else in the temp folder. The pid in the name tells a stale file
+    (its run is dead) from a live one."""
+    fd, name = tempfile.mkstemp(
+        prefix=f"{prefix}{os.getpid()}-", suffix=suffix, dir=folder or shared_folder()
+    )
     os.close(fd)
     return Path(name)
+
+
+_TEMP_NAME = re.compile(r"^tankctl-(?:hb|ao)-(\d+)-[^/\\]*\.(?:beat|reg)$")
+
+
+def owner_pid(path: Path) -> int | None:
+    """The supervisor pid in the name of one of its temp files, or None."""
+    match = _TEMP_NAME.match(path.name)
+    return int(match.group(1)) if match else None
+
+
+def clean_stale(folders: Sequence[Path | None] = ()) -> list[Path]:
+    """Remove heartbeat and register temp files left by runs that are dead (a supervisor
+    killed with its loop). Returns what was removed."""
+    from tankctl.runtime.parentwatch import pid_alive
+
+    removed = []
+    for folder in folders or (shared_folder(), Path(tempfile.gettempdir())):
+        if folder is None or not folder.is_dir():
+            continue
+        try:
+            candidates = [*folder.glob("tankctl-hb-*.beat"), *folder.glob("tankctl-ao-*.reg")]
+        except OSError:
+            continue
+        for path in candidates:
+            pid = owner_pid(path)
+            if pid is not None and pid != os.getpid() and not pid_alive(pid):
+                with contextlib.suppress(OSError):
+                    path.unlink()
+                    removed.append(path)
+    return removed
 
 
 def supervise(
@@ -479,26 +528,33 @@ def run_supervised(
     sim_ao: Path | None,
     period_s: float = 0.1,
     loop: Callable[[Path | None, Path], int] | None = None,
+    speed: float = 1.0,
+    temp_folder: Path | None = None,
 ) -> int:
     """``tankctl run`` (the parent): the loop in a child, under supervision.
 
     ``loop(register, heartbeat)`` runs the planned loop in a fork where the OS has
-    ``fork``; otherwise (or without ``loop``) the child is the same command line again.
-    The loop beats ``heartbeat`` every cycle; one that stops for
-    ``stall_limit_s(period_s)`` is killed and the output driven to 0 V."""
+    ``fork``; otherwise (or without ``loop``) the child is the same command line again
+    (the spawn path Windows takes). The loop beats ``heartbeat`` every cycle; one that
+    stops for ``stall_limit_s(period_s, speed)`` is killed and the output driven to 0 V.
+    Heartbeat and register temp files carry this process's pid in their name; those of
+    dead runs are removed first, ours on every way out (the loop removes them itself if
+    this process dies)."""
     from tankctl.runtime.heartbeat import Heartbeat, stall_limit_s
 
+    clean_stale((temp_folder,) if temp_folder is not None else ())
     register = sim_ao
     own_register = False
-    if rig.hardware.backend == "sim":
-        from tankctl.hal.sim.register import OutputRegister
-
-        if register is None:
-            register = _shared_file("tankctl-ao-", ".reg")
-            own_register = True
-        OutputRegister.create(register).close()
-    heartbeat = _shared_file("tankctl-hb-", ".beat")
+    heartbeat: Path | None = None
     try:
+        if rig.hardware.backend == "sim":
+            from tankctl.hal.sim.register import OutputRegister
+
+            if register is None:
+                register = _shared_file("tankctl-ao-", ".reg", temp_folder)
+                own_register = True
+            OutputRegister.create(register).close()
+        heartbeat = _shared_file("tankctl-hb-", ".beat", temp_folder)
         Heartbeat.create(heartbeat).close()
         child: list[str] | Callable[[], int]
         if loop is not None and can_fork():
@@ -509,7 +565,7 @@ def run_supervised(
                 child += ["--log", str(log_path)]  # the path the parent checked, not a new one
             if register is not None:
                 child += ["--sim-ao", str(register)]
-            child += ["--heartbeat", str(heartbeat)]
+            child += ["--heartbeat", str(heartbeat), "--supervisor-pid", str(os.getpid())]
         outcome = supervise(
             child,
             rig=rig,
@@ -517,10 +573,11 @@ def run_supervised(
             register=register,
             env=_child_env(),
             heartbeat=heartbeat,
-            stall_s=stall_limit_s(period_s),
+            stall_s=stall_limit_s(period_s, speed),
         )
         return outcome.exit_code
     finally:
-        heartbeat.unlink(missing_ok=True)
+        if heartbeat is not None:
+            heartbeat.unlink(missing_ok=True)
         if own_register and register is not None:
             register.unlink(missing_ok=True)

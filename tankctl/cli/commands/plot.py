@@ -34,7 +34,7 @@ def main(args: argparse.Namespace) -> int:
     from tankctl.analysis.figure import from_log
     from tankctl.analysis.plot import check_output, figure_class, plot_runs
     from tankctl.core.errors import LogPathError, UsageError
-    from tankctl.log.read import read_run
+    from tankctl.log.read import exit_code, read_log
 
     figure_class()  # one clear line before reading any log if matplotlib is missing
     for flag, value in (("--from", args.t_from), ("--to", args.t_to)):
@@ -44,10 +44,10 @@ def main(args: argparse.Namespace) -> int:
     check_output(out)
     if not out.parent.is_dir():
         raise LogPathError(f"-o {out}: directory {out.parent} does not exist")
-    runs = [read_run(path) for path in args.logs]
+    runs = [read_log(path, "plot") for path in args.logs]  # no samples: no PNG
     t_range = None
     if args.t_from is not None or args.t_to is not None:
         t_range = (args.t_from or 0.0, math.inf if args.t_to is None else args.t_to)
     plot_runs([from_log(d) for d in runs], out, title=args.title or "", t_range_s=t_range)
     print(f"wrote {out}")
-    return 0
+    return exit_code(0, *runs)

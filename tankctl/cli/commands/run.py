@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tankctl.core.names import LAWS
 
@@ -21,6 +22,26 @@ class DefaultsFromCode(argparse.HelpFormatter):
         from tankctl.config.run import RunConfig
 
         return text.format(run=RunConfig())
+
+
+if TYPE_CHECKING:
+    from tankctl.runtime.plan import RunPlan
+
+
+def ascii_number(text: str) -> float:
+    """float() for a flag, ASCII only: float() also takes '٣٠' and '３０'."""
+    if not text.isascii():
+        raise argparse.ArgumentTypeError(f"expected a number in ASCII digits, got {text!r}")
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def ascii_int(text: str) -> int:
+    if not (text.isascii() and text.lstrip("+-").isdigit()) or len(text) > 40:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+    return int(text)
 
 
 def register(sub: Any) -> None:
@@ -42,7 +63,7 @@ def register(sub: Any) -> None:
         f"or an installed tankctl.laws entry point (default from the run config: "
         f"{{run.controller}})",
     )
-    p.add_argument("--setpoint", type=float, metavar="PCT", help="level setpoint, percent")
+    p.add_argument("--setpoint", type=ascii_number, metavar="PCT", help="level setpoint, percent")
     p.add_argument("--rig", metavar="NAME|PATH", help="rig file (default: sim, or $TANKCTL_RIG)")
     p.add_argument(
         "--gains",
@@ -56,13 +77,8 @@ def register(sub: Any) -> None:
         "see tankctl paths)",
     )
     p.add_argument("--profile", metavar="NAME|PATH", help="experiment profile, e.g. paper")
-    p.add_argument("--duration", type=float, metavar="S", help="run length in seconds")
-    p.add_argument(
-        "--period",
-        type=float,
-        metavar="S",
-        help="sample period (default {run.period_s:g} s)",
-    )
+    p.add_argument("--duration", type=ascii_number, metavar="S", help="run length in seconds")
+    p.add_argument("--period", type=ascii_number, metavar="S", help="sample period (default 0.1 s)")
     p.add_argument(
         "--speed",
         metavar="1|N|max",
@@ -79,7 +95,7 @@ def register(sub: Any) -> None:
         help="folder for the log (default: the run config's log_dir, {run.log_dir})",
     )
     p.add_argument(
-        "--seed", type=int, metavar="N", help="sim noise seed (default from the rig file)"
+        "--seed", type=ascii_int, metavar="N", help="sim noise seed (default from the rig file)"
     )
     p.add_argument(
         "--fault",
@@ -140,6 +156,9 @@ def register(sub: Any) -> None:
     # Internal: the supervisor's hung-loop watchdog file, for a loop it starts as a new
     # interpreter (a forked loop gets it directly).
     p.add_argument("--heartbeat", metavar="PATH", help=argparse.SUPPRESS)
+    # Internal: the supervisor's pid, for a loop started as a new interpreter; it stops at
+    # 0 V if that process ends.
+    p.add_argument("--supervisor-pid", type=int, help=argparse.SUPPRESS)
     p.set_defaults(handler=main)
 
 
@@ -190,10 +209,13 @@ def main(args: argparse.Namespace) -> int:
     if args.no_supervisor:
         if args.heartbeat:
             plan.heartbeat_path = Path(args.heartbeat)
+        if args.supervisor_pid is not None:
+            watch_supervisor(plan, args.supervisor_pid)
         return run_loop()
     from tankctl.config import DaqmxHardware
     from tankctl.runtime.supervisor import run_supervised
 
+    supervisor_pid = os.getpid()
     hardware = isinstance(plan.rig.hardware, DaqmxHardware)
     if hardware:
         from tankctl.hal.daqmx.driver import load_driver
@@ -206,6 +228,7 @@ def main(args: argparse.Namespace) -> int:
 
         plan.sim_ao_path = register
         plan.heartbeat_path = heartbeat
+        watch_supervisor(plan, supervisor_pid)
         return report_errors("run", run_loop)
 
     return run_supervised(
@@ -214,7 +237,17 @@ def main(args: argparse.Namespace) -> int:
         log_path=plan.log_path,
         sim_ao=plan.sim_ao_path,
         period_s=plan.run.period_s,
+        speed=plan.speed,
         # On the rig the loop gets a fresh interpreter: this process has loaded the NI
         # driver library, and NI does not say that a fork of it is safe to use.
         loop=None if hardware else loop_in_fork,
     )
+
+
+def watch_supervisor(plan: RunPlan, supervisor_pid: int) -> None:
+    """In the loop process: stop at 0 V when the supervisor dies (SIGTERM from the kernel
+    on Linux, and the loop's own check every few cycles everywhere)."""
+    from tankctl.runtime.parentwatch import arm_death_signal
+
+    arm_death_signal()
+    plan.supervisor_pid = supervisor_pid  # a supervisor already gone is seen at cycle 0
