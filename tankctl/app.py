@@ -38,11 +38,12 @@ def make_rig(plan: RunPlan, clock: Clock) -> Rig:
         from tankctl.hal.sim import SimRig
 
         disturbances = plan.profile.disturbances if plan.profile else ()
+        loads = plan.profile.loads if plan.profile else ()
         return SimRig(
             plan.rig,
             plan.run.period_s,
             plant=plan.plant,
-            faults=FaultSet(plan.faults, disturbances),
+            faults=FaultSet(plan.faults, disturbances, loads),
             spend=clock.spend,
             seed=plan.seed,
             output_register=plan.sim_ao_path,

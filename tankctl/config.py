@@ -288,6 +288,15 @@ class NtsmcGains:
     omega: float = field(default=0.035, metadata=_POS)
     derivative_tau_s: float | None = field(default=None, metadata=_POS)
     """This law's derivative filter τ; None: the gain set's ``derivative_tau_s``."""
+    setpoint_weight: float = field(default=1.0, metadata={"ge": 0.0, "le": 2.0})
+    """Two-degree-of-freedom weight w: the g term of the output sees w·r − θ, the
+    integral I still integrates g of the true error (added to the paper's law; 1: off)."""
+    tracking_s: float = field(default=0.0, metadata=_NONNEG)
+    """Back-calculation anti-windup: while clamped, I also moves toward the value that
+    puts the output at the limit with this time constant (added; 0: the freeze rule)."""
+    setpoint_tau_s: float = field(default=0.0, metadata=_NONNEG)
+    """The gain set's setpoint filter for this law (used when the run and profile set no
+    setpoint ramp or filter; added; 0: steps as steps)."""
 
 
 @dataclass(frozen=True)
@@ -359,6 +368,10 @@ class GainSet:
         own = getattr(getattr(self, law, None), "derivative_tau_s", None)
         return self.derivative_tau_s if own is None else float(own)
 
+    def setpoint_tau_for(self, law: str) -> float:
+        """The law's own setpoint filter τ from this gain set (0: none)."""
+        return float(getattr(getattr(self, law, None), "setpoint_tau_s", 0.0) or 0.0)
+
     def for_law(self, law: str) -> Any:
         gains = getattr(self, law, None)
         if gains is None:
@@ -377,11 +390,23 @@ class SetpointChange:
 
 @dataclass(frozen=True)
 class Disturbance:
-    """A level disturbance in the sim: the tank level is raised by level_pct for duration_s."""
+    """A measurement offset in the sim: the level the transmitter sees (not the water in
+    the tank) is raised by level_pct for duration_s. The paper calls it a level
+    disturbance; the profile key is ``disturbances`` (kept so old profiles load)."""
 
     t_s: float = field(default=0.0, metadata=_NONNEG)
     duration_s: float = field(default=10.0, metadata=_POS)
     level_pct: float = 1.2
+
+
+@dataclass(frozen=True)
+class LoadStep:
+    """A load disturbance in the sim: u_v volts added at the pump's input (negative: a
+    lost inflow, or an extra outflow) from t_s for duration_s (None: to the end)."""
+
+    t_s: float = field(default=0.0, metadata=_NONNEG)
+    duration_s: float | None = field(default=None, metadata=_POS)
+    u_v: float = -0.5
 
 
 FaultKind = Literal[
@@ -395,6 +420,7 @@ FaultKind = Literal[
     "slow_read",
     "pump_failure",
     "disturbance",
+    "load",
     "law_error",
     "hang",
 ]
@@ -404,6 +430,7 @@ FAULT_VALUES = {
     "spike": (-math.inf, "volts added to the AI"),
     "slow_read": (0.0, "seconds per read"),
     "disturbance": (-math.inf, "level percent"),
+    "load": (-math.inf, "pump volts"),
     "over_range": (0.0, "loop current in mA"),
 }
 """Fault kinds that take a value: (lowest allowed value, what it means)."""
@@ -417,7 +444,8 @@ class FaultSpec:
     t_s: float = field(default=0.0, metadata=_NONNEG)
     duration_s: float | None = field(default=None, metadata=_POS)
     value: float | None = None
-    """Kind-specific size: spike volts, slow_read seconds, disturbance percent, over_range mA."""
+    """Kind-specific size: spike volts, slow_read seconds, disturbance (measurement offset)
+    percent, load pump volts, over_range mA."""
 
     def check(self) -> None:
         if self.value is None:
@@ -437,6 +465,9 @@ class Profile:
     duration_s: float | None = field(default=None, metadata=_POS)
     setpoints: tuple[SetpointChange, ...] = ()
     disturbances: tuple[Disturbance, ...] = ()
+    """Measurement offsets (the paper's "level disturbance")."""
+    loads: tuple[LoadStep, ...] = ()
+    """Load steps at the pump (volts)."""
     faults: tuple[FaultSpec, ...] = ()
     plant: Plant | None = None
     """Replaces the sim rig's plant for this experiment (e.g. the Eq 31 plant)."""

@@ -88,6 +88,11 @@ class Controller:
         self.limits = limits
         self.law: Law = make_law(law_name, gains, limits)
         self.derivative = DerivativeFilter(gains.derivative_tau_for(law_name))
+        # The run's (or profile's) ramp or filter wins; without one the gain set may carry
+        # a setpoint filter for its law (part of a two-degree-of-freedom gain set).
+        self._run_has_path = setpoint_tau_s > 0.0 or setpoint_ramp_v_per_s > 0.0
+        if not self._run_has_path:
+            setpoint_tau_s = gains.setpoint_tau_for(law_name)
         self.path = SetpointPath(tau_s=setpoint_tau_s, ramp_v_per_s=setpoint_ramp_v_per_s)
         self.bumpless_pending = False
         self.predictor = None if predictor is None else SmithPredictor(predictor, period_s)
@@ -111,6 +116,8 @@ class Controller:
     def switch(self, law_name: str) -> None:
         """Replace the law; its first update will start from the last applied output."""
         self.law = make_law(law_name, self.gains, self.limits)
+        if not self._run_has_path:
+            self.path.tau_s = self.gains.setpoint_tau_for(law_name)
         # A law may carry its own filter τ; the filter keeps its state across the switch.
         self.derivative.tau_s = self._correction_rate.tau_s = self.gains.derivative_tau_for(
             law_name

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from tankctl.config import LawModel, OutputLimits
+from tankctl.laws.ntsmc import TRACK_Z
 from tankctl.laws.smcr import PCT_PER_V, SmcrTuning
 
 Array = np.ndarray
@@ -110,6 +111,8 @@ class BatchNtsmc(_Model):
         self.h4 = _col(gains, "h4")
         self.k = _col(gains, "k")
         self.omega = _col(gains, "omega")
+        self.weight = _col(gains, "setpoint_weight")
+        self.tracking = _col(gains, "tracking_s")
         self.integral = np.zeros(len(gains))
 
     def update(
@@ -117,19 +120,26 @@ class BatchNtsmc(_Model):
     ) -> tuple[Array, Array, Array]:
         e = r - theta
         e_dot = r_dot - theta_dot
-        g = (
-            self.h1 * sig(e, self.alpha)
-            + self.h2 * e
-            + self.h3 * e * e * e
-            + self.h4 * sig(e_dot, self.beta)
-        )
-        base = r_ddot + self.a * theta_dot + self.b * theta + g
+        d_term = self.h4 * sig(e_dot, self.beta)
+        g = self.h1 * sig(e, self.alpha) + self.h2 * e + self.h3 * e * e * e + d_term
+        e_w = self.weight * r - theta
+        g_out = self.h1 * sig(e_w, self.alpha) + self.h2 * e_w + self.h3 * e_w * e_w * e_w + d_term
+        base = r_ddot + self.a * theta_dot + self.b * theta + g_out
         s = e_dot + self.integral
         u_raw = (base + self.k * np.tanh(s / self.omega)) / self.c
-        freeze = ((u_raw > self.hi) & (g > 0.0)) | ((u_raw < self.lo) & (g < 0.0))
-        self.integral = np.where(
-            freeze, self.integral, keep_finite(self.integral + dt * g, self.integral)
-        )
+        high, low = u_raw > self.hi, u_raw < self.lo
+        freeze = (high & (g > 0.0)) | (low & (g < 0.0))
+        plain = np.where(freeze, self.integral, keep_finite(self.integral + dt * g, self.integral))
+        track = (self.tracking > 0.0) & (self.k > 0.0) & (high | low)
+        if track.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                limit = np.where(high, self.hi, self.lo)
+                z = np.clip((self.c * limit - base) / self.k, -TRACK_Z, TRACK_Z)
+                edge = self.omega * np.arctanh(z) - e_dot
+                frac = np.minimum(1.0, dt / self.tracking)
+                moved = self.integral + dt * g + frac * (edge - self.integral)
+            plain = np.where(track, keep_finite(moved, self.integral), plain)
+        self.integral = plain
         return clamp(u_raw, self.lo, self.hi), u_raw, s
 
 

@@ -126,5 +126,7 @@ def compute(
 
 
 def disturbance_starts(profile: object) -> tuple[float, ...]:
+    """Start times of a profile's measurement offsets and loads (each starts a segment)."""
     dists = getattr(profile, "disturbances", ()) or ()
-    return tuple(d.t_s for d in dists)
+    loads = getattr(profile, "loads", ()) or ()
+    return tuple(sorted({d.t_s for d in dists} | {d.t_s for d in loads}))

@@ -49,6 +49,25 @@ def parse_weighted_plants(text: str) -> list[tuple[str, Plant, float]]:
     return out
 
 
+def grid_plant(name: str) -> Plant | None:
+    """``fopdt-K-T-L`` (Eq 29's form) or ``tank-K-T-L`` (a √h tank calibrated by the
+    3.5 V step to K, T s, L s); None if ``name`` is neither."""
+    kind, _, rest = name.partition("-")
+    if kind not in ("fopdt", "tank"):
+        return None
+    try:
+        k, t, td = (float(x) for x in rest.split("-"))
+    except ValueError:
+        raise UsageError(
+            f"--plants {name!r}: expected {kind}-K-T-L, e.g. {kind}-0.64-35-4"
+        ) from None
+    if not (k > 0.0 and t > 0.0 and td >= 0.0):
+        raise UsageError(f"--plants {name!r}: K and T must be > 0, L >= 0")
+    if kind == "fopdt":
+        return FopdtPlant(gain=k, tau_s=t, dead_time_s=td)
+    return TorricelliPlant(identified_gain=k, identified_tau_s=t, identified_dead_time_s=td)
+
+
 def parse_plants(text: str) -> list[tuple[str, Plant]]:
     """Comma-separated names (see NAMED_PLANTS) or profile/plant YAML paths with a plant."""
     out: list[tuple[str, Plant]] = []
@@ -58,6 +77,10 @@ def parse_plants(text: str) -> list[tuple[str, Plant]]:
             continue
         if name in NAMED_PLANTS:
             out.append((name, NAMED_PLANTS[name][0]))
+            continue
+        grid = grid_plant(name)
+        if grid is not None:
+            out.append((name, grid))
             continue
         if name.endswith((".yaml", ".yml")):
             from tankctl.config import Profile
@@ -69,7 +92,7 @@ def parse_plants(text: str) -> list[tuple[str, Plant]]:
             continue
         raise UsageError(
             f"--plants: unknown plant {name!r} (names: {', '.join(NAMED_PLANTS)}, "
-            "or a profile YAML with a plant)"
+            "fopdt-K-T-L, tank-K-T-L, or a profile YAML with a plant)"
         )
     if not out:
         raise UsageError("--plants: give at least one plant")

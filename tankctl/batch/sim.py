@@ -1,13 +1,13 @@
 """The batch lock-step loop: the scalar runtime's cycle over arrays of runs.
 
 Per cycle k, as ``Runtime._loop`` with a ``SimRig`` in lock-step:
-plant step with the output held since the last cycle → true level (+ profile
-disturbance) → transmitter → I/V, offset, noise, 12-bit ADC → scaling → HH alarm
+plant step with the output held since the last cycle (+ profile load) → level
+(+ profile measurement offset) → transmitter → I/V, offset, noise, 12-bit ADC → scaling → HH alarm
 (trip: 0 V, latched) → derivative filter → setpoint path → [Smith predictor] →
 law → clamp → hold. Runs are the product plants × gain sets × seeds.
 
 What the batch does not model (the scalar runtime does): operator commands,
-injected faults other than level disturbances, and the NE43 HOLD of a reading
+injected faults other than the profile's measurement offsets and loads, and the NE43 HOLD of a reading
 outside 3.6–21 mA — a run whose signal ever leaves that band is flagged
 ``unmodelled`` (its samples are then not those of the scalar runtime).
 """
@@ -83,6 +83,18 @@ class BatchResult:
         return self.columns[name]
 
 
+def profile_setpoint_path(profile: Profile | None) -> tuple[float, float]:
+    """(filter τ s, ramp V/s) of a profile's setpoint path (0, 0: steps), as
+    ``Profile.setpoint_path`` gives the runtime."""
+    if profile is None:
+        return 0.0, 0.0
+    if profile.setpoint_ramp_pct_per_s is not None:
+        return 0.0, pct_to_v(profile.setpoint_ramp_pct_per_s)
+    if profile.setpoint_filter_tau_s is not None:
+        return profile.setpoint_filter_tau_s, 0.0
+    return 0.0, 0.0
+
+
 def setpoint_schedule(
     setpoints: Sequence[tuple[float, float]], n_cycles: int, period_s: float
 ) -> tuple[Array, Array]:
@@ -114,6 +126,18 @@ def disturbance_schedule(profile: Profile | None, n_cycles: int, period_s: float
     return bump
 
 
+def load_schedule(profile: Profile | None, n_cycles: int, period_s: float) -> Array:
+    """Volts added at the plant's input per cycle by the profile's loads, as SimRig adds
+    them on the plant step that ends at cycle k (t = k·period)."""
+    load = np.zeros(n_cycles)
+    if profile is None or not profile.loads:
+        return load
+    faults = FaultSet((), (), profile.loads)
+    for k in range(1, n_cycles):
+        load[k] = faults.active("load", k * period_s) or 0.0
+    return load
+
+
 def noise_matrix(seeds: Sequence[int], n_cycles: int) -> Array:
     """Standard normal draws per (cycle, seed): the rig's NoiseStream, one per read."""
     out = np.empty((n_cycles, len(seeds)))
@@ -133,8 +157,8 @@ def simulate_batch(
     setpoints: Sequence[tuple[float, float]] | None = None,
     duration_s: float | None = None,
     period_s: float = 0.1,
-    setpoint_tau_s: float = 0.0,
-    setpoint_ramp_v_per_s: float = 0.0,
+    setpoint_tau_s: float | None = None,
+    setpoint_ramp_v_per_s: float | None = None,
     predictor: PredictorModel | None = None,
     record: Sequence[str] = ("u_v", "level_v"),
 ) -> BatchResult:
@@ -142,8 +166,15 @@ def simulate_batch(
 
     ``plants`` are the plant models to run (the rig's and the profile's plant are not
     used: pass them here); the rig gives the sensor chain, scaling, output limits and
-    the HH alarm; the profile gives setpoints, disturbances and the duration.
+    the HH alarm; the profile gives setpoints, disturbances, loads, the duration and
+    its setpoint ramp or filter (``setpoint_*`` given here replace the profile's).
+    Without either, each gain set's own setpoint filter for the law applies, as in
+    ``Controller``.
     """
+    if setpoint_tau_s is None and setpoint_ramp_v_per_s is None:
+        setpoint_tau_s, setpoint_ramp_v_per_s = profile_setpoint_path(profile)
+    setpoint_tau_s = setpoint_tau_s or 0.0
+    setpoint_ramp_v_per_s = setpoint_ramp_v_per_s or 0.0
     rig = rig or RigConfig()
     hw = rig.hardware
     if not isinstance(hw, SimHardware):
@@ -172,6 +203,7 @@ def simulate_batch(
     n_cycles = math.floor(duration / period_s + 1e-9) + 1
     t_s, target = setpoint_schedule(setpoints, n_cycles, period_s)
     bump = disturbance_schedule(profile, n_cycles, period_s)
+    load = load_schedule(profile, n_cycles, period_s)
 
     # Sensor chain (tankctl.hal.sensor.SensorChain, tankctl.hal.scaling.to_reading).
     sensor = hw.sensor
@@ -201,7 +233,14 @@ def simulate_batch(
     deriv = np.zeros(n)
     last_theta = np.zeros(n)
     r_state = np.zeros(n)
-    path_exp = math.exp(-period_s / setpoint_tau_s) if setpoint_tau_s > 0.0 else 0.0
+    # Per run: the run's filter, else (no ramp either) the gain set's own for the law.
+    if setpoint_tau_s == 0.0 and setpoint_ramp_v_per_s == 0.0:
+        tau_r = np.array([g.setpoint_tau_for(law) for g in gain_rows])
+    else:
+        tau_r = np.full(n, setpoint_tau_s)
+    filtered = tau_r > 0.0
+    safe_tau = np.where(filtered, tau_r, 1.0)
+    path_exp = np.where(filtered, np.exp(-period_s / safe_tau), 0.0)
     ramp_step = setpoint_ramp_v_per_s * period_s
     u_prev = np.zeros(n)
     tripped = np.zeros(n, dtype=bool)
@@ -212,7 +251,10 @@ def simulate_batch(
     nan = np.full(n, np.nan)
 
     for k in range(n_cycles):
-        level = plant_models.step(u_prev) if k > 0 else plant_models.level_v
+        if k == 0:
+            level = plant_models.level_v
+        else:
+            level = plant_models.step(u_prev + load[k] if load[k] != 0.0 else u_prev)
         true = np.minimum(level + bump[k], SPAN_V) if bump[k] != 0.0 else level
         ma = LOOP_LOW_MA + true * _MA_PER_V
         ma = np.where(ma < LT_MIN_MA, LT_MIN_MA, np.where(ma > LT_MAX_MA, LT_MAX_MA, ma))
@@ -235,13 +277,13 @@ def simulate_batch(
             deriv = (tau_d * deriv + theta - last_theta) / (tau_d + dt)
         last_theta = theta
         tgt = target[k]
-        if setpoint_tau_s > 0.0:
+        if filtered.any():
             if k == 0:
                 r_state = theta.copy()
-            r_state = tgt + (r_state - tgt) * path_exp
+            r_state = np.where(filtered, tgt + (r_state - tgt) * path_exp, tgt)
             r = r_state
-            r_dot = (tgt - r) / setpoint_tau_s
-            r_ddot = -r_dot / setpoint_tau_s
+            r_dot = np.where(filtered, (tgt - r) / safe_tau, 0.0)
+            r_ddot = np.where(filtered, -r_dot / safe_tau, 0.0)
         elif setpoint_ramp_v_per_s > 0.0:
             if k == 0:
                 r_state = theta.copy()

@@ -1,16 +1,25 @@
 """Gain search on the batch simulator: CMA-ES (the ``cma`` package) in log space.
 
 Each candidate gain set is simulated on every plant × noise seed of the study
-in one batch; its cost is the mean over those runs of
+in one batch, on the profile's setpoint path (its ramp or filter, else the gain
+set's own filter); its cost is the weighted mean over plants (mean over seeds)
+of what an engineer judges a run by (``tankctl.batch.judge``, docs/control.md):
 
-    IAE/iae_ref + w_tv·TV + w_clamp·(time at a clamp)/duration
-        + w_settle·(setpoint steps not settled into ±2 % before the next event)
-        + w_steady·max(0, steady deviation − steady_limit)/steady_limit
-        + w_fault·(tripped or signal outside NE43)
+    IAE_target/iae_ref                              error against the target, V·s
+  + w_overshoot · Σ_steps overshoot/overshoot_ref   % of the step
+  + w_settle    · Σ_steps settling/settle_ref       ±2 % of the step (unsettled: the
+                                                     whole window + settle_ref)
+  + w_load      · Σ_loads recovery/load_ref         back within ±0.2 % of span
+                                                     (never: the whole window + load_ref)
+  + w_tv        · TV/tv_ref                         total variation of u, V/s
+  + w_steady    · max(0, steady − steady_limit)/steady_limit     5 s mean |e|, %
+  + w_cycle     · max(0, cycle − cycle_limit)/cycle_limit        half p-p, last 200 s, %
+  + w_clamp     · (time at a clamp)/duration
+  + w_fault     · (tripped or signal outside NE43)
 
-with IAE in V·s (iae_ref = 43 V·s, what any 0–5 V input can reach on Eq 29),
-TV the total variation of u per second (V/s), the steady deviation the largest
-|e| in the last 100 s before each event, % of span (SPEC §7).
+with the references chosen so that each term is ~1 at the specification's limit
+(overshoot 5 %, settling 60 s, recovery 60 s, TV 0.1 V/s) and IAE at its floor
+(43 V·s, what any 0–5 V input can reach on Eq 29).
 """
 
 from __future__ import annotations
@@ -24,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from tankctl.batch.judge import judge
 from tankctl.batch.metrics import compute, disturbance_starts
 from tankctl.batch.sim import simulate_batch
 from tankctl.config import GainSet, Plant, Profile, RigConfig
@@ -37,6 +47,8 @@ SPACES: dict[str, dict[str, tuple[float, float]]] = {
         "h4": (1e-5, 10.0),
         "k": (1e-4, 5.0),
         "omega": (1e-3, 10.0),
+        "setpoint_weight": (0.05, 2.0),
+        "tracking_s": (0.1, 300.0),
     },
     "tsmc": {"beta": (1e-3, 2.0), "w": (1e-4, 5.0), "omega": (1e-3, 10.0), "eps": (1e-4, 1.0)},
     "smc": {"gamma": (1e-3, 2.0), "rho": (1e-4, 5.0), "phi": (1e-3, 10.0)},
@@ -60,11 +72,19 @@ def space_for(law: str) -> dict[str, tuple[float, float]]:
 @dataclass(frozen=True)
 class Weights:
     iae_ref: float = 43.0
-    tv: float = 3.0
-    clamp: float = 1.0
-    settle: float = 1.0
+    overshoot: float = 1.0
+    overshoot_ref_pct: float = 5.0
+    settle: float = 0.5
+    settle_ref_s: float = 60.0
+    load: float = 0.5
+    load_ref_s: float = 60.0
+    tv: float = 0.3
+    tv_ref: float = 0.1
     steady: float = 2.0
     steady_limit_pct: float = 0.3
+    cycle: float = 5.0
+    cycle_limit_pct: float = 0.3
+    clamp: float = 0.0
     fault: float = 10.0
 
 
@@ -97,6 +117,13 @@ class Study:
             period_s=self.period_s,
         )
         m = compute(res, disturbance_starts_s=disturbance_starts(self.profile))
+        m.update(
+            judge(
+                res,
+                load_starts_s=[d.t_s for d in self.profile.loads],
+                offset_starts_s=[d.t_s for d in self.profile.disturbances],
+            )
+        )
         cost = run_cost(m, self.weights, (res.t_s.size - 1) * self.period_s)
         shape = res.shape
         w = np.ones(shape[0]) if self.plant_weights is None else np.asarray(self.plant_weights)
@@ -106,13 +133,23 @@ class Study:
 
 
 def run_cost(m: dict[str, np.ndarray], w: Weights, duration_s: float) -> np.ndarray:
-    excess = np.maximum(0.0, m["steady_dev_pct"] - w.steady_limit_pct) / w.steady_limit_pct
+    """The objective of the module doc, per run (1e6 where it is not finite)."""
+    cost = m["iae_target"] / w.iae_ref + w.tv * m["tv_per_s"] / w.tv_ref
+    for key in sorted(k for k in m if k.startswith("ov") and k[2:-4].isdigit()):
+        cost = cost + w.overshoot * m[key] / w.overshoot_ref_pct
+    for key in sorted(k for k in m if k.startswith("ts") and k[2:-2].isdigit()):
+        ts = np.where(np.isfinite(m[key]), m[key], duration_s + w.settle_ref_s)
+        cost = cost + w.settle * ts / w.settle_ref_s
+    for key in sorted(k for k in m if k.startswith("rec") and k[3:-2].isdigit()):
+        rec = np.where(np.isfinite(m[key]), m[key], duration_s + w.load_ref_s)
+        cost = cost + w.load * rec / w.load_ref_s
+    steady = np.maximum(0.0, m["steady_pct"] - w.steady_limit_pct) / w.steady_limit_pct
+    cycle = np.maximum(0.0, m["cycle_pct"] - w.cycle_limit_pct) / w.cycle_limit_pct
     cost = (
-        m["iae"] / w.iae_ref
-        + w.tv * m["tv_per_s"]
+        cost
+        + w.steady * steady
+        + w.cycle * cycle
         + w.clamp * m["clamp_s"] / duration_s
-        + w.settle * m["unsettled_steps"]
-        + w.steady * excess
         + w.fault * np.maximum(m["tripped"], m["unmodelled"])
     )
     return np.where(np.isfinite(cost), cost, 1e6)

@@ -1,6 +1,7 @@
 """Faults injected into the virtual tank at given times (SPEC §4).
 
-From a profile's ``faults`` and ``disturbances`` or ``--fault KIND@TIME[:DURATION]``.
+From a profile's ``faults``, ``disturbances`` (measurement offsets) and ``loads`` or
+``--fault KIND@TIME[:DURATION][=VALUE]``.
 A fault without a duration lasts to the end of the run.
 """
 
@@ -11,7 +12,7 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from tankctl.config import Disturbance, FaultSpec
+from tankctl.config import Disturbance, FaultSpec, LoadStep
 from tankctl.errors import UsageError
 from tankctl.faultkinds import DEFAULT_VALUE, FAULT_KINDS
 
@@ -27,7 +28,12 @@ class _Window:
 class FaultSet:
     """The faults of one run; ``active(kind, t_s)`` gives the value of a live fault or None."""
 
-    def __init__(self, specs: Iterable[FaultSpec] = (), disturbances: Iterable[Disturbance] = ()):
+    def __init__(
+        self,
+        specs: Iterable[FaultSpec] = (),
+        disturbances: Iterable[Disturbance] = (),
+        loads: Iterable[LoadStep] = (),
+    ):
         windows = [
             _Window(
                 s.kind,
@@ -39,6 +45,12 @@ class FaultSet:
         ]
         windows += [
             _Window("disturbance", d.t_s, d.t_s + d.duration_s, d.level_pct) for d in disturbances
+        ]
+        windows += [
+            _Window(
+                "load", d.t_s, math.inf if d.duration_s is None else d.t_s + d.duration_s, d.u_v
+            )
+            for d in loads
         ]
         self.windows = tuple(windows)
         self.kinds = frozenset(w.kind for w in windows)

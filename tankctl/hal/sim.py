@@ -64,6 +64,7 @@ class SimRig:
         # Once: the per-cycle checks below look only for kinds this run has.
         self._pump_faults = "pump_failure" in self.faults.kinds
         self._write_faults = "write_error" in self.faults.kinds
+        self._load_faults = "load" in self.faults.kinds
         self.spend = spend
         self.seed = hw.seed if seed is None else seed
         self.description = f"SIMULATED TANK ({self.plant_cfg.model})"
@@ -109,12 +110,17 @@ class SimRig:
         plant = self.plant
         assert plant is not None, "read before open"
         target = t_ns // self.period_ns
-        pump_faults = self._pump_faults
+        pump_faults, load_faults = self._pump_faults, self._load_faults
         while self._n < target:
             self._n += 1
             t_s = self._n * self.period_s
             pump_down = pump_faults and self.faults.active("pump_failure", t_s) is not None
-            plant.step(0.0 if pump_down else self.u_v)
+            u_plant_v = 0.0 if pump_down else self.u_v
+            if load_faults:
+                # A load adds at the plant's input (lost inflow or extra outflow): it is
+                # not clamped to the pump's range.
+                u_plant_v += self.faults.active("load", t_s) or 0.0
+            plant.step(u_plant_v)
         self._t_s = t_s = target * self.period_s
         if self._latency_ns:
             self.spend(self._latency_ns)

@@ -7,6 +7,14 @@ u = (1/C)[r̈ + Aθ̇ + Bθ + g + K tanh(s/Ω)]
 I integrates after the output is computed, and freezes while the output is
 clamped and g pushes further into the clamp (without that I reaches ~220
 during the first saturation and s never comes back to zero).
+
+Added to the paper's structure (docs/control.md; each is off at its default):
+
+- setpoint weight w (two degrees of freedom): the g inside u is evaluated on
+  e_w = w·r − θ; I integrates g of the true error e, so the steady state is the same.
+- back-calculation (tracking_s = T_t > 0) instead of the freeze: while the output
+  is clamped, I also moves by (dt/T_t)·(I_edge − I), I_edge being the I that puts
+  u at the limit (|tanh| capped at TRACK_Z, so I_edge stays finite).
 """
 
 from __future__ import annotations
@@ -15,6 +23,11 @@ import math
 
 from tankctl.config import LawModel, NtsmcGains, OutputLimits
 from tankctl.laws.base import LawInput, LawOutput, clamp, finite_or, sig
+
+
+TRACK_Z = 0.99
+"""|tanh| of the edge back-calculation tracks to, when the limit is out of the law's
+reach (I would otherwise run off toward ±∞ while tanh is saturated)."""
 
 
 class Ntsmc:
@@ -31,19 +44,35 @@ class Ntsmc:
         self.integral = 0.0
 
     def _terms(self, x: LawInput) -> tuple[float, float, float]:
-        """(g, ė, the part of C·u that does not depend on I)."""
+        """(g of e for I, ė, the part of C·u that does not depend on I)."""
         g, m = self.gains, self.model
         e = x.r_v - x.theta_v
         e_dot = x.r_dot - x.theta_dot
-        g_term = g.h1 * sig(e, g.alpha) + g.h2 * e + g.h3 * e * e * e + g.h4 * sig(e_dot, g.beta)
-        base = x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + g_term
-        return g_term, e_dot, base
+        d_term = g.h4 * sig(e_dot, g.beta)
+        g_int = g.h1 * sig(e, g.alpha) + g.h2 * e + g.h3 * e * e * e + d_term
+        if g.setpoint_weight == 1.0:
+            g_out = g_int
+        else:
+            e_w = g.setpoint_weight * x.r_v - x.theta_v
+            g_out = g.h1 * sig(e_w, g.alpha) + g.h2 * e_w + g.h3 * e_w * e_w * e_w + d_term
+        base = x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + g_out
+        return g_int, e_dot, base
 
     def update(self, x: LawInput) -> LawOutput:
+        gains = self.gains
         g_term, e_dot, base = self._terms(x)
         s = e_dot + self.integral
-        u_raw = (base + self.gains.k * math.tanh(s / self.gains.omega)) / self.model.c
-        if not ((u_raw > self.u_max_v and g_term > 0.0) or (u_raw < self.u_min_v and g_term < 0.0)):
+        u_raw = (base + gains.k * math.tanh(s / gains.omega)) / self.model.c
+        high, low = u_raw > self.u_max_v, u_raw < self.u_min_v
+        if gains.tracking_s > 0.0 and gains.k > 0.0 and (high or low):
+            limit = self.u_max_v if high else self.u_min_v
+            z = (self.model.c * limit - base) / gains.k
+            z = TRACK_Z if z > TRACK_Z else (-TRACK_Z if z < -TRACK_Z else z)
+            edge = gains.omega * math.atanh(z) - e_dot
+            frac = min(1.0, x.dt_s / gains.tracking_s)
+            moved = self.integral + x.dt_s * g_term + frac * (edge - self.integral)
+            self.integral = finite_or(moved, self.integral)
+        elif not ((high and g_term > 0.0) or (low and g_term < 0.0)):
             self.integral = finite_or(self.integral + x.dt_s * g_term, self.integral)
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
 
