@@ -294,6 +294,13 @@ class NtsmcGains:
     tracking_s: float = field(default=0.0, metadata=_NONNEG)
     """Back-calculation anti-windup: while clamped, I also moves toward the value that
     puts the output at the limit with this time constant (added; 0: the freeze rule)."""
+    model_weight_a: float = field(default=1.0, metadata={"ge": 0.0, "le": 1.0})
+    """Share of the equivalent control's A·θ̇ term in u (added; 1: the paper's). The
+    term cancels the plant's own damping: with dead time that cancellation is fragile."""
+    model_weight_b: float = field(default=1.0, metadata={"ge": 0.0, "le": 1.0})
+    """Share of the equivalent control's B·θ term in u (added; 1: the paper's). At 1 it
+    cancels the plant's self-regulation (positive feedback of θ/K): a plant with a
+    larger gain than the model's is then open-loop unstable."""
     setpoint_tau_s: float = field(default=0.0, metadata=_NONNEG)
     """The gain set's setpoint filter for this law (used when the run and profile set no
     setpoint ramp or filter; added; 0: steps as steps)."""

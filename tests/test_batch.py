@@ -14,6 +14,9 @@ from tankctl.config import (
     LAWS,
     Disturbance,
     FopdtPlant,
+    GainSet,
+    LoadStep,
+    PidGains,
     Plant,
     Profile,
     RunConfig,
@@ -204,3 +207,91 @@ def test_other_period_and_a_noise_free_sensor() -> None:
             )
         )
         assert_same(batch, i, run.samples)
+
+
+# --- the elements added for the default gains (docs/control.md) ---------------------------
+
+LOADED = Profile(
+    name="loaded",
+    duration_s=300.0,
+    setpoints=(SetpointChange(0.0, 40.0), SetpointChange(150.0, 50.0)),
+    disturbances=(Disturbance(220.0, 10.0, 1.2),),
+    loads=(LoadStep(100.0, None, -0.5), LoadStep(250.0, 20.0, 0.3)),
+)
+
+
+def _with_ntsmc(**changes: float) -> GainSet:
+    base = load_gains("tuned")[0]
+    assert base.ntsmc is not None
+    return dataclasses.replace(base, ntsmc=dataclasses.replace(base.ntsmc, **changes))
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"setpoint_weight": 0.6},
+        {"tracking_s": 3.0},
+        {"tracking_s": 0.05},  # dt/T_t > 1: the jump to the edge
+        {"setpoint_tau_s": 8.0},
+        {"setpoint_weight": 1.3, "tracking_s": 10.0, "setpoint_tau_s": 2.0},
+    ],
+)
+def test_batch_equals_scalar_with_each_new_ntsmc_element(changes: dict[str, float]) -> None:
+    gains = _with_ntsmc(**changes)
+    plants: list[Plant] = [RIG.hardware.plant, TorricelliPlant()]
+    batch = simulate_batch("ntsmc", [gains], plants, [3], rig=RIG, profile=LOADED, record=ALL)
+    for i, plant in enumerate(plants):
+        run = simulate(
+            sim_plan(controller="ntsmc", gains=gains, profile=LOADED, plant=plant, seed=3)
+        )
+        assert_same(batch, i, run.samples)
+    # The element changes the run (it is not silently ignored on either side).
+    plain = simulate_batch("ntsmc", [load_gains("tuned")[0]], plants, [3], rig=RIG, profile=LOADED)
+    assert not np.allclose(plain["u_v"][0], batch["u_v"][0])
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_batch_equals_scalar_with_load_steps(law: str) -> None:
+    gains = load_gains("tuned")[0]
+    batch = simulate_batch(law, [gains], [EQ31], [5], rig=RIG, profile=LOADED, record=ALL)
+    run = simulate(sim_plan(controller=law, gains=gains, profile=LOADED, plant=EQ31, seed=5))
+    assert_same(batch, 0, run.samples)
+
+
+def test_a_load_step_lowers_the_level_of_an_open_loop_tank() -> None:
+    # PID with no gains at all holds u at 0: only the load moves the plant, by K·load.
+    gains = dataclasses.replace(load_gains("tuned")[0], pid=PidGains(kp=0.0, ki=0.0, kd=0.0))
+    profile = Profile(
+        name="load-only",
+        duration_s=400.0,
+        setpoints=(SetpointChange(0.0, 0.0),),
+        loads=(LoadStep(10.0, None, 1.0),),
+    )
+    noiseless = dataclasses.replace(
+        RIG,
+        hardware=dataclasses.replace(
+            RIG.hardware, sensor=dataclasses.replace(RIG.hardware.sensor, noise_rms_v=0.0)
+        ),
+    )
+    batch = simulate_batch(
+        "pid",
+        [gains],
+        [RIG.hardware.plant],
+        rig=noiseless,
+        profile=profile,
+        record=("u_v", "true_level_v"),
+    )
+    assert np.all(batch["u_v"][0] == 0.0)
+    level = batch["true_level_v"][0]
+    assert level[int(10 / 0.1)] == 0.0
+    assert abs(level[-1] - 0.64) < 0.01  # K·1 V after ~11 time constants
+
+
+def test_profile_setpoint_path_is_honoured_without_arguments() -> None:
+    # tune, sweep and the gains table pass only the profile: its ramp must apply.
+    gains = load_gains("tuned")[0]
+    ramped = dataclasses.replace(SHORT, setpoint_ramp_pct_per_s=0.5)
+    batch = simulate_batch("ntsmc", [gains], [EQ31], rig=RIG, profile=ramped, record=(*ALL, "r_v"))
+    run = simulate(sim_plan(controller="ntsmc", gains=gains, profile=ramped, plant=EQ31))
+    assert_same(batch, 0, run.samples)
+    assert batch["r_v"][0][10] < 0.1  # 1 s into a 0.025 V/s ramp, not the 2 V step
