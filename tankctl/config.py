@@ -317,6 +317,9 @@ class PidGains:
     """Derivative gain, volts per (volt/second)."""
     derivative_tau_s: float | None = field(default=None, metadata=_POS)
     """This law's derivative filter τ; None: the gain set's ``derivative_tau_s``."""
+    tracking_s: float = field(default=0.0, metadata=_NONNEG)
+    """Back-calculation anti-windup time constant T_t: I also moves by (dt/T_t)·(u − u_raw)
+    (the textbook PI's anti-windup); 0: conditional integration (the freeze rule)."""
 
 
 @dataclass(frozen=True)

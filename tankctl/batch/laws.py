@@ -150,6 +150,7 @@ class BatchPid:
         self.kp = _col(gains, "kp")
         self.ki = _col(gains, "ki")
         self.kd = _col(gains, "kd")
+        self.tracking = _col(gains, "tracking_s")
         self.lo = limits.u_min_v
         self.hi = limits.u_max_v
         self.integral = np.zeros(len(gains))
@@ -159,11 +160,19 @@ class BatchPid:
     ) -> tuple[Array, Array, Array]:
         e = r - theta
         u_raw = self.kp * e + self.integral - self.kd * theta_dot
+        u = clamp(u_raw, self.lo, self.hi)
         freeze = ((u_raw > self.hi) & (e > 0.0)) | ((u_raw < self.lo) & (e < 0.0))
-        self.integral = np.where(
+        plain = np.where(
             freeze, self.integral, keep_finite(self.integral + self.ki * e * dt, self.integral)
         )
-        return clamp(u_raw, self.lo, self.hi), u_raw, e
+        track = self.tracking > 0.0
+        if track.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                frac = np.minimum(1.0, dt / self.tracking)
+                moved = self.integral + self.ki * e * dt + frac * (u - u_raw)
+            plain = np.where(track, keep_finite(moved, self.integral), plain)
+        self.integral = plain
+        return u, u_raw, e
 
 
 class BatchSmcr:

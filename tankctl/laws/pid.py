@@ -3,8 +3,10 @@
 u = kp·e + I − kd·θ̇,   I ← I + ki·e·dt
 
 Anti-windup by conditional integration: I does not move while the output is
-clamped and e pushes further into the clamp. Derivative on the measurement
-means setpoint steps do not kick.
+clamped and e pushes further into the clamp. Or, with ``tracking_s`` = T_t > 0,
+back-calculation: I ← I + ki·e·dt + (dt/T_t)·(u − u_raw), the textbook PI's
+anti-windup (Åström & Hägglund). Derivative on the measurement means setpoint
+steps do not kick.
 """
 
 from __future__ import annotations
@@ -30,9 +32,14 @@ class Pid:
         g = self.gains
         e = x.r_v - x.theta_v
         u_raw = g.kp * e + self.integral - g.kd * x.theta_dot
-        if not ((u_raw > self.u_max_v and e > 0.0) or (u_raw < self.u_min_v and e < 0.0)):
+        u = clamp(u_raw, self.u_min_v, self.u_max_v)
+        if g.tracking_s > 0.0:
+            frac = min(1.0, x.dt_s / g.tracking_s)
+            moved = self.integral + g.ki * e * x.dt_s + frac * (u - u_raw)
+            self.integral = finite_or(moved, self.integral)
+        elif not ((u_raw > self.u_max_v and e > 0.0) or (u_raw < self.u_min_v and e < 0.0)):
             self.integral = finite_or(self.integral + g.ki * e * x.dt_s, self.integral)
-        return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, e)
+        return LawOutput(u, u_raw, e)
 
     def initialize(self, u_v: float, x: LawInput) -> None:
         e = x.r_v - x.theta_v
