@@ -165,9 +165,11 @@ def _run_tune(args: argparse.Namespace) -> int:
         "generations": result.generations,
         "start": {k: gainfile.round_sig(v) for k, v in start_values(study).items()},
         "objective": {
-            "formula": "mean over seeds, weighted mean over plants, of IAE/iae_ref + tv*TV "
-            "+ clamp*t_clamp/T "
-            "+ settle*unsettled_steps + steady*max(0, dev - limit)/limit + fault*tripped",
+            "formula": "mean over seeds, weighted mean over plants, of IAE_target/iae_ref "
+            "+ overshoot*sum(overshoot/overshoot_ref) + settle*sum(settling/settle_ref) "
+            "+ load*sum(recovery/load_ref) + tv*TV/tv_ref "
+            "+ steady*max(0, steady - limit)/limit + cycle*max(0, cycle - limit)/limit "
+            "+ clamp*t_clamp/T + fault*tripped (docs/control.md)",
             "weights": {k: getattr(weights, k) for k in weights.__dataclass_fields__},
             "value": float(costs[0]),
             "start_value": result.start_cost,
@@ -196,11 +198,13 @@ def _run_tune(args: argparse.Namespace) -> int:
 
 
 REPORTED = (
-    ("iae", "IAE V·s", "{:.1f}"),
+    ("iae_target", "IAE vs target V·s", "{:.1f}"),
+    ("ov0_pct", "overshoot 1 %", "{:.1f}"),
+    ("ov1_pct", "overshoot 2 %", "{:.1f}"),
+    ("worst_settle_s", "worst settling s", "{:.0f}"),
     ("tv_per_s", "TV u V/s", "{:.3f}"),
-    ("steady_dev_pct", "steady dev %", "{:.2f}"),
-    ("unsettled_steps", "unsettled", "{:.0f}"),
-    ("clamp_s", "at clamp s", "{:.1f}"),
+    ("steady_pct", "steady %", "{:.2f}"),
+    ("cycle_pct", "cycle ½pp %", "{:.2f}"),
 )
 
 
@@ -252,6 +256,9 @@ def _print_comparison(
         table.add_column(label, justify="right")
     for i, name in enumerate(names):
         for j, label in ((1, compare_label), (0, "tuned")):
-            cells = [fmt.format(float(metrics[key][i, j].mean())) for key, _, fmt in REPORTED]
+            cells = [
+                fmt.format(float(metrics[key][i, j].mean())) if key in metrics else "—"
+                for key, _, fmt in REPORTED
+            ]
             table.add_row(name, label, *cells)
     console.print(table)
