@@ -298,9 +298,12 @@ class NtsmcGains:
     """Share of the equivalent control's A·θ̇ term in u (added; 1: the paper's). The
     term cancels the plant's own damping: with dead time that cancellation is fragile."""
     model_weight_b: float = field(default=1.0, metadata={"ge": 0.0, "le": 1.0})
-    """Share of the equivalent control's B·θ term in u (added; 1: the paper's). At 1 it
-    cancels the plant's self-regulation (positive feedback of θ/K): a plant with a
+    """Share λb of the equivalent control's B·θ term in u (added; 1: the paper's). At 1
+    it cancels the plant's self-regulation (positive feedback of θ/K): a plant with a
     larger gain than the model's is then open-loop unstable."""
+    feedforward_weight: float = field(default=0.0, metadata={"ge": 0.0, "le": 1.0})
+    """φ: u gains B·φ·r/C, a feedforward of the target's steady-state input (added;
+    0: the paper's law)."""
     setpoint_tau_s: float = field(default=0.0, metadata=_NONNEG)
     """The gain set's setpoint filter for this law (used when the run and profile set no
     setpoint ramp or filter; added; 0: steps as steps)."""

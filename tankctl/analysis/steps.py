@@ -112,15 +112,18 @@ def steps_from_column(t: np.ndarray, setpoint_pct: np.ndarray) -> list[tuple[flo
 
 
 def disturbances_from_config(config: dict[str, Any] | None) -> list[tuple[float, float]]:
-    """(t_s, duration_s) of the level disturbances a sim run had (profile and --fault)."""
+    """(t_s, duration_s) of the disturbances a sim run had (profile and --fault): the
+    measurement offsets (``disturbances``) and the pump-side loads."""
     if not config:
         return []
     found: list[tuple[float, float]] = []
     profile = config.get("profile") or {}
     for d in profile.get("disturbances") or ():
         found.append((float(d["t_s"]), float(d.get("duration_s") or 0.0)))
+    for d in profile.get("loads") or ():
+        found.append((float(d["t_s"]), float(d.get("duration_s") or math.inf)))
     for f in (config.get("effective") or {}).get("faults") or ():
-        if f.get("kind") == "disturbance":
+        if f.get("kind") in ("disturbance", "load"):
             found.append((float(f["t_s"]), float(f.get("duration_s") or math.inf)))
     return sorted(set(found))
 

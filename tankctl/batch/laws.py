@@ -115,6 +115,7 @@ class BatchNtsmc(_Model):
         self.tracking = _col(gains, "tracking_s")
         self.wa = _col(gains, "model_weight_a")
         self.wb = _col(gains, "model_weight_b")
+        self.ff = _col(gains, "feedforward_weight")
         self.integral = np.zeros(len(gains))
 
     def update(
@@ -126,7 +127,8 @@ class BatchNtsmc(_Model):
         g = self.h1 * sig(e, self.alpha) + self.h2 * e + self.h3 * e * e * e + d_term
         e_w = self.weight * r - theta
         g_out = self.h1 * sig(e_w, self.alpha) + self.h2 * e_w + self.h3 * e_w * e_w * e_w + d_term
-        base = (r_ddot + self.a * self.wa * theta_dot + self.b * self.wb * theta) + g_out
+        b_level = self.wb * theta + self.ff * r
+        base = (r_ddot + self.a * self.wa * theta_dot + self.b * b_level) + g_out
         s = e_dot + self.integral
         u_raw = (base + self.k * np.tanh(s / self.omega)) / self.c
         high, low = u_raw > self.hi, u_raw < self.lo

@@ -51,6 +51,7 @@ SPACES: dict[str, dict[str, tuple[float, float]]] = {
         "tracking_s": (0.1, 300.0),
         "model_weight_a": (1e-3, 1.0),
         "model_weight_b": (1e-3, 1.0),
+        "feedforward_weight": (1e-3, 1.0),
     },
     "tsmc": {"beta": (1e-3, 2.0), "w": (1e-4, 5.0), "omega": (1e-3, 10.0), "eps": (1e-4, 1.0)},
     "smc": {"gamma": (1e-3, 2.0), "rho": (1e-4, 5.0), "phi": (1e-3, 10.0)},

@@ -12,8 +12,9 @@ Added to the paper's structure (docs/control.md; each is off at its default):
 
 - setpoint weight w (two degrees of freedom): the g inside u is evaluated on
   e_w = w·r − θ; I integrates g of the true error e, so the steady state is the same.
-- model weights λa, λb: u = (1/C)[r̈ + λa·Aθ̇ + λb·Bθ + g + K tanh(s/Ω)]; at 1 the
-  equivalent control cancels the plant's damping and self-regulation.
+- model weights λa, λb and a feedforward φ:
+  u = (1/C)[r̈ + λa·Aθ̇ + B(λb·θ + φ·r) + g + K tanh(s/Ω)]; at λ = 1, φ = 0 (the
+  paper's) the equivalent control cancels the plant's damping and self-regulation.
 - back-calculation (tracking_s = T_t > 0) instead of the freeze: while the output
   is clamped, I also moves by (dt/T_t)·(I_edge − I), I_edge being the I that puts
   u at the limit (|tanh| capped at TRACK_Z, so I_edge stays finite).
@@ -57,9 +58,9 @@ class Ntsmc:
         else:
             e_w = g.setpoint_weight * x.r_v - x.theta_v
             g_out = g.h1 * sig(e_w, g.alpha) + g.h2 * e_w + g.h3 * e_w * e_w * e_w + d_term
-        base = (
-            x.r_ddot + m.a * g.model_weight_a * x.theta_dot + m.b * g.model_weight_b * x.theta_v
-        ) + g_out
+        # B acts on λb·θ + φ·r: φ is a feedforward of r (the model's steady-state input).
+        b_level = g.model_weight_b * x.theta_v + g.feedforward_weight * x.r_v
+        base = (x.r_ddot + m.a * g.model_weight_a * x.theta_dot + m.b * b_level) + g_out
         return g_int, e_dot, base
 
     def update(self, x: LawInput) -> LawOutput:
