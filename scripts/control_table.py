@@ -121,10 +121,16 @@ def rows(gains_name: str, plant_name: str) -> list[tuple[str, dict[str, float]]]
     out.append((f"NTSMC `{gains_name}`", run("ntsmc", default)))
     out.append(("NTSMC `paper` (Table 1)", run("ntsmc", table_gains)))
     out.append((f"tankctl PID (`{gains_name}`)", run("pid", default)))
-    out.append(("SIMC PI (τc = θ)", run("pid", dataclasses.replace(default, pid=simc_pi(k, t, theta)))))
-    out.append(("λ-PI (λ = 3θ)", run("pid", dataclasses.replace(default, pid=lambda_pi(k, t, theta)))))
+    out.append(
+        ("SIMC PI (τc = θ)", run("pid", dataclasses.replace(default, pid=simc_pi(k, t, theta))))
+    )
+    out.append(
+        ("λ-PI (λ = 3θ)", run("pid", dataclasses.replace(default, pid=lambda_pi(k, t, theta))))
+    )
     if isinstance(plant, FopdtPlant):
-        opt = time_optimal(plant, [(s.t_s, s.pct) for s in paper.setpoints], paper.duration_s or 1000.0)
+        opt = time_optimal(
+            plant, [(s.t_s, s.pct) for s in paper.setpoints], paper.duration_s or 1000.0
+        )
         out.append(("time-optimal limit (5 V, then r/K)", opt))
     return out
 

@@ -19,8 +19,15 @@ import numpy as np
 
 from tankctl.batch.judge import judge
 from tankctl.batch.sim import simulate_batch
-from tankctl.config import FopdtPlant, GainSet, Plant, TorricelliPlant, load_gains, load_profile
-from tankctl.config import load_rig
+from tankctl.config import (
+    FopdtPlant,
+    GainSet,
+    Plant,
+    TorricelliPlant,
+    load_gains,
+    load_profile,
+    load_rig,
+)
 from tankctl.units import SPAN_V
 
 TANKS = (
@@ -77,7 +84,7 @@ def evaluate(
     summaries = []
     for j in range(n_g):
 
-        def col(key: str) -> np.ndarray:
+        def col(key: str, j: int = j) -> np.ndarray:
             return np.asarray(m[key]).reshape(n_p, n_g, n_s)[:, j, :].max(axis=1)
 
         ov0, ov1 = col("ov0_pct"), col("ov1_pct")
@@ -129,9 +136,11 @@ def main() -> int:
                     k: float(np.asarray(v).reshape(n_p, len(names), -1)[i, j].max())
                     for k, v in m.items()
                 }
+                ov1 = row["ov1_pct"] if out["reach"][i] else float("nan")
                 print(
-                    f"  {plant:18s} ov {row['ov0_pct']:5.1f}/{row['ov1_pct'] if out['reach'][i] else float('nan'):5.1f} %"
-                    f"  ts {row['ts0_s']:6.1f}/{row['ts1_s']:6.1f} s  cycle {row['cycle_pct']:.2f} %"
+                    f"  {plant:18s} ov {row['ov0_pct']:5.1f}/{ov1:5.1f} %"
+                    f"  ts {row['ts0_s']:6.1f}/{row['ts1_s']:6.1f} s"
+                    f"  cycle {row['cycle_pct']:.2f} %"
                     f"  IAE {row['iae_target']:.1f}  TV {row['tv_per_s']:.3f}"
                 )
     return 0

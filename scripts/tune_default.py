@@ -60,7 +60,11 @@ class SpecStudy(Study):
         for key in ("ov0_pct", "ov1_pct"):
             v = np.where(np.isfinite(m[key][1:]), m[key][1:], 1e3)
             hinge[1:] += ROBUST_HINGE * np.maximum(0.0, v / ROBUST_OVERSHOOT_PCT - 1.0)
-        w = np.ones(hinge.shape[0]) if self.plant_weights is None else np.asarray(self.plant_weights)
+        w = (
+            np.ones(hinge.shape[0])
+            if self.plant_weights is None
+            else np.asarray(self.plant_weights)
+        )
         extra = (w[:, None] * hinge.mean(axis=2)).sum(axis=0) / w.sum()
         return base + extra, m
 
@@ -131,7 +135,8 @@ def main() -> int:
         "start": {k: gainfile.round_sig(v) for k, v in start_values(study).items()},
         "objective": {
             "formula": "tankctl.batch.tune objective (docs/control.md) + 2*max(0, x/limit - 1) "
-            "on the nominal plant for " + ", ".join(f"{k} {v:g}" for k, v in NOMINAL_LIMITS.items())
+            "on the nominal plant for "
+            + ", ".join(f"{k} {v:g}" for k, v in NOMINAL_LIMITS.items())
             + f" and 10*max(0, overshoot/{ROBUST_OVERSHOOT_PCT:g} % - 1) per step on the others",
             "weights": {k: getattr(weights, k) for k in weights.__dataclass_fields__},
             "value": float(costs[0]),
@@ -139,7 +144,11 @@ def main() -> int:
         },
         "metrics": {
             name: {
-                key: (None if not math.isfinite(float(v[i, 0].mean())) else gainfile.round_sig(float(v[i, 0].mean())))
+                key: (
+                    None
+                    if not math.isfinite(float(v[i, 0].mean()))
+                    else gainfile.round_sig(float(v[i, 0].mean()))
+                )
                 for key, v in metrics.items()
             }
             for i, name in enumerate(names)
@@ -155,7 +164,11 @@ def main() -> int:
     gainfile.write(out, gainfile.render(gain_set, gainfile.header(gain_set)))
     print(f"wrote {out}: cost {costs[0]:.4f} (start {result.start_cost:.4f})")
     for i, name in enumerate(names):
-        row = {k: round(float(v[i, 0].mean()), 3) for k, v in metrics.items() if k in NOMINAL_LIMITS or k == "cycle_pct"}
+        row = {
+            k: round(float(v[i, 0].mean()), 3)
+            for k, v in metrics.items()
+            if k in NOMINAL_LIMITS or k == "cycle_pct"
+        }
         print(f"  {name}: {row}")
     return 0
 

@@ -233,6 +233,8 @@ def _with_ntsmc(**changes: float) -> GainSet:
         {"tracking_s": 3.0},
         {"tracking_s": 0.05},  # dt/T_t > 1: the jump to the edge
         {"setpoint_tau_s": 8.0},
+        {"model_weight_a": 0.1, "model_weight_b": 0.0},
+        {"feedforward_weight": 0.5, "model_weight_b": 0.5},
         {"setpoint_weight": 1.3, "tracking_s": 10.0, "setpoint_tau_s": 2.0},
     ],
 )

@@ -41,7 +41,7 @@ def with_ntsmc(**changes: float) -> GainSet:
 def test_the_defaults_of_the_added_elements_are_the_papers_law() -> None:
     g = NtsmcGains()
     assert (g.setpoint_weight, g.model_weight_a, g.model_weight_b) == (1.0, 1.0, 1.0)
-    assert (g.tracking_s, g.setpoint_tau_s) == (0.0, 0.0)
+    assert (g.tracking_s, g.setpoint_tau_s, g.feedforward_weight) == (0.0, 0.0, 0.0)
     assert PidGains().tracking_s == 0.0
 
 
@@ -74,6 +74,14 @@ def test_model_weights_scale_the_equivalent_control_terms() -> None:
     assert a.u_raw_v - b.u_raw_v == pytest.approx(expected, rel=1e-9)
 
 
+def test_feedforward_adds_b_times_the_target() -> None:
+    x = LawInput(2.0, 0.0, 0.0, 1.9, 0.0, 0.1)
+    a = make_law("ntsmc", with_ntsmc(model_weight_b=0.0), LIMITS).update(x)
+    b = make_law("ntsmc", with_ntsmc(model_weight_b=0.0, feedforward_weight=0.5), LIMITS).update(x)
+    m = BASE.model
+    assert b.u_raw_v - a.u_raw_v == pytest.approx(0.5 * m.b * 2.0 / m.c, rel=1e-9)
+
+
 def test_back_calculation_tracks_the_edge_that_puts_u_at_the_limit() -> None:
     gains = with_ntsmc(tracking_s=1.0, k=0.1, omega=1.0, model_weight_b=0.0)
     law = make_law("ntsmc", gains, LIMITS)
@@ -90,7 +98,9 @@ def test_back_calculation_tracks_the_edge_that_puts_u_at_the_limit() -> None:
     edge = g.omega * math.atanh(max(-TRACK_Z, min(TRACK_Z, z)))
     assert law.integral == pytest.approx(edge + 1.0 * (g.h1 + g.h2 + g.h3), rel=1e-6)  # type: ignore[attr-defined]
     # The freeze rule would have left I at 0.
-    frozen = make_law("ntsmc", dataclasses.replace(gains, ntsmc=dataclasses.replace(g, tracking_s=0.0)), LIMITS)
+    frozen = make_law(
+        "ntsmc", dataclasses.replace(gains, ntsmc=dataclasses.replace(g, tracking_s=0.0)), LIMITS
+    )
     for _ in range(400):
         frozen.update(x)
     assert frozen.integral == 0.0  # type: ignore[attr-defined]

@@ -7,8 +7,8 @@ plant step with the output held since the last cycle (+ profile load) → level
 law → clamp → hold. Runs are the product plants × gain sets × seeds.
 
 What the batch does not model (the scalar runtime does): operator commands,
-injected faults other than the profile's measurement offsets and loads, and the NE43 HOLD of a reading
-outside 3.6–21 mA — a run whose signal ever leaves that band is flagged
+injected faults other than the profile's measurement offsets and loads, and the
+NE43 HOLD of a reading outside 3.6–21 mA — a run whose signal ever leaves that band is flagged
 ``unmodelled`` (its samples are then not those of the scalar runtime).
 """
 

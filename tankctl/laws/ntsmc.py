@@ -27,7 +27,6 @@ import math
 from tankctl.config import LawModel, NtsmcGains, OutputLimits
 from tankctl.laws.base import LawInput, LawOutput, clamp, finite_or, sig
 
-
 TRACK_Z = 0.99
 """|tanh| of the edge back-calculation tracks to, when the limit is out of the law's
 reach (I would otherwise run off toward ±∞ while tanh is saturated)."""
