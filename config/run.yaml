@@ -1,6 +1,6 @@
 # Run config: the loop and logging. Command-line flags override these.
 controller: ntsmc
-gains: tuned-robust   # holds Eq 29, Eq 31 and the nonlinear tank; `tuned` is the nominal-optimal set
+gains: default       # docs/control.md: robust over the 44-plant grid; `paper` reproduces Table 1
 rig: sim
 period_s: 0.1          # the tank's time constant is 35 s; faster only amplifies derivative noise
 speed: "1"

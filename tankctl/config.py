@@ -515,7 +515,7 @@ class Profile:
 @dataclass(frozen=True)
 class RunConfig:
     controller: LawName = "ntsmc"
-    gains: str = "tuned-robust"
+    gains: str = "default"
     rig: str = "sim"
     profile: str | None = None
     setpoint_pct: float | None = field(default=None, metadata=_PCT)

@@ -74,7 +74,7 @@ def test_console_in_tmux(pane: Pane, tmp_path: Path, tankctl_cmd: list[str]) -> 
     shell = f"{run}; echo tankctl-exit=$?; stty -a | tr -s ' \\n' ' '; echo; echo stty-done; read _"
     pane.tmux("new-session", "-d", "-x", "120", "-y", "40", "-s", "run", shell)
 
-    screen = pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", "NTSMC (gains tuned-robust)")
+    screen = pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", "NTSMC (gains default)")
     assert str(log) in screen and "LEVEL %" in screen and "loop health" in screen
 
     # Resize: 80 × 24 gets the compact values line, back to 120 × 40 the large digits.

@@ -26,7 +26,7 @@ def register(sub: Any) -> None:
     p.add_argument("--setpoint", type=float, metavar="PCT", help="level setpoint, percent")
     p.add_argument("--rig", metavar="NAME|PATH", help="rig file (default: sim, or $TANKCTL_RIG)")
     p.add_argument(
-        "--gains", metavar="NAME|PATH", help="gain set (default: tuned; 'paper' = Table 1)"
+        "--gains", metavar="NAME|PATH", help="gain set (default: default; 'paper' = Table 1)"
     )
     p.add_argument("--config", metavar="PATH", help="run config (default: config/run.yaml)")
     p.add_argument("--profile", metavar="NAME|PATH", help="experiment profile, e.g. paper")
