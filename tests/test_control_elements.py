@@ -195,3 +195,63 @@ def test_the_fault_flag_schedules_a_load_like_the_profile() -> None:
     assert np.array_equal(by_flag.samples["u_v"], by_profile.samples["u_v"])
     plain = simulate(sim_plan(profile=profile))
     assert not np.array_equal(plain.samples["u_v"], by_profile.samples["u_v"])
+
+
+def test_analyze_counts_loads_among_the_disturbances() -> None:
+    from tankctl.analysis.steps import disturbances_from_config
+
+    config = {
+        "profile": {
+            "disturbances": [{"t_s": 800, "duration_s": 10, "level_pct": 1.2}],
+            "loads": [{"t_s": 1000, "duration_s": None, "u_v": -0.5}],
+        },
+        "effective": {"faults": [{"kind": "load", "t_s": 50.0, "duration_s": 5.0}]},
+    }
+    assert disturbances_from_config(config) == [(50.0, 5.0), (800.0, 10.0), (1000.0, math.inf)]
+
+
+# --- the judge (what the tuner and docs/control.md measure) ------------------------------
+
+
+def _result(level_v: np.ndarray, target_v: np.ndarray, u_v: np.ndarray) -> object:
+    from tankctl.batch.sim import BatchResult
+
+    n = level_v.size
+    return BatchResult(
+        t_s=np.arange(n) * 0.1,
+        target_v=target_v,
+        columns={"u_v": u_v[None, :], "level_v": level_v[None, :]},
+        plant_index=np.zeros(1, dtype=int),
+        gain_index=np.zeros(1, dtype=int),
+        seed=np.ones(1, dtype=int),
+        tripped=np.zeros(1, dtype=bool),
+        unmodelled=np.zeros(1, dtype=bool),
+        period_s=0.1,
+        limits=(0.0, 5.0),
+        shape=(1, 1, 1),
+    )
+
+
+def test_judge_on_a_known_response() -> None:
+    from tankctl.batch.judge import judge
+
+    n = 3001  # 300 s
+    t = np.arange(n) * 0.1
+    target = np.full(n, 2.0)
+    # Rises linearly to 2.2 V (10 % overshoot of the 2 V step) by 20 s, holds 5 s, back
+    # to 2 V at 45 s.
+    level = np.interp(t, [0.0, 20.0, 25.0, 45.0, 300.0], [0.0, 2.2, 2.2, 2.0, 2.0])
+    level[t >= 200.0] -= 0.1  # a load at 200 s drops it 2 % of span ...
+    level[t >= 230.0] += 0.095  # ... back to within 0.1 % (0.005 V) at 230 s
+    u = np.where(t < 100.0, 5.0, 3.0)
+    res = _result(level, target, u)
+    m = judge(res, load_starts_s=[200.0])  # type: ignore[arg-type]
+    assert m["ov0_pct"][0] == pytest.approx(10.0, abs=0.05)
+    # Into ±0.04 V: the descent from 2.2 V crosses 2.04 V at 41 s (smoothing ±0.5 s).
+    assert m["ts0_s"][0] == pytest.approx(41.0, abs=0.6)
+    assert m["rec0_s"][0] == pytest.approx(30.0, abs=0.6)
+    assert m["tv_per_s"][0] == pytest.approx(2.0 / 300.0)
+    iae = np.sum(np.abs(target - level)) * 0.1
+    assert m["iae_target"][0] == pytest.approx(iae)
+    # Last 200 s: 2.0 V, then the load's 1.9 V: half of 0.1 V = 1 % of span.
+    assert m["cycle_pct"][0] == pytest.approx(1.0, abs=1e-9)
