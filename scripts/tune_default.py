@@ -9,6 +9,14 @@ grid (docs/control.md), plus hinge penalties at the specification:
 - on every other plant: 10·max(0, overshoot/22 % − 1) per step (the grid's 25 % bound).
 
     python scripts/tune_default.py --start GAINS.yaml --budget 400 --popsize 16 -o OUT.yaml
+
+The shipped set came from stage 1 alone (``--plain``: the tankctl tune objective, no
+hinges) from the PI-derived start (``--start pi``: Kc 4 V/V, Ti 20 s, Td 2 s on
+tuned-robust's other laws); stage 2 (the hinges) did not improve on it:
+
+    python scripts/tune_default.py --start pi --plain --plants \
+        fopdt-0.64-35-4:4,fopdt-0.85-25-8,fopdt-0.64-50-8,fopdt-0.85-35-2,\
+tank-0.64-35-8,tank-0.85-35-4 --budget 480 --popsize 16 --sigma 0.12 -o OUT.yaml
 """
 
 from __future__ import annotations
@@ -27,7 +35,7 @@ import numpy as np
 from tankctl.batch import gainfile
 from tankctl.batch.plantset import parse_weighted_plants
 from tankctl.batch.tune import Study, Weights, space_for, start_values, tune
-from tankctl.config import GainSet, load_gains, load_profile, load_rig
+from tankctl.config import GainSet, NtsmcGains, load_gains, load_profile, load_rig
 
 NOMINAL_LIMITS = {
     "iae_target": 49.0,
@@ -69,6 +77,28 @@ class SpecStudy(Study):
         return base + extra, m
 
 
+def pi_start(kc: float = 4.0, ti_s: float = 20.0, td_s: float = 2.0, k: float = 0.1) -> GainSet:
+    """NTSMC as a PID (docs/control.md): h2 = Kc·C, K/Ω = 1/Ti, λa from Td; the other
+    laws from tuned-robust."""
+    base, _ = load_gains("tuned-robust")
+    c, a = base.model.c, base.model.a
+    kappa = 1.0 / ti_s
+    section = NtsmcGains(
+        h1=1e-7,
+        h2=kc * c,
+        h3=1e-5,
+        h4=1e-5,
+        k=k,
+        omega=k / kappa,
+        derivative_tau_s=4.0,
+        setpoint_weight=0.8,
+        tracking_s=5.0,
+        model_weight_a=(kappa - kc * td_s * c) / a,
+        model_weight_b=0.001,
+    )
+    return dataclasses.replace(base, ntsmc=section)
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--start", required=True, help="gain set to start from (and the other laws)")
@@ -77,14 +107,15 @@ def main() -> int:
     p.add_argument("--popsize", type=int, default=16)
     p.add_argument("--sigma", type=float, default=0.15)
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--plain", action="store_true", help="the tune objective without hinges")
     p.add_argument("-o", "--output", required=True)
     args = p.parse_args()
-    base, _ = load_gains(args.start)
+    base = pi_start() if args.start == "pi" else load_gains(args.start)[0]
     rig, _ = load_rig("sim")
     profile, _ = load_profile("paper-load")
     weighted = parse_weighted_plants(args.plants)
     weights = Weights()
-    study = SpecStudy(
+    study = (Study if args.plain else SpecStudy)(
         "ntsmc",
         base,
         [(n, pl) for n, pl, _ in weighted],

@@ -14,13 +14,14 @@ description: 'the run default: NTSMC tuned on what an engineer judges (overshoot
   1'
 provenance:
   ntsmc:
-    tool: tankctl.batch.tune (the tankctl tune objective and optimizer, run by scripts/tune_default.py
-      stage 1)
+    tool: tankctl.batch.tune (the tankctl tune objective and optimizer) via scripts/tune_default.py
+      --plain
     tankctl: 0.1.0
     git_commit: 55d0f2bfd09c628e6e412382a51b74b4d60143fa
     date_utc: '2026-12-17T10:41:00Z'
-    command: 'equivalent to: tankctl tune --controller ntsmc --profile paper-load --plants fopdt-0.64-35-4:4,fopdt-0.85-25-8,fopdt-0.64-50-8,fopdt-0.85-35-2,tank-0.64-35-8,tank-0.85-35-4
-      --seeds 1 --budget 480 --seed 1 --popsize 16 (CMA-ES sigma0 0.12) from the PI-derived start below'
+    command: python scripts/tune_default.py --start pi --plain --plants fopdt-0.64-35-4:4,fopdt-0.85-25-8,fopdt-0.64-50-8,fopdt-0.85-35-2,tank-0.64-35-8,tank-0.85-35-4
+      --budget 480 --popsize 16 --sigma 0.12 --seed 1 (run as its first version, a scratch script with
+      the same Study and tune calls)
     hand_edit: derivative_tau_s 5.712 -> 4.0 after the search (the 44-plant grid showed a 0.54 %
       half peak-to-peak cycle on tank-0.64-35-8 with 5.712 s; 0.44 % with 4.0 s; nominal IAE unchanged);
       the metrics below are the search's, before this edit
