@@ -224,7 +224,10 @@ def tune(
         opts["popsize"] = popsize
     es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
     start_cost = float(study.evaluate([study.gain_set(start)])[0][0])
-    best_x, best_f = list(x0), start_cost
+    # Until a candidate beats it, the best is the start itself (not its encoding: a value
+    # outside the bounds, e.g. tracking_s 0 = the freeze rule, is clipped there).
+    best_x: list[float] | None = None
+    best_f = start_cost
     evaluations = generations = 0
     if progress:
         progress(0, best_f)
@@ -242,4 +245,5 @@ def tune(
         if progress:
             progress(evaluations, best_f)
     stop = ", ".join(f"{k}" for k in es.stop()) or "budget"
-    return TuneResult(_decode(best_x, space), best_f, evaluations, generations, start_cost, stop)
+    values = dict(start) if best_x is None else _decode(best_x, space)
+    return TuneResult(values, best_f, evaluations, generations, start_cost, stop)
