@@ -314,7 +314,8 @@ def sigkill_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observe
     for _ in range(2):  # let it run ~3 s so the kill lands past a few chunk flushes
         assert "level" in proc.stdout.readline()
     loop = read_register(reg)
-    assert loop.writer_name == "loop" and loop.pid != proc.pid and loop.u_v == 5.0
+    # The pump is driven hard (the default gains do not saturate it: > 3 V, not 5 V).
+    assert loop.writer_name == "loop" and loop.pid != proc.pid and loop.u_v > 3.0
     wall_kill_ns = time.time_ns()
     kill_ns = time.monotonic_ns()
     os.kill(loop.pid, signal.SIGKILL)
