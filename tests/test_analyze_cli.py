@@ -11,7 +11,7 @@ import pytest
 from logged import run_logged
 from mcap_check import read_validated
 
-from tankctl.cli.main import main as cli
+from tankctl.cli import main as cli
 
 
 @pytest.fixture(scope="module")

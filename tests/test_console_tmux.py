@@ -77,10 +77,10 @@ def test_console_in_tmux(pane: Pane, tmp_path: Path, tankctl_cmd: list[str]) -> 
     pane.tmux("new-session", "-d", "-x", "120", "-y", "40", "-s", "run", shell)
 
     # all in one wait: a capture can fall between two halves of a redraw
-    pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", " NTSMC ", "gains tuned-robust")
+    pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", " NTSMC ", "gains default")
     pane.wait_for(str(log), "LEVEL %", " loop: missed ")
     pane.keys("d")
-    pane.wait_for("details (d: back to the summary)", "ntsmc gains (tuned-robust):")
+    pane.wait_for("details (d: back to the summary)", "ntsmc gains (default):")
     pane.keys("d")
     pane.wait_for(" loop: missed ")
 

@@ -10,7 +10,7 @@ import pytest
 from logged import run_logged
 from mcap_check import read_validated
 
-from tankctl.cli.main import main as cli
+from tankctl.cli import main as cli
 from tankctl.config import FaultSpec, RunConfig, load_gains, typedload
 from tankctl.core.errors import UsageError
 from tankctl.log.read import read_run

@@ -24,7 +24,7 @@ from tankctl.config.files import (
     search_roots,
 )
 from tankctl.config.gains import GainSet, PredictorModel
-from tankctl.config.profile import Disturbance, FaultSpec, Profile, SetpointChange
+from tankctl.config.profile import Disturbance, FaultSpec, LoadStep, Profile, SetpointChange
 from tankctl.config.rig import (
     Alarms,
     DaqmxHardware,
@@ -58,6 +58,7 @@ __all__ = [
     "GainSet",
     "Hardware",
     "LawModel",
+    "LoadStep",
     "NtsmcGains",
     "OutputLimits",
     "PidGains",

@@ -41,6 +41,10 @@ class GainSet:
         own = getattr(getattr(self, law, None), "derivative_tau_s", None)
         return self.derivative_tau_s if own is None else float(own)
 
+    def setpoint_tau_for(self, law: str) -> float:
+        """The law's own setpoint filter τ from this gain set (0: none)."""
+        return float(getattr(getattr(self, law, None), "setpoint_tau_s", 0.0) or 0.0)
+
     def for_law(self, law: str) -> Any:
         gains = getattr(self, law, None)
         if gains is None:

@@ -12,7 +12,7 @@ from tankctl.config.run import RunConfig
 from tankctl.core.bounds import PERCENT, RUN_D, RUN_T, TAU
 from tankctl.core.names import FAULT_KINDS, FAULT_VALUES
 
-__all__ = ["Disturbance", "FaultSpec", "Profile", "SetpointChange"]
+__all__ = ["Disturbance", "FaultSpec", "LoadStep", "Profile", "SetpointChange"]
 
 
 @dataclass(frozen=True)
@@ -23,11 +23,23 @@ class SetpointChange:
 
 @dataclass(frozen=True)
 class Disturbance:
-    """A level disturbance in the sim: the tank level is raised by level_pct for duration_s."""
+    """A measurement offset in the sim: the level the transmitter sees (not the water in
+    the tank) is raised by level_pct for duration_s. The paper calls it a level
+    disturbance; the profile key is ``disturbances`` (kept so old profiles load)."""
 
     t_s: float = field(default=0.0, metadata=RUN_T)
     duration_s: float = field(default=10.0, metadata=RUN_D)
     level_pct: float = field(default=1.2, metadata={"ge": -100.0, "le": 100.0})
+
+
+@dataclass(frozen=True)
+class LoadStep:
+    """A load disturbance in the sim: u_v volts added at the pump's input (negative: a
+    lost inflow, or an extra outflow) from t_s for duration_s (None: to the end)."""
+
+    t_s: float = field(default=0.0, metadata=RUN_T)
+    duration_s: float | None = field(default=None, metadata=RUN_D)
+    u_v: float = field(default=-0.5, metadata={"ge": -5.0, "le": 5.0})
 
 
 @dataclass(frozen=True)
@@ -38,7 +50,8 @@ class FaultSpec:
     t_s: float = field(default=0.0, metadata=RUN_T)
     duration_s: float | None = field(default=None, metadata=RUN_D)
     value: float | None = None
-    """Kind-specific size: spike volts, slow_read seconds, disturbance percent, over_range mA."""
+    """Kind-specific size: spike volts, slow_read seconds, disturbance (measurement offset)
+    percent, load pump volts, over_range mA."""
 
     def check(self) -> None:
         if self.value is None:
@@ -60,6 +73,9 @@ class Profile:
     duration_s: float | None = field(default=None, metadata=RUN_D)
     setpoints: tuple[SetpointChange, ...] = ()
     disturbances: tuple[Disturbance, ...] = ()
+    """Measurement offsets (the paper's "level disturbance")."""
+    loads: tuple[LoadStep, ...] = ()
+    """Load steps at the pump (volts)."""
     faults: tuple[FaultSpec, ...] = ()
     plant: Plant | None = None
     """Replaces the sim rig's plant for this experiment (e.g. the Eq 31 plant)."""

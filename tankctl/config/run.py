@@ -24,7 +24,7 @@ __all__ = ["RunConfig", "parse_speed"]
 class RunConfig:
     controller: str = "ntsmc"
     """A built-in law (core.names.LAWS), MODULE:CLASS, or a ``tankctl.laws`` entry point."""
-    gains: str = "tuned-robust"
+    gains: str = "default"
     rig: str = "sim"
     profile: str | None = None
     setpoint_pct: float | None = field(default=None, metadata=PERCENT)
