@@ -36,6 +36,7 @@ from tankctl.core.errors import ConfigError, LogPathError, UsageError
 from tankctl.core.names import LAWS
 from tankctl.core.provenance import __version__
 from tankctl.laws.user import is_user_law, load_law_class
+from tankctl.runtime.flags import FLAG_OF, RUN_FLAGS
 from tankctl.runtime.safety import setpoint_refusal
 
 
@@ -93,23 +94,6 @@ class RunPlan:
         }
 
 
-_FLAG_NAMES = {
-    "controller": "--controller",
-    "setpoint_pct": "--setpoint",
-    "rig": "--rig",
-    "gains": "--gains",
-    "profile": "--profile",
-    "duration_s": "--duration",
-    "period_s": "--period",
-    "speed": "--speed",
-    "log": "--log",
-    "log_dir": "--log-dir",
-    "realtime": "--realtime",
-    "predictor": "--predictor",
-    "predictor_model": "--predictor-model",
-}
-
-
 def _override(run: RunConfig, flags: dict[str, Any]) -> RunConfig:
     changes = {k: v for k, v in flags.items() if v is not None}
     if not changes:
@@ -118,7 +102,7 @@ def _override(run: RunConfig, flags: dict[str, Any]) -> RunConfig:
         return typedload.replace(run, changes, source="command line")
     except ConfigError as exc:
         key = (exc.key or "").split(".")[0]
-        flag = _FLAG_NAMES.get(key)
+        flag = FLAG_OF.get(key)
         raise UsageError(f"{flag}: {exc.detail}" if flag else str(exc)) from None
 
 
@@ -162,7 +146,7 @@ def plan_run(
     if log == "-":
         raise UsageError("--log -: the log is an MCAP file, it cannot go to standard output")
     run, _ = load_run_config(config)
-    flags = {
+    given = {
         "controller": controller,
         "setpoint_pct": setpoint_pct,
         "rig": rig if rig is not None else os.environ.get("TANKCTL_RIG") or None,
@@ -177,6 +161,9 @@ def plan_run(
         "predictor": predictor,
         "predictor_model": predictor_model,
     }
+    # The run config's fields a flag overrides: the table's, so a flag added there is
+    # either passed here or fails the check below.
+    flags = {f.key: given[f.key] for f in RUN_FLAGS if f.config}
     for name, value in (
         ("--setpoint", setpoint_pct),
         ("--duration", duration_s),

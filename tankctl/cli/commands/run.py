@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from tankctl.core.names import LAWS
+from tankctl.runtime.flags import RUN_FLAGS, RunFlag
 
 
 class DefaultsFromCode(argparse.HelpFormatter):
@@ -44,6 +46,17 @@ def ascii_int(text: str) -> int:
     return int(text)
 
 
+def _add(p: argparse.ArgumentParser, flag: RunFlag) -> None:
+    """One flag of the table (tankctl/runtime/flags.py) on the parser."""
+    if flag.kind == "switch":
+        p.add_argument(flag.flag, dest=flag.key, action="store_true", help=flag.help)
+        return
+    text = flag.help.replace("{laws}", ", ".join(LAWS))
+    kinds: dict[str, Callable[[str], Any]] = {"number": ascii_number, "integer": ascii_int}
+    convert = kinds.get(flag.kind, str)
+    p.add_argument(flag.flag, dest=flag.key, type=convert, metavar=flag.metavar, help=text)
+
+
 def register(sub: Any) -> None:
     from tankctl.core.names import FAULT_HELP
 
@@ -56,69 +69,14 @@ def register(sub: Any) -> None:
         epilog="Exit codes: 0 done, 1 runtime fault, 2 usage or config error, 130 interrupted.",
         formatter_class=DefaultsFromCode,
     )
-    p.add_argument(
-        "--controller",
-        metavar="LAW",
-        help=f"control law: {', '.join(LAWS)}, your own as MODULE:CLASS (docs/laws-custom.md) "
-        f"or an installed tankctl.laws entry point (default from the run config: "
-        f"{{run.controller}})",
-    )
-    p.add_argument("--setpoint", type=ascii_number, metavar="PCT", help="level setpoint, percent")
-    p.add_argument("--rig", metavar="NAME|PATH", help="rig file (default: sim, or $TANKCTL_RIG)")
-    p.add_argument(
-        "--gains",
-        metavar="NAME|PATH",
-        help="gain set (default from the run config: {run.gains}; 'paper' = Table 1)",
-    )
-    p.add_argument(
-        "--config",
-        metavar="PATH",
-        help="run config (default: the first config/run.yaml in the search order, "
-        "see tankctl paths)",
-    )
-    p.add_argument("--profile", metavar="NAME|PATH", help="experiment profile, e.g. paper")
-    p.add_argument("--duration", type=ascii_number, metavar="S", help="run length in seconds")
-    p.add_argument("--period", type=ascii_number, metavar="S", help="sample period (default 0.1 s)")
-    p.add_argument(
-        "--speed",
-        metavar="1|N|max",
-        help="real time (1), N× real time, or lock-step (max); sim only",
-    )
-    p.add_argument(
-        "--log",
-        metavar="PATH",
-        help="MCAP log path (default {run.log_dir}/<UTC>-<law>.mcap in the current folder)",
-    )
-    p.add_argument(
-        "--log-dir",
-        metavar="DIR",
-        help="folder for the log (default: the run config's log_dir, {run.log_dir})",
-    )
-    p.add_argument(
-        "--seed", type=ascii_int, metavar="N", help="sim noise seed (default from the rig file)"
-    )
+    for flag in RUN_FLAGS:
+        _add(p, flag)
     p.add_argument(
         "--fault",
         action="append",
         default=[],
         metavar="KIND@T[:D][=V]",
         help=f"inject a sim fault at T s for D s (repeatable). Kinds: {faults}",
-    )
-    p.add_argument(
-        "--realtime",
-        action="store_true",
-        help="SCHED_FIFO, CPU pinning and gc off for the loop thread, where permitted",
-    )
-    p.add_argument(
-        "--predictor",
-        choices=("none", "smith"),
-        help="dead-time compensation in front of the law (default none)",
-    )
-    p.add_argument(
-        "--predictor-model",
-        metavar="PATH",
-        help="model file with a 'predictor:' section (gain, tau_s, dead_time_s); "
-        "default: the rig file's, or the sim plant",
     )
     p.add_argument(
         "--no-console",
@@ -147,12 +105,6 @@ def register(sub: Any) -> None:
         help="run the loop in this process, without the supervisor that drives 0 V if the "
         "loop process is killed (for tests and embedding)",
     )
-    p.add_argument(
-        "--sim-ao",
-        metavar="PATH",
-        help="sim only: keep the virtual analog output in this register file, readable "
-        "from other processes (default: a temporary file owned by the supervisor)",
-    )
     # Internal: the supervisor's hung-loop watchdog file, for a loop it starts as a new
     # interpreter (a forked loop gets it directly).
     p.add_argument("--heartbeat", metavar="PATH", help=argparse.SUPPRESS)
@@ -168,23 +120,8 @@ def main(args: argparse.Namespace) -> int:
     from tankctl.runtime.plan import plan_run
 
     plan = plan_run(
-        config=args.config,
-        controller=args.controller,
-        setpoint_pct=args.setpoint,
-        rig=args.rig,
-        gains=args.gains,
-        profile=args.profile,
-        duration_s=args.duration,
-        period_s=args.period,
-        speed=args.speed,
-        log=args.log,
-        log_dir=args.log_dir,
-        realtime=args.realtime,
-        seed=args.seed,
+        **{flag.key: getattr(args, flag.key) for flag in RUN_FLAGS},
         faults=[parse_fault(f) for f in args.fault],
-        sim_ao=args.sim_ao,
-        predictor=args.predictor,
-        predictor_model=args.predictor_model,
     )
     # Checked here, so a bad path or address is one line before any child or rig starts
     # (a loop process started as a new interpreter checks them again).
