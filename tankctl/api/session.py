@@ -25,6 +25,7 @@ from typing import Any
 
 from tankctl.api.result import Run, read_run
 from tankctl.config import FaultSpec, OutputLimits
+from tankctl.core.bounds import MAX_RUN_S
 from tankctl.core.errors import TankctlError, UsageError
 from tankctl.core.units import v_to_pct
 from tankctl.laws.base import LawInput, LawOutput
@@ -162,7 +163,7 @@ class RigSession:
             period_s=period_s,
             speed=str(speed),
             # The user's clock() decides the end; the loop runs until the block is left.
-            duration_s=1e9 if lockstep else None,
+            duration_s=MAX_RUN_S if lockstep else None,
             log=None if log is None else str(log),
             log_dir=None if log_dir is None else str(log_dir),
             seed=seed,

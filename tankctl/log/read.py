@@ -220,7 +220,7 @@ class _Collector:
     def __init__(self) -> None:
         import msgspec
 
-        from tankctl.log.schema import Event, Sample, Stats
+        from tankctl.log.schema import Event, Sample, Stats, reading_type
 
         self.damage = Damage()
         self.columns = _Columns()
@@ -236,9 +236,9 @@ class _Collector:
         self._int_fields = [n for n, (kind, _) in self.columns.kinds.items() if kind == "i"]
         self._last: tuple[float, int] | None = None
         self._decoders: dict[str, Any] = {
-            SAMPLE_TOPIC: msgspec.json.Decoder(Sample),
-            EVENT_TOPIC: msgspec.json.Decoder(Event),
-            STATS_TOPIC: msgspec.json.Decoder(Stats),
+            SAMPLE_TOPIC: msgspec.json.Decoder(reading_type(Sample)),
+            EVENT_TOPIC: msgspec.json.Decoder(reading_type(Event)),
+            STATS_TOPIC: msgspec.json.Decoder(reading_type(Stats)),
         }
         self._to_builtins = msgspec.to_builtins
 

@@ -155,6 +155,21 @@ def optional_fields(cls: type[msgspec.Struct]) -> tuple[str, ...]:
     return tuple(n for n in cls.__struct_fields__ if _is_optional(hints[n]))
 
 
+def reading_type(cls: type[msgspec.Struct]) -> type[msgspec.Struct]:
+    """``cls`` as a reader decodes it: the writer leaves optional fields out when they are
+    not finite (``MessageEncoder``), so they may be absent and then read as None. Nested
+    message types get the same treatment; a field that is not optional is still required."""
+    hints = get_type_hints(cls)
+    optional = set(optional_fields(cls))
+    fields: list[Any] = []
+    for name in cls.__struct_fields__:
+        tp = hints[name]
+        if isinstance(tp, type) and issubclass(tp, msgspec.Struct):
+            tp = reading_type(tp)
+        fields.append((name, tp, None) if name in optional else (name, tp))
+    return msgspec.defstruct(f"{cls.__name__}Read", fields, kw_only=True)
+
+
 def _is_optional(tp: Any) -> bool:
     return typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in get_args(tp)
 
