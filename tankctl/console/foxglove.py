@@ -31,6 +31,7 @@ from tankctl.core.errors import UsageError
 from tankctl.core.units import s_to_ns
 from tankctl.log.schema import (
     EVENT_TOPIC,
+    SAMPLE_INDEX,
     SAMPLE_TOPIC,
     STATE_TOPIC,
     STATS_TOPIC,
@@ -178,16 +179,17 @@ class FoxgloveStream:
         pub = self.runtime.publisher
         wall0, period = pub.wall0_ns, pub.period_ns
         sample = pub.latest
-        if sample is not None and sample[1] != self._last_k:
-            self._last_k = sample[1]
-            self._log(SAMPLE_TOPIC, Sample(*sample), wall0 + sample[1] * period)
+        k = SAMPLE_INDEX["k"]
+        if sample is not None and sample[k] != self._last_k:
+            self._last_k = sample[k]
+            self._log(SAMPLE_TOPIC, Sample(*sample), wall0 + sample[k] * period)
         for ev in self._new_events(list(pub.recent_events)):
             self._log(EVENT_TOPIC, ev, wall0 + s_to_ns(ev.t_s))
         stats = pub.latest_stats
         if stats is not None and stats is not self._last_stats:
             self._last_stats = stats
             self._log(STATS_TOPIC, stats, wall0 + s_to_ns(stats.t_s))
-        self._poll_state(sample[0] if sample is not None else 0.0)
+        self._poll_state(sample[SAMPLE_INDEX["t_s"]] if sample is not None else 0.0)
 
     def state(self, t_s: float) -> State:
         """The run's state now, read (never written) off the loop thread."""

@@ -206,7 +206,7 @@ class Publisher:
                 self.dropped += 1
                 if not self._dropping:
                     self._dropping = True
-                    self.event(item[0], "dropped", "log queue full: samples are being dropped")
+                    self.event(item[_T_S], "dropped", "log queue full: samples are being dropped")
                 return
             if self._dropping:
                 self._dropping = False
@@ -254,7 +254,7 @@ class Publisher:
                 if self.kept is not None:
                     self.kept.append(item)
                 if log is not None:
-                    log.sample(self.wall0_ns + item[1] * self.period_ns, Sample(*item))
+                    log.sample(self.wall0_ns + item[_K] * self.period_ns, Sample(*item))
                 self.samples_written += 1
             since = self._unflushed_since
             if since is not None and (
