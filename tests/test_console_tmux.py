@@ -140,13 +140,13 @@ def test_regulation_view_zoom_cleared_alarm_and_a_whole_header_at_80x24(
     first, second = screen.splitlines()[:2]
     assert first.startswith(" SIMULATED TANK (fopdt)") and " AUTO " in first
     assert " NTSMC " in first and "run 0:" in first and first.rstrip().endswith("10× real time")
-    assert second.startswith(" gains tuned-robust · period 0.1 s · log ")
+    assert second.startswith(" gains default · period 0.1 s · log ")
     assert second.rstrip().endswith(" KiB)") and len(first) <= 80 and len(second) <= 80
-    screen = pane.wait_for("L cleared", timeout_s=60)
+    screen = pane.wait_for(" L cleared", timeout_s=60)  # not "LL cleared": that comes first
     # In colour: the cleared alarm is grey, never the active alarm's red background.
     styled = pane.tmux("capture-pane", "-p", "-e", "-t", "run")
-    line = next(x for x in styled.splitlines() if "L cleared" in x)
-    before = line[: line.index("L cleared")]
+    line = next(x for x in styled.splitlines() if " L cleared" in x)
+    before = line[: line.index(" L cleared")]
     sgr = before[before.rindex("\x1b[") :]
     assert "41" not in sgr.split(";") and "41m" not in sgr, repr(sgr)  # no red background
     assert "ALARM L" not in screen

@@ -9,7 +9,6 @@ also run as separate processes to check their memory.
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -162,12 +161,23 @@ def _readable(path: Path) -> int:
         return sum(1 for _ in reader.iter_messages())
 
 
+# A child's peak RSS counts the memory of the process it was forked from until its exec
+# (Linux carries the old mm's high-water mark over), and the suite's pytest process is
+# hundreds of MB: so a small interpreter forks the command and measures it instead.
+_MEASURE = """
+import os, sys
+pid = os.fork()
+if pid == 0:
+    os.execvp(sys.argv[1], sys.argv[1:])
+_, status, usage = os.wait4(pid, 0)
+print(usage.ru_maxrss * (1 if sys.platform == "darwin" else 1024))
+"""
+
+
 def _peak_rss_mb(cmd: list[str], cwd: Path) -> float:
-    """Peak resident memory of one child process (wait4's rusage, Linux: KiB)."""
-    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    assert proc.stderr is not None
-    assert b"Traceback" not in proc.stderr.read()
-    scale = 1024 if sys.platform != "darwin" else 1
-    return usage.ru_maxrss * scale / 1e6
+    """Peak resident memory of the command's process (wait4's rusage)."""
+    proc = subprocess.run(
+        [sys.executable, "-c", _MEASURE, *cmd], cwd=cwd, capture_output=True, check=False
+    )
+    assert b"Traceback" not in proc.stderr
+    return int(proc.stdout.split()[-1]) / 1e6

@@ -77,7 +77,7 @@ def test_a_missing_profile_names_the_folders_and_the_profiles_that_exist(
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert "no profile named 'nosuch'" in line
     assert "looked in ./config/profiles" in line
-    assert "profiles there: paper, paper-ramp, paper-robust" in line
+    assert "profiles there: paper, paper-load, paper-ramp, paper-robust" in line
 
 
 def test_log_dir_puts_the_run_where_asked(empty: Path, capsys: pytest.CaptureFixture[str]) -> None:

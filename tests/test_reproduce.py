@@ -23,7 +23,7 @@ def test_reproduce_on_a_fresh_checkout(
         capture_output=True,
         text=True,
         env=subprocess_env,
-        timeout=300,  # 18 runs and 18 figures on a shared 2-core machine
+        timeout=300,  # 22 runs and 22 figures on a shared 2-core machine
         check=False,
     )
     assert out.returncode == 0, out.stderr
@@ -45,7 +45,7 @@ def test_reproduce_on_a_fresh_checkout(
     else:
         # one figure per law, gain set and plant (the paper's per-law layout)
         names = {f"{c.plant}-{c.gains}-{c.law}" for c in all_cases(TABLES)}
-        assert len(names) == 18
+        assert len(names) == len(metrics) == 22  # 18 law runs and 4 reference PI runs
         assert {p.stem for p in out_dir.glob("*.png")} == names
         for name in names:
             png = out_dir / f"{name}.png"
