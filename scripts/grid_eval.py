@@ -29,17 +29,9 @@ from tankctl.config import (
     load_rig,
 )
 from tankctl.core.units import SPAN_V
+from tankctl.experiments.robustness import GRID_K, GRID_L, GRID_T, SQRT_H
 
-TANKS = (
-    (0.64, 35.0, 4.0),
-    (0.45, 35.0, 4.0),
-    (0.85, 35.0, 4.0),
-    (0.64, 25.0, 4.0),
-    (0.64, 50.0, 4.0),
-    (0.64, 35.0, 2.0),
-    (0.64, 35.0, 6.0),
-    (0.64, 35.0, 8.0),
-)
+TANKS = SQRT_H  # the issue's eight √h tanks: one list, the study command's
 
 
 CYCLE_WINDOWS_S = ((400.0, 600.0), (850.0, 1000.0))
@@ -50,9 +42,9 @@ step, and the end once the measurement offset (800–810 s) has been answered.""
 def grid() -> list[tuple[str, Plant, float]]:
     """(name, plant, K) of the 44 plants."""
     out: list[tuple[str, Plant, float]] = []
-    for k in (0.45, 0.64, 0.85):
-        for t in (25.0, 35.0, 50.0):
-            for td in (2.0, 4.0, 6.0, 8.0):
+    for k in GRID_K:
+        for t in GRID_T:
+            for td in GRID_L:
                 out.append(
                     (f"fopdt-{k:g}-{t:g}-{td:g}", FopdtPlant(gain=k, tau_s=t, dead_time_s=td), k)
                 )
