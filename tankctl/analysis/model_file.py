@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from tankctl.analysis.identify import Fit, taylor_reduction
-from tankctl.config import FopdtPlant, LawModel, load_file, resolve, typedload
+from tankctl.config import FopdtPlant, LawModel, load_named, typedload
 
 
 @dataclass(frozen=True)
@@ -32,11 +32,7 @@ class ModelFile:
 
 
 def load_model(name: str) -> tuple[ModelFile, Path]:
-    path = resolve(name, "config/models", "model")
-    model = load_file(ModelFile, path)
-    if not model.name:
-        model = typedload.replace(model, {"name": path.stem}, source=str(path))
-    return model, path
+    return load_named(ModelFile, name, "config/models", "model")
 
 
 def _rounded(x: float) -> float:

@@ -23,6 +23,7 @@ __all__ = [
     "labelled_roots",
     "load_file",
     "load_gains",
+    "load_named",
     "load_profile",
     "load_rig",
     "load_run_config",
@@ -169,20 +170,24 @@ def load_rig(name: str) -> tuple[RigConfig, Path]:
     return load_file(RigConfig, path), path
 
 
+def load_named(
+    cls: type[typedload.T], name: str, folder: str, what: str
+) -> tuple[typedload.T, Path]:
+    """A file with a ``name:`` field (gain set, profile, model): named after its file
+    when the field is empty."""
+    path = resolve(name, folder, what)
+    loaded = load_file(cls, path)
+    if not getattr(loaded, "name", ""):
+        loaded = typedload.replace(loaded, {"name": path.stem}, source=str(path))
+    return loaded, path
+
+
 def load_gains(name: str) -> tuple[GainSet, Path]:
-    path = resolve(name, "config/gains", "gain set")
-    gains = load_file(GainSet, path)
-    if not gains.name:
-        gains = typedload.replace(gains, {"name": path.stem}, source=str(path))
-    return gains, path
+    return load_named(GainSet, name, "config/gains", "gain set")
 
 
 def load_profile(name: str) -> tuple[Profile, Path]:
-    path = resolve(name, "config/profiles", "profile")
-    profile = load_file(Profile, path)
-    if not profile.name:
-        profile = typedload.replace(profile, {"name": path.stem}, source=str(path))
-    return profile, path
+    return load_named(Profile, name, "config/profiles", "profile")
 
 
 def load_run_config(path: str | None) -> tuple[RunConfig, Path | None]:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import time
 
+from tankctl.core.units import s_to_ns
+
 
 class LoopPhase:
     """Where the loop is in its period, so helper threads (log writer, console) can do
@@ -30,6 +32,6 @@ class LoopPhase:
             return min_delay_s
         now = time.perf_counter_ns()
         offset = period // 4
-        earliest = now + round(min_delay_s * 1e9)  # core/units.s_to_ns: same rounding
+        earliest = now + s_to_ns(min_delay_s)
         n = -(-(earliest - origin - offset) // period)  # ceiling division
         return max(0.0, (origin + n * period + offset - now) / 1e9)
