@@ -99,6 +99,22 @@ def pi_start(kc: float = 4.0, ti_s: float = 20.0, td_s: float = 2.0, k: float = 
     return dataclasses.replace(base, ntsmc=section)
 
 
+def with_reference(base: GainSet) -> GainSet:
+    """``base`` with NTSMC's reference model set to Eq 29 (docs/control.md)."""
+    assert base.ntsmc is not None
+    section = dataclasses.replace(
+        base.ntsmc,
+        reference_gain=0.64,
+        reference_tau_s=35.0,
+        reference_dead_time_s=4.0,
+        reference_lag_s=3.0,
+        reference_headroom_v=0.5,
+        setpoint_weight=1.0,
+        feedforward_weight=0.0,
+    )
+    return dataclasses.replace(base, ntsmc=section)
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--start", required=True, help="gain set to start from (and the other laws)")
@@ -108,9 +124,16 @@ def main() -> int:
     p.add_argument("--sigma", type=float, default=0.15)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--plain", action="store_true", help="the tune objective without hinges")
+    p.add_argument(
+        "--reference",
+        action="store_true",
+        help="start with the Eq 29 reference model on (K 0.64, T 35 s, L 4 s, λ 3 s, 0.5 V)",
+    )
     p.add_argument("-o", "--output", required=True)
     args = p.parse_args()
     base = pi_start() if args.start == "pi" else load_gains(args.start)[0]
+    if args.reference:
+        base = with_reference(base)
     rig, _ = load_rig("sim")
     profile, _ = load_profile("paper-load")
     weighted = parse_weighted_plants(args.plants)
@@ -160,7 +183,7 @@ def main() -> int:
         "seed": args.seed,
         "popsize": args.popsize,
         "optimizer": "CMA-ES (cma), log10 space, bounds "
-        + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in space_for("ntsmc").items()),
+        + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in space_for("ntsmc", base).items()),
         "evaluations": result.evaluations,
         "generations": result.generations,
         "start": {k: gainfile.round_sig(v) for k, v in start_values(study).items()},

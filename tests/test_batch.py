@@ -220,6 +220,14 @@ LOADED = Profile(
 )
 
 
+REFERENCE = {
+    "reference_gain": 0.6,
+    "reference_tau_s": 40.0,
+    "reference_dead_time_s": 3.05,  # not a whole number of periods
+    "reference_lag_s": 2.0,
+}
+
+
 def _with_ntsmc(**changes: float) -> GainSet:
     base = load_gains("tuned")[0]
     assert base.ntsmc is not None
@@ -236,6 +244,12 @@ def _with_ntsmc(**changes: float) -> GainSet:
         {"model_weight_a": 0.1, "model_weight_b": 0.0},
         {"feedforward_weight": 0.5, "model_weight_b": 0.5},
         {"setpoint_weight": 1.3, "tracking_s": 10.0, "setpoint_tau_s": 2.0},
+        REFERENCE,
+        {**REFERENCE, "reference_headroom_v": 0.7, "reference_lag_s": 0.5},
+        {**REFERENCE, "reference_weight": 0.4, "level_tau_s": 1.5},
+        {"level_tau_s": 0.8},
+        {**REFERENCE, "reference_dead_time_s": 0.0, "tracking_s": 2.0},
+        {**REFERENCE, "derivative_tau_s": 3.0, "setpoint_tau_s": 4.0},
     ],
 )
 def test_batch_equals_scalar_with_each_new_ntsmc_element(changes: dict[str, float]) -> None:

@@ -255,3 +255,121 @@ def test_judge_on_a_known_response() -> None:
     assert m["iae_target"][0] == pytest.approx(iae)
     # Last 200 s: 2.0 V, then the load's 1.9 V: half of 0.1 V = 1 % of span.
     assert m["cycle_pct"][0] == pytest.approx(1.0, abs=1e-9)
+
+
+# --- The reference model and the level filter (laws/reference.py, laws/levelfilter.py) ---
+
+EQ29 = {"reference_gain": 0.64, "reference_tau_s": 35.0, "reference_dead_time_s": 4.0}
+
+
+def test_the_reference_model_bangs_then_settles_without_overshoot() -> None:
+    from tankctl.laws.reference import ReferenceModel
+
+    ref = ReferenceModel(
+        gain=0.64,
+        tau_s=35.0,
+        dead_time_s=4.0,
+        lag_s=2.0,
+        u_min_v=0.0,
+        u_max_v=5.0,
+        derivative_tau_s=1.0,
+    )
+    r, dt = 2.0, 0.1
+    u, y_ref = [], []
+    for _ in range(2000):
+        now = ref.now(r, 0.0, dt)
+        assert ref.now(r, 0.0, dt) is now  # asked twice in a cycle: the same answer
+        u.append(now.u_ff_v)
+        y_ref.append(now.r_v)
+        ref.advance(dt)
+    u_a, y_a = np.array(u), np.array(y_ref)
+    # Full pump first, then the model's steady input r/K; the reference never overshoots.
+    assert u_a[0] == 5.0 and u_a[-1] == pytest.approx(r / 0.64, rel=1e-6)
+    assert y_a.max() <= r + 1e-9 and y_a[-1] == pytest.approx(r, abs=1e-6)
+    # y_ref is the model's output 40 periods (4 s) ago: flat at the start for 40 cycles.
+    assert np.all(y_a[:41] == 0.0) and y_a[41] > 0.0
+    # Reaches 98 % of r within the time-optimal rise (34 s at 5 V) + the dead time + 4λ.
+    assert np.argmax(y_a >= 0.98 * r) * dt < 34.0 + 4.0 + 8.0
+
+
+def test_with_a_reference_on_the_models_own_plant_feedback_stays_near_zero() -> None:
+    from tankctl.config import FopdtPlant
+
+    # The default set's feedback (the equivalent control's A, B terms almost off: the
+    # reference feeds the steady input forward itself).
+    default = load_gains("default")[0]
+    assert default.ntsmc is not None
+    gains = dataclasses.replace(
+        default,
+        ntsmc=dataclasses.replace(default.ntsmc, **EQ29, reference_lag_s=2.0, setpoint_weight=1.0),
+    )
+    plant = FopdtPlant(gain=0.64, tau_s=35.0, dead_time_s=4.0)
+    prof = Profile(name="step", duration_s=300.0, setpoints=(SetpointChange(0.0, 40.0),))
+    run = simulate(sim_plan(controller="ntsmc", gains=gains, profile=prof, plant=plant))
+    level = run.samples["level_pct"]
+    assert level.max() < 40.0 + 0.5  # no overshoot beyond noise
+    t = run.samples["t_s"]
+    assert np.abs(level[t > 60.0] - 40.0).max() < 0.5  # settled within a minute
+    # The output is the feedforward: full pump for the time-optimal rise, then r/K.
+    u = run.samples["u_v"]
+    assert np.all(u[(t > 0.5) & (t < 30.0)] > 4.9)
+    assert np.abs(u[t > 100.0] - 2.0 / 0.64).max() < 0.1
+    plain = simulate(sim_plan(controller="ntsmc", gains=default, profile=prof, plant=plant))
+    late = plain.samples["t_s"] > 60.0
+    assert np.abs(plain.samples["level_pct"][late] - 40.0).max() > 0.5  # slower without
+
+
+def test_a_reference_gain_without_a_time_constant_is_refused() -> None:
+    from tankctl.core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="reference_tau_s"):
+        make_law("ntsmc", with_ntsmc(reference_gain=0.64), LIMITS)
+
+
+def test_the_level_filter_is_a_first_order_lag_on_theta_and_its_derivative() -> None:
+    from tankctl.laws.levelfilter import LevelFilter
+
+    f = LevelFilter(2.0)
+    assert f.peek(0.0, 0.0, 1.0, 0.0, 0.1) == (0.0, 0.0, 1.0, 0.0)  # starts at the sample
+    f.commit()
+    out = (0.0, 0.0, 0.0, 0.0)
+    for _ in range(20):  # a unit step held for 2 s = one τ
+        out = f.peek(1.0, 1.0, 1.0, 0.0, 0.1)
+        assert f.peek(1.0, 1.0, 1.0, 0.0, 0.1) == out  # peek does not move it
+        f.commit()
+    assert out[0] == pytest.approx(1.0 - math.exp(-1.0), rel=1e-9)
+    assert out[1] == pytest.approx(1.0 - math.exp(-1.0), rel=1e-9)
+    assert out[2] == 1.0
+
+
+def test_the_level_filter_cuts_the_pump_wiggle_from_sensor_noise() -> None:
+    prof = Profile(name="hold", duration_s=400.0, setpoints=(SetpointChange(0.0, 40.0),))
+    plain = simulate(sim_plan(controller="ntsmc", gains="default", profile=prof))
+    default = load_gains("default")[0]
+    assert default.ntsmc is not None
+    filtered_gains = dataclasses.replace(
+        default, ntsmc=dataclasses.replace(default.ntsmc, level_tau_s=1.0)
+    )
+    filtered = simulate(sim_plan(controller="ntsmc", gains=filtered_gains, profile=prof))
+
+    def tv(run: object) -> float:
+        s = run.samples  # type: ignore[attr-defined]
+        late = s["t_s"] > 200.0
+        return float(np.sum(np.abs(np.diff(s["u_v"][late]))))
+
+    assert tv(filtered) < 0.5 * tv(plain)
+
+
+def test_the_formula_path_puts_the_model_into_the_reference() -> None:
+    from tankctl.analysis.identify import Fopdt
+    from tankctl.analysis.model_gains import from_model
+
+    base = with_ntsmc(**EQ29, level_tau_s=1.0, reference_lag_s=4.0)
+    model = Fopdt(gain=0.5, tau_s=50.0, dead_time_s=8.0)
+    out = from_model(base, model, name="m", source="m.yaml")
+    assert out.ntsmc is not None
+    g = out.ntsmc
+    assert (g.reference_gain, g.reference_tau_s, g.reference_dead_time_s) == (0.5, 50.0, 8.0)
+    sigma = 8.0 / 4.0  # L / L_base of the 'tuned' set's law model (4 s)
+    assert g.level_tau_s == pytest.approx(1.0 * sigma, rel=0.02)
+    assert g.reference_lag_s == pytest.approx(4.0 * sigma, rel=0.02)

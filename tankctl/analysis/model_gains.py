@@ -7,7 +7,8 @@
 - ``smcr``: Camacho & Smith's published tuning, from K, T, L (``laws.smcr``);
 - ``pid``: a λ-tuned PI (IMC), λ = 3·L: Kc = T/(K·(λ + L)), Ti = T;
 - ``ntsmc``, ``tsmc``, ``smc``: the base gain set's sections (the shipped default)
-  rescaled in time, by the rule below.
+  rescaled in time, by the rule below; NTSMC's reference model (laws/reference.py),
+  where the base set has one, becomes the model itself (K, T, L).
 
 The scaling rule. With the model in the law, u = (1/C)[r̈ + Aθ̇ + Bθ + ...] cancels
 the model's A, B, C, so on the model the error obeys a plant-free equation:
@@ -53,6 +54,9 @@ LAMBDA_PER_DEAD_TIME = 3.0
 NTSMC_EXP: dict[str, float | str] = {
     "h1": -2.0, "h2": -2.0, "h3": -2.0, "h4": "beta-2", "k": -2.0, "omega": -1.0,
     "alpha": 0.0, "beta": 0.0, "derivative_tau_s": 1.0,
+    "reference_lag_s": 1.0, "reference_headroom_v": 0.0, "reference_weight": 0.0,
+    # The reference model is the model itself (set in from_model, not scaled).
+    "reference_gain": 0.0, "reference_tau_s": 0.0, "reference_dead_time_s": 0.0,
 }  # fmt: skip
 TSMC_EXP: dict[str, float | str] = {
     "beta": -1.0, "w": -2.0, "omega": -1.0, "p": 0.0, "q": 0.0, "eps": 0.0,
@@ -175,6 +179,13 @@ def from_model(
             # The set-wide τ applied to this law: scale it as its own.
             section = dataclasses.replace(section, derivative_tau_s=base.derivative_tau_s)
         scaled, unknown = scaled_section(law, section, sigma)
+        if getattr(scaled, "reference_gain", 0.0) > 0.0:
+            scaled = dataclasses.replace(
+                scaled,
+                reference_gain=model.gain,
+                reference_tau_s=model.tau_s,
+                reference_dead_time_s=model.dead_time_s,
+            )
         sections[law] = scaled
         provenance[law] = {
             **common,

@@ -100,9 +100,67 @@ class BatchTsmc(_Model):
         return clamp(u_raw, self.lo, self.hi), u_raw, s
 
 
+class BatchReference:
+    """``laws.reference.ReferenceModel`` for the runs whose gains have one (fixed dt)."""
+
+    def __init__(self, gains: Sequence[Any], limits: OutputLimits, derivative_tau_s: Array):
+        self.on = _col(gains, "reference_gain") > 0.0
+        self.gain = np.where(self.on, _col(gains, "reference_gain"), 1.0)
+        self.tau = np.where(self.on, _col(gains, "reference_tau_s"), 1.0)
+        self.dead = _col(gains, "reference_dead_time_s")
+        self.lag = _col(gains, "reference_lag_s")
+        self.weight = _col(gains, "reference_weight")
+        self.lo = limits.u_min_v
+        self.hi = np.maximum(limits.u_min_v, limits.u_max_v - _col(gains, "reference_headroom_v"))
+        self.tau_d = derivative_tau_s
+        self.buf: Array | None = None
+
+    def now(self, r: Array, theta: Array, dt: float) -> tuple[Array, Array, Array]:
+        """(u_ff, y_ref, D(y_ref)); every run not using the model gets (0, r, r_dot)."""
+        n = r.size
+        if self.buf is None:
+            self.delay = np.maximum(0, np.round(self.dead / dt)).astype(int)
+            self.size = int(self.delay.max()) + 1
+            self.buf = np.repeat(theta[:, None], self.size, axis=1)
+            self.pos = 0  # column of y_m(k)
+            self.rows = np.arange(n)
+            self.d = np.zeros(n)
+            self.y_ref_last = theta.copy()
+            self.decay = np.exp(-dt / self.tau)
+            y_ref = theta.copy()
+        else:
+            y_ref = self.buf[self.rows, (self.pos - self.delay) % self.size]
+            self.d = (self.tau_d * self.d + y_ref - self.y_ref_last) / (self.tau_d + dt)
+        self.y_ref_last = y_ref
+        y_m = self.buf[:, self.pos]
+        u_m = (r + (self.tau / self.lag) * (r - y_m)) / self.gain
+        u_m = np.minimum(np.maximum(u_m, self.lo), self.hi)
+        self.u_m = u_m
+        return np.where(self.on, self.weight * u_m, 0.0), y_ref, self.d
+
+    def advance(self) -> None:
+        assert self.buf is not None
+        y_ss = self.gain * self.u_m
+        y_m = y_ss + (self.buf[:, self.pos] - y_ss) * self.decay
+        self.pos = (self.pos + 1) % self.size
+        self.buf[:, self.pos] = y_m
+
+
 class BatchNtsmc(_Model):
-    def __init__(self, gains: Sequence[Any], models: Sequence[LawModel], limits: OutputLimits):
+    def __init__(
+        self,
+        gains: Sequence[Any],
+        models: Sequence[LawModel],
+        limits: OutputLimits,
+        derivative_tau_s: Array | None = None,
+    ):
         super().__init__(models, limits)
+        self.reference: BatchReference | None = None
+        if any(g.reference_gain > 0.0 for g in gains):
+            own = [g.derivative_tau_s for g in gains]
+            tau_d = np.ones(len(gains)) if derivative_tau_s is None else derivative_tau_s
+            tau_d = np.array([tau_d[i] if t is None else t for i, t in enumerate(own)], float)
+            self.reference = BatchReference(gains, limits, tau_d)
         self.alpha = _col(gains, "alpha")
         self.beta = _col(gains, "beta")
         self.h1 = _col(gains, "h1")
@@ -117,10 +175,34 @@ class BatchNtsmc(_Model):
         self.wb = _col(gains, "model_weight_b")
         self.ff = _col(gains, "feedforward_weight")
         self.integral = np.zeros(len(gains))
+        level_tau = _col(gains, "level_tau_s")
+        self.filtered = level_tau > 0.0
+        self.level_tau = np.where(self.filtered, level_tau, 1.0)
+        self.lp: list[Array] | None = None
+
+    def _filter(self, xs: list[Array], dt: float) -> list[Array]:
+        """``laws.levelfilter.LevelFilter`` on (θ, θ̇, r, ṙ) for the runs with one."""
+        if self.lp is None:
+            self.lp = [x.copy() for x in xs]
+            return xs
+        a = 1.0 - np.exp(-dt / self.level_tau)
+        self.lp = [old + a * (x - old) for old, x in zip(self.lp, xs, strict=True)]
+        return [np.where(self.filtered, f, x) for f, x in zip(self.lp, xs, strict=True)]
 
     def update(
         self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
     ) -> tuple[Array, Array, Array]:
+        ref = self.reference
+        if ref is not None:
+            u_ff, y_ref, y_ref_dot = ref.now(r, theta, dt)
+            r = np.where(ref.on, y_ref, r)
+            r_dot = np.where(ref.on, y_ref_dot, r_dot)
+            r_ddot = np.where(ref.on, 0.0, r_ddot)
+        if self.filtered.any():
+            theta, theta_dot, r_f, r_dot_f = self._filter([theta, theta_dot, r, r_dot], dt)
+            if ref is not None:
+                r = np.where(ref.on, r_f, r)
+                r_dot = np.where(ref.on, r_dot_f, r_dot)
         e = r - theta
         e_dot = r_dot - theta_dot
         d_term = self.h4 * sig(e_dot, self.beta)
@@ -129,6 +211,9 @@ class BatchNtsmc(_Model):
         g_out = self.h1 * sig(e_w, self.alpha) + self.h2 * e_w + self.h3 * e_w * e_w * e_w + d_term
         b_level = self.wb * theta + self.ff * r
         base = (r_ddot + self.a * self.wa * theta_dot + self.b * b_level) + g_out
+        if ref is not None:
+            base = np.where(ref.on, base + self.c * u_ff, base)
+            ref.advance()
         s = e_dot + self.integral
         u_raw = (base + self.k * np.tanh(s / self.omega)) / self.c
         high, low = u_raw > self.hi, u_raw < self.lo

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from tankctl.batch.laws import BATCH_LAWS, BatchLaw, ScalarLaws
+from tankctl.batch.laws import BATCH_LAWS, BatchLaw, BatchNtsmc, ScalarLaws
 from tankctl.batch.plants import BatchPlants, FopdtGroup
 from tankctl.config import (
     GainSet,
@@ -223,9 +223,13 @@ def simulate_batch(
     gain_rows = [gains[int(i)] for i in g_idx]
     batch_law: BatchLaw | ScalarLaws
     if law in BATCH_LAWS:
-        batch_law = BATCH_LAWS[law](
-            [g.for_law(law) for g in gain_rows], [g.model for g in gain_rows], rig.output
-        )
+        tau_d = np.array([g.derivative_tau_for(law) for g in gain_rows])
+        sections = [g.for_law(law) for g in gain_rows]
+        models = [g.model for g in gain_rows]
+        if law == "ntsmc":  # its reference model filters y_ref as θ̇ is filtered
+            batch_law = BatchNtsmc(sections, models, rig.output, tau_d)
+        else:
+            batch_law = BATCH_LAWS[law](sections, models, rig.output)
     else:  # a user's law: its scalar form in a loop
         batch_law = ScalarLaws(law, gain_rows, rig.output)
     tau_d = np.array([g.derivative_tau_for(law) for g in gain_rows])

@@ -68,8 +68,28 @@ DERIVATIVE_TAU_S = (0.1, 30.0)
 much sensor noise reaches u."""
 
 
-def space_for(law: str) -> dict[str, tuple[float, float]]:
-    return {**SPACES[law], "derivative_tau_s": DERIVATIVE_TAU_S}
+REFERENCE_SPACE: dict[str, tuple[float, float]] = {
+    "reference_lag_s": (0.1, 60.0),
+    "reference_headroom_v": (1e-3, 3.0),
+    "reference_weight": (0.05, 1.0),
+    "level_tau_s": (0.05, 10.0),
+}
+"""With a reference model in the base set (NTSMC): its K, T, L are the model's and
+stay; its speed, the output left to feedback, the share fed forward and the level
+filter are searched. The setpoint weight and the r-feedforward then duplicate the
+reference and are not searched."""
+REDUNDANT_WITH_REFERENCE = ("setpoint_weight", "feedforward_weight")
+
+
+def space_for(law: str, base: GainSet | None = None) -> dict[str, tuple[float, float]]:
+    """The searched parameters of ``law`` and their bounds (``base``: the start set)."""
+    space = {**SPACES[law], "derivative_tau_s": DERIVATIVE_TAU_S}
+    section = None if base is None else getattr(base, law, None)
+    if getattr(section, "reference_gain", 0.0) > 0.0:
+        for name in REDUNDANT_WITH_REFERENCE:
+            space.pop(name)
+        space.update(REFERENCE_SPACE)
+    return space
 
 
 @dataclass(frozen=True)
@@ -177,7 +197,8 @@ def start_values(study: Study) -> dict[str, float]:
         t = SmcrTuning(section)
         law = {"lambda1": t.lambda1, "lambda0": t.lambda0, "kd": t.kd, "delta": t.delta}
     else:
-        law = {name: float(getattr(section, name)) for name in SPACES[study.law]}
+        space = space_for(study.law, study.base)
+        law = {name: float(getattr(section, name)) for name in space if name != "derivative_tau_s"}
     return {**law, "derivative_tau_s": study.base.derivative_tau_for(study.law)}
 
 
@@ -211,7 +232,7 @@ def tune(
         warnings.simplefilter("ignore")  # cma warns that matplotlib is missing (plots only)
         import cma
 
-    space = space_for(study.law)
+    space = space_for(study.law, study.base)
     start = start_values(study)
     x0 = _encode(start, space)
     opts: dict[str, Any] = {

@@ -50,6 +50,13 @@ def make_law(name: str, gains: GainSource, limits: OutputLimits) -> Law:
         from tankctl.laws.user import UserLaw, load_law_class
 
         return UserLaw(name, load_law_class(name), limits)
+    if name == "ntsmc":  # its reference model filters y_ref as the runtime filters θ
+        return Ntsmc(
+            gains.for_law(name),
+            gains.model,
+            limits,
+            derivative_tau_s=gains.derivative_tau_for(name),
+        )
     cls = _CLASSES[name]
     law: Law = cls(gains.for_law(name), gains.model, limits)
     return law

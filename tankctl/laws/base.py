@@ -42,6 +42,10 @@ class GainSource(Protocol):
 
     def for_law(self, law: str) -> Any: ...
 
+    def derivative_tau_for(self, law: str) -> float:
+        """The τ of the runtime's derivative filter for this law (s)."""
+        ...
+
 
 class LawInput(NamedTuple):
     r_v: float

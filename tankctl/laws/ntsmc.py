@@ -18,6 +18,12 @@ Added to the paper's structure (docs/control.md; each is off at its default):
 - back-calculation (tracking_s = T_t > 0) instead of the freeze: while the output
   is clamped, I also moves by (dt/T_t)·(I_edge − I), I_edge being the I that puts
   u at the limit (|tanh| capped at TRACK_Z, so I_edge stays finite).
+- a reference model (reference_gain > 0, laws/reference.py): the FOPDT model under
+  its own fast loop gives a feedforward u_ff and an achievable setpoint y_ref (the
+  model's output one dead time ago); the law then regulates θ to y_ref, with
+  r := y_ref, ṙ := D(y_ref), r̈ := 0 in every term above, and u gains κ·u_ff.
+- a level filter (level_tau_s > 0, laws/levelfilter.py): θ and θ̇ (and y_ref, D(y_ref)
+  with a reference model) through one first-order low-pass before the law.
 """
 
 from __future__ import annotations
@@ -26,8 +32,11 @@ import math
 from dataclasses import dataclass, field
 
 from tankctl.core.bounds import NONNEGATIVE, POSITIVE
+from tankctl.core.errors import ConfigError
 from tankctl.core.units import clamp
 from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or, sig
+from tankctl.laws.levelfilter import LevelFilter
+from tankctl.laws.reference import ReferenceModel
 
 
 @dataclass(frozen=True)
@@ -61,6 +70,24 @@ class NtsmcGains:
     setpoint_tau_s: float = field(default=0.0, metadata=NONNEGATIVE)
     """The gain set's setpoint filter for this law (used when the run and profile set no
     setpoint ramp or filter; added; 0: steps as steps)."""
+    reference_gain: float = field(default=0.0, metadata=NONNEGATIVE)
+    """K of the reference model (V/V; added, laws/reference.py); 0: no reference model,
+    the law regulates to the setpoint path itself (the paper's)."""
+    reference_tau_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    """T of the reference model (s); needed (> 0) with a reference_gain."""
+    reference_dead_time_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    """L of the reference model (s): y_ref is the model's output this long ago."""
+    reference_lag_s: float = field(default=2.0, metadata=POSITIVE)
+    """λ: the reference loop's time constant once out of the clamp (s); smaller is
+    closer to time-optimal (full pump, then the steady input)."""
+    reference_headroom_v: float = field(default=0.0, metadata={"ge": 0.0, "le": 5.0})
+    """Output the reference model leaves to feedback: u_m ≤ u_max − headroom (V)."""
+    level_tau_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    """τ of a first-order filter on the level and its derivative the law sees, and on
+    the reference with a reference model (s; added, laws/levelfilter.py); 0: off."""
+    reference_weight: float = field(default=1.0, metadata={"ge": 0.0, "le": 1.0})
+    """κ: share of the reference model's input fed forward (u gains κ·u_ff); below 1
+    the integral carries the rest, which tolerates a plant gain above the model's."""
 
 
 TRACK_Z = 0.99
@@ -82,19 +109,60 @@ class Ntsmc:
 
     name = "ntsmc"
 
-    def __init__(self, gains: NtsmcGains, model: LawModel, limits: OutputLimits):
+    def __init__(
+        self,
+        gains: NtsmcGains,
+        model: LawModel,
+        limits: OutputLimits,
+        *,
+        derivative_tau_s: float = 1.0,
+    ):
         self.gains = gains
         self.model = model
         self.u_min_v = limits.u_min_v
         self.u_max_v = limits.u_max_v
         self.integral = 0.0
+        self.reference: ReferenceModel | None = None
+        if gains.reference_gain > 0.0:
+            if gains.reference_tau_s <= 0.0:
+                raise ConfigError(
+                    "ntsmc.reference_tau_s must be > 0 with a reference_gain",
+                    key="ntsmc.reference_tau_s",
+                )
+            self.reference = ReferenceModel(
+                gain=gains.reference_gain,
+                tau_s=gains.reference_tau_s,
+                dead_time_s=gains.reference_dead_time_s,
+                lag_s=gains.reference_lag_s,
+                u_min_v=limits.u_min_v,
+                u_max_v=limits.u_max_v - gains.reference_headroom_v,
+                derivative_tau_s=gains.derivative_tau_s or derivative_tau_s,
+            )
+        self.level_filter = LevelFilter(gains.level_tau_s) if gains.level_tau_s > 0.0 else None
 
     def reset(self) -> None:
         self.integral = 0.0
+        if self.reference is not None:
+            self.reference.reset()
+        if self.level_filter is not None:
+            self.level_filter.reset()
 
     def _terms(self, x: LawInput) -> tuple[float, float, float]:
         """(g of e for I, ė, the part of C·u that does not depend on I)."""
         g, m = self.gains, self.model
+        u_ff = 0.0
+        if self.reference is not None:
+            ref = self.reference.now(x.r_v, x.theta_v, x.dt_s)
+            x = x._replace(r_v=ref.r_v, r_dot=ref.r_dot, r_ddot=0.0)
+            u_ff = g.reference_weight * ref.u_ff_v
+        if self.level_filter is not None:
+            theta, theta_dot, r, r_dot = self.level_filter.peek(
+                x.theta_v, x.theta_dot, x.r_v, x.r_dot, x.dt_s
+            )
+            if self.reference is not None:
+                x = x._replace(theta_v=theta, theta_dot=theta_dot, r_v=r, r_dot=r_dot)
+            else:
+                x = x._replace(theta_v=theta, theta_dot=theta_dot)
         e = x.r_v - x.theta_v
         e_dot = x.r_dot - x.theta_dot
         d_term = g.h4 * sig(e_dot, g.beta)
@@ -107,6 +175,8 @@ class Ntsmc:
         # B acts on λb·θ + φ·r: φ is a feedforward of r (the model's steady-state input).
         b_level = g.model_weight_b * x.theta_v + g.feedforward_weight * x.r_v
         base = (x.r_ddot + m.a * g.model_weight_a * x.theta_dot + m.b * b_level) + g_out
+        if u_ff != 0.0:
+            base += m.c * u_ff
         return g_int, e_dot, base
 
     def update(self, x: LawInput) -> LawOutput:
@@ -125,6 +195,10 @@ class Ntsmc:
             self.integral = finite_or(moved, self.integral)
         elif not ((high and g_term > 0.0) or (low and g_term < 0.0)):
             self.integral = finite_or(self.integral + x.dt_s * g_term, self.integral)
+        if self.reference is not None:
+            self.reference.advance(x.dt_s)
+        if self.level_filter is not None:
+            self.level_filter.commit()
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
 
     def initialize(self, u_v: float, x: LawInput) -> None:

@@ -198,7 +198,7 @@ def _run_tune(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "popsize": args.popsize,
         "optimizer": "CMA-ES (cma), log10 space, bounds "
-        + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in space_for(law).items()),
+        + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in space_for(law, base).items()),
         "evaluations": result.evaluations,
         "generations": result.generations,
         "start": {k: gainfile.round_sig(v) for k, v in start_values(study).items()},
