@@ -85,10 +85,16 @@ def test_identify_tune_run_end_to_end(
         assert np.ptp(level[w]) / 2.0 <= 0.5  # no limit cycle
     for end, target in ((600.0, 40.0), (800.0, 50.0)):
         assert abs(level[(t >= end - 5.0) & (t < end)].mean() - target) <= 0.5  # steady
-    # The log says which plant the gains ran on.
+    # Overshoot ≤ 5 % of each step, by `tankctl analyze`'s definitions.
+    from tankctl.analysis.steps import analyze
     from tankctl.log.read import read_run
 
-    config = read_run(log).config or {}
+    run_log = read_run(log)
+    metrics = analyze(run_log.samples, steps=[(0.0, 40.0), (600.0, 50.0)],
+                      disturbances=[(800.0, 10.0)])  # fmt: skip
+    assert [st.overshoot_pct <= 5.0 for st in metrics.steps] == [True, True]
+    # The log says which plant the gains ran on.
+    config = run_log.config or {}
     assert config["rig"]["hardware"]["plant"]["gain"] == 0.85
 
 

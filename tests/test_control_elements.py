@@ -301,7 +301,14 @@ def test_with_a_reference_on_the_models_own_plant_feedback_stays_near_zero() -> 
     assert default.ntsmc is not None
     gains = dataclasses.replace(
         default,
-        ntsmc=dataclasses.replace(default.ntsmc, **EQ29, reference_lag_s=2.0, setpoint_weight=1.0),
+        ntsmc=dataclasses.replace(
+            default.ntsmc,
+            **EQ29,
+            reference_lag_s=2.0,
+            reference_weight=1.0,
+            reference_headroom_v=0.0,
+            setpoint_weight=1.0,
+        ),
     )
     plant = FopdtPlant(gain=0.64, tau_s=35.0, dead_time_s=4.0)
     prof = Profile(name="step", duration_s=300.0, setpoints=(SetpointChange(0.0, 40.0),))
@@ -314,7 +321,10 @@ def test_with_a_reference_on_the_models_own_plant_feedback_stays_near_zero() -> 
     u = run.samples["u_v"]
     assert np.all(u[(t > 0.5) & (t < 30.0)] > 4.9)
     assert np.abs(u[t > 100.0] - 2.0 / 0.64).max() < 0.1
-    plain = simulate(sim_plan(controller="ntsmc", gains=default, profile=prof, plant=plant))
+    without = dataclasses.replace(
+        default, ntsmc=dataclasses.replace(default.ntsmc, reference_gain=0.0)
+    )
+    plain = simulate(sim_plan(controller="ntsmc", gains=without, profile=prof, plant=plant))
     late = plain.samples["t_s"] > 60.0
     assert np.abs(plain.samples["level_pct"][late] - 40.0).max() > 0.5  # slower without
 
@@ -344,9 +354,12 @@ def test_the_level_filter_is_a_first_order_lag_on_theta_and_its_derivative() -> 
 
 def test_the_level_filter_cuts_the_pump_wiggle_from_sensor_noise() -> None:
     prof = Profile(name="hold", duration_s=400.0, setpoints=(SetpointChange(0.0, 40.0),))
-    plain = simulate(sim_plan(controller="ntsmc", gains="default", profile=prof))
     default = load_gains("default")[0]
     assert default.ntsmc is not None
+    unfiltered = dataclasses.replace(
+        default, ntsmc=dataclasses.replace(default.ntsmc, level_tau_s=0.0)
+    )
+    plain = simulate(sim_plan(controller="ntsmc", gains=unfiltered, profile=prof))
     filtered_gains = dataclasses.replace(
         default, ntsmc=dataclasses.replace(default.ntsmc, level_tau_s=1.0)
     )

@@ -48,6 +48,10 @@ def test_time_scaling_rule_is_exact(law: str) -> None:
     (the rule in tankctl.analysis.model_gains, derived from the law equations)."""
     default = load_gains(default_gains_name())[0]
     base = dataclasses.replace(default, model=taylor_reduction(EQ29))
+    if base.ntsmc is not None:  # the formula feeds the model's reference forward in full
+        base = dataclasses.replace(
+            base, ntsmc=dataclasses.replace(base.ntsmc, reference_weight=1.0)
+        )
     slow = Fopdt(0.64, 70.0, 8.0)
     scaled = from_model(base, slow, name="slow", source="test")
     assert time_scale(slow, base) == pytest.approx(2.0)
@@ -121,9 +125,10 @@ def test_formula_pi_and_smcr_meet_the_commissioning_spec(law: str, plant: FopdtP
 
 
 @pytest.mark.parametrize("plant", PLANTS, ids=_id)
-def test_formula_ntsmc_holds_steady_without_a_limit_cycle(plant: FopdtPlant) -> None:
-    """The scaled default NTSMC: no limit cycle, steady ±0.5 %. Its overshoot is the
-    default set's (the scaling keeps the nominal response's shape, test above)."""
-    half_pp, _, steady = _judge("ntsmc", plant)
+def test_formula_ntsmc_meets_the_commissioning_spec(plant: FopdtPlant) -> None:
+    """The scaled default NTSMC, its reference model the plant's own: no limit cycle,
+    steady ±0.5 %, overshoot ≤ 10 % (measured: ≤ 0.6 % on every plant here)."""
+    half_pp, overshoot, steady = _judge("ntsmc", plant)
     assert half_pp <= 0.5
     assert max(steady) <= 0.5
+    assert max(overshoot) <= 10.0

@@ -1,4 +1,4 @@
-# Gain set 'default': the run default: NTSMC tuned on what an engineer judges (overshoot, settling, load recovery, TV, no limit cycle) and robust over the 44-plant grid (docs/control.md); 'paper' reproduces Table 1
+# Gain set 'default': the run default: NTSMC behind a reference model of Eq 29, tuned to the specification, robust over the 44-plant grid (docs/control.md); 'paper' reproduces Table 1
 #
 # ntsmc: see provenance
 # tsmc: tankctl tune 2026-12-17T11:04:38Z, CMA-ES, plants eq29, eq31, torricelli, seeds [1], budget 96, seed 1, profile paper-load
@@ -9,33 +9,29 @@
 # Per-law provenance (command, objective and weights, start values, metrics per plant)
 # is under provenance.<law>. Use: tankctl run --controller LAW --gains NAME|PATH
 name: default
-description: 'the run default: NTSMC tuned on what an engineer judges (overshoot, settling, load recovery,
-  TV, no limit cycle) and robust over the 44-plant grid (docs/control.md); ''paper'' reproduces Table
-  1'
+description: "the run default: NTSMC behind a reference model of Eq 29, tuned to the specification, robust over the 44-plant grid (docs/control.md); 'paper' reproduces Table 1"
 provenance:
   ntsmc:
-    tool: tankctl.batch.tune (the tankctl tune objective and optimizer) via scripts/tune_default.py
-      --plain
+    tool: 'scripts/tune_default.py (the specification as the cost: tankctl.batch.tune objective on the
+      nominal plant + hinges)'
     tankctl: 0.1.0
-    git_commit: 55d0f2bfd09c628e6e412382a51b74b4d60143fa
-    date_utc: '2026-12-17T10:41:00Z'
-    command: python scripts/tune_default.py --start pi --plain --plants fopdt-0.64-35-4:4,fopdt-0.85-25-8,fopdt-0.64-50-8,fopdt-0.85-35-2,tank-0.64-35-8,tank-0.85-35-4
-      --budget 480 --popsize 16 --sigma 0.12 --seed 1 (run as its first version, a scratch script with
-      the same Study and tune calls)
-    hand_edit: derivative_tau_s 5.712 -> 4.0 after the search (the 44-plant grid showed a 0.54 %
-      half peak-to-peak cycle on tank-0.64-35-8 with 5.712 s; 0.44 % with 4.0 s; nominal IAE unchanged);
-      the metrics below are the search's, before this edit
+    git_commit: 21dce709c6453152b6a904a9519e7939455e907b
+    date_utc: '2026-12-17T13:43:32Z'
+    command: python scripts/tune_default.py --start reference --plants fopdt-0.64-35-4,fopdt-0.85-25-8,tank-0.64-35-8,tank-0.85-35-4,fopdt-0.64-50-8,fopdt-0.85-35-2,fopdt-0.85-50-8
+      --budget 400 --popsize 16 --sigma 0.03 --seed 1 -o /work/scratch/default2.yaml
     controller: ntsmc
     profile: paper-load
     plants:
     - fopdt-0.64-35-4
     - fopdt-0.85-25-8
-    - fopdt-0.64-50-8
-    - fopdt-0.85-35-2
     - tank-0.64-35-8
     - tank-0.85-35-4
+    - fopdt-0.64-50-8
+    - fopdt-0.85-35-2
+    - fopdt-0.85-50-8
     plant_weights:
-    - 4.0
+    - 1.0
+    - 1.0
     - 1.0
     - 1.0
     - 1.0
@@ -45,33 +41,34 @@ provenance:
     - 1
     rig: sim
     period_s: 0.1
-    budget: 480
+    budget: 400
     seed: 1
     popsize: 16
     optimizer: CMA-ES (cma), log10 space, bounds h1 1e-07..10, h2 0.0001..10, h3 1e-05..10, h4 1e-05..10,
-      k 0.0001..5, omega 0.001..10, setpoint_weight 0.05..2, tracking_s 0.1..300, model_weight_a 0.001..1,
-      model_weight_b 0.001..1, feedforward_weight 0.001..1, derivative_tau_s 0.1..30
-    evaluations: 480
-    generations: 30
-    start_design: 'PI-equivalent start (docs/control.md): Kc 4 V/V -> h2 = Kc*C, Ti 20 s -> K/omega =
-      1/Ti, Td 2 s -> model_weight_a = (K/omega - Kc*Td*C)/A, model_weight_b 0.001, setpoint_weight 0.8,
-      tracking_s 5'
+      k 0.0001..5, omega 0.001..10, tracking_s 0.1..300, model_weight_a 0.001..1, model_weight_b 0.001..1,
+      derivative_tau_s 0.1..30, reference_lag_s 0.1..60, reference_headroom_v 0.001..3, reference_weight
+      0.05..1, level_tau_s 0.05..10
+    evaluations: 400
+    generations: 25
     start:
       h1: 1.0e-07
-      h2: 0.01828
+      h2: 0.016
       h3: 1.0e-05
       h4: 1.0e-05
       k: 0.1
-      omega: 2.0
-      derivative_tau_s: 4.0
-      setpoint_weight: 0.8
+      omega: 1.6
       tracking_s: 5.0
-      model_weight_a: 0.04824
+      model_weight_a: 0.0016
       model_weight_b: 0.001
+      reference_lag_s: 20.0
+      reference_headroom_v: 0.001
+      reference_weight: 1.0
+      level_tau_s: 0.3
+      derivative_tau_s: 2.0
     objective:
-      formula: mean over seeds, weighted mean over plants, of IAE_target/iae_ref + overshoot*sum(overshoot/overshoot_ref)
-        + settle*sum(settling/settle_ref) + load*sum(recovery/load_ref) + tv*TV/tv_ref + steady*max(0,
-        steady - limit)/limit + cycle*max(0, cycle - limit)/limit + clamp*t_clamp/T + fault*tripped (docs/control.md)
+      formula: the tankctl.batch.tune objective on the nominal plant (docs/control.md) + 10*max(0, x/limit
+        - 1) on it for iae_target 52, ov0_pct 4.5, ov1_pct 4.5, ts0_s 55, ts1_s 55, rec0_s 55, tv_per_s
+        0.095 and 10*max(0, overshoot/22 % - 1) per step, 10*max(0, cycle/0.4 % - 1) on the others
       weights:
         iae_ref: 43.0
         overshoot: 1.0
@@ -88,159 +85,184 @@ provenance:
         cycle_limit_pct: 0.3
         clamp: 0.0
         fault: 10.0
-      value: 5.061235052295436
-      start_value: 11.138384180355098
+      value: 3.5870716662469198
+      start_value: 7.663285774632428
     metrics:
       fopdt-0.64-35-4:
-        iae: 74.4
-        ise: 70.52
-        tv_per_s: 0.1084
+        iae: 54.94
+        ise: 57.23
+        tv_per_s: 0.08485
         clamp_s: 0.0
         at_max_s: 0.0
         initial_at_max_s: 0.0
-        ov0_pct: 0.475
-        ts0_s: 75.4
-        tr0_s: 46.1
-        ov1_pct: 0.4449
-        ts1_s: 87.6
-        tr1_s: 49.8
+        ov0_pct: 0.3196
+        ts0_s: 54.3
+        tr0_s: 31.8
+        ov1_pct: 0.6229
+        ts1_s: 49.2
+        tr1_s: 26.7
         dev0_pct: 1.27
-        dev1_pct: 1.66
+        dev1_pct: 1.465
         steady_dev_pct: 0.1953
         unsettled_steps: 0.0
-        worst_settle_s: 87.8
+        worst_settle_s: 54.8
         tripped: 0.0
         unmodelled: 0.0
-        iae_target: 74.4
-        rec0_s: 95.8
-        loaddev0_pct: 1.642
-        steady_pct: 0.07876
+        iae_target: 54.94
+        rec0_s: 52.5
+        loaddev0_pct: 1.367
+        steady_pct: 0.02489
         cycle_pct: 0.1465
       fopdt-0.85-25-8:
-        iae: 67.38
-        ise: 62.94
-        tv_per_s: 0.1127
-        clamp_s: 1.0
-        at_max_s: 1.0
+        iae: 59.39
+        ise: 59.07
+        tv_per_s: 0.08968
+        clamp_s: 4.1
+        at_max_s: 4.1
         initial_at_max_s: 0.0
-        ov0_pct: 0.09766
-        ts0_s: 85.5
-        tr0_s: 40.3
-        ov1_pct: 0.4449
-        ts1_s: 108.6
-        tr1_s: 41.0
-        dev0_pct: 1.465
-        dev1_pct: 2.93
-        steady_dev_pct: 0.293
-        unsettled_steps: 0.0
-        worst_settle_s: 108.7
-        tripped: 0.0
-        unmodelled: 0.0
-        iae_target: 67.38
-        rec0_s: 92.9
-        loaddev0_pct: 2.876
-        steady_pct: 0.1977
-        cycle_pct: 0.1465
-      fopdt-0.64-50-8:
-        iae: 90.13
-        ise: 94.27
-        tv_per_s: 0.1094
-        clamp_s: 6.0
-        at_max_s: 6.0
-        initial_at_max_s: 0.0
-        ov0_pct: 5.114
-        ts0_s: 132.7
-        tr0_s: 40.9
-        ov1_pct: 4.182
-        ts1_s: 128.8
-        tr1_s: 40.5
-        dev0_pct: 1.367
-        dev1_pct: 1.758
-        steady_dev_pct: 0.4883
-        unsettled_steps: 0.0
-        worst_settle_s: 134.1
-        tripped: 0.0
-        unmodelled: 0.0
-        iae_target: 90.13
-        rec0_s: 95.8
-        loaddev0_pct: 1.74
-        steady_pct: 0.3944
-        cycle_pct: 0.1465
-      fopdt-0.85-35-2:
-        iae: 65.53
-        ise: 56.61
-        tv_per_s: 0.1077
-        clamp_s: 0.0
-        at_max_s: 0.0
-        initial_at_max_s: 0.0
-        ov0_pct: 0.1642
-        ts0_s: 75.0
-        tr0_s: 45.3
-        ov1_pct: 0.4449
-        ts1_s: 84.6
-        tr1_s: 48.0
-        dev0_pct: 1.27
-        dev1_pct: 1.758
+        ov0_pct: 0.253
+        ts0_s: 75.3
+        tr0_s: 46.1
+        ov1_pct: 21.71
+        ts1_s: 68.5
+        tr1_s: 7.0
+        dev0_pct: 1.855
+        dev1_pct: 2.734
         steady_dev_pct: 0.1953
         unsettled_steps: 0.0
-        worst_settle_s: 87.8
+        worst_settle_s: 75.8
         tripped: 0.0
         unmodelled: 0.0
-        iae_target: 65.53
-        rec0_s: 92.9
-        loaddev0_pct: 1.669
-        steady_pct: 0.09136
-        cycle_pct: 0.1465
+        iae_target: 59.39
+        rec0_s: 60.2
+        loaddev0_pct: 2.637
+        steady_pct: 0.03255
+        cycle_pct: 0.09766
       tank-0.64-35-8:
-        iae: 81.86
-        ise: 83.08
-        tv_per_s: 0.1106
-        clamp_s: 3.2
-        at_max_s: 3.2
+        iae: 70.98
+        ise: 76.4
+        tv_per_s: 0.08482
+        clamp_s: 16.5
+        at_max_s: 16.5
         initial_at_max_s: 0.0
-        ov0_pct: 0.2752
-        ts0_s: 100.4
-        tr0_s: 47.8
-        ov1_pct: 9.254
-        ts1_s: 139.2
-        tr1_s: 13.1
-        dev0_pct: 1.562
-        dev1_pct: 3.516
-        steady_dev_pct: 0.3906
-        unsettled_steps: 0.0
-        worst_settle_s: 139.6
-        tripped: 0.0
-        unmodelled: 0.0
-        iae_target: 81.86
-        rec0_s: 117.3
-        loaddev0_pct: 3.507
-        steady_pct: 0.3418
-        cycle_pct: 0.293
-      tank-0.85-35-4:
-        iae: 68.26
-        ise: 61.68
-        tv_per_s: 0.1124
-        clamp_s: 0.0
-        at_max_s: 0.0
-        initial_at_max_s: 0.0
-        ov0_pct: 0.1642
-        ts0_s: 91.4
-        tr0_s: 47.5
-        ov1_pct: 0.4449
-        ts1_s: 87.3
-        tr1_s: 33.9
-        dev0_pct: 1.758
+        ov0_pct: 0.5637
+        ts0_s: 68.3
+        tr0_s: 36.2
+        ov1_pct: 12.9
+        ts1_s: 75.8
+        tr1_s: 8.7
+        dev0_pct: 2.051
         dev1_pct: 3.223
         steady_dev_pct: 0.1953
         unsettled_steps: 0.0
-        worst_settle_s: 92.4
+        worst_settle_s: 76.5
         tripped: 0.0
         unmodelled: 0.0
-        iae_target: 68.26
-        rec0_s: 80.3
-        loaddev0_pct: 3.143
-        steady_pct: 0.09558
-        cycle_pct: 0.1465
+        iae_target: 70.98
+        rec0_s: 60.4
+        loaddev0_pct: 3.196
+        steady_pct: 0.0517
+        cycle_pct: 0.09766
+      tank-0.85-35-4:
+        iae: 56.8
+        ise: 54.41
+        tv_per_s: 0.09014
+        clamp_s: 3.2
+        at_max_s: 3.2
+        initial_at_max_s: 0.0
+        ov0_pct: 0.4306
+        ts0_s: 69.5
+        tr0_s: 40.9
+        ov1_pct: 16.91
+        ts1_s: 68.2
+        tr1_s: 6.0
+        dev0_pct: 2.051
+        dev1_pct: 2.832
+        steady_dev_pct: 0.1953
+        unsettled_steps: 0.0
+        worst_settle_s: 70.3
+        tripped: 0.0
+        unmodelled: 0.0
+        iae_target: 56.8
+        rec0_s: 62.0
+        loaddev0_pct: 2.752
+        steady_pct: 0.03255
+        cycle_pct: 0.09766
+      fopdt-0.64-50-8:
+        iae: 86.02
+        ise: 89.43
+        tv_per_s: 0.08377
+        clamp_s: 31.7
+        at_max_s: 31.7
+        initial_at_max_s: 0.0
+        ov0_pct: 8.554
+        ts0_s: 147.9
+        tr0_s: 38.4
+        ov1_pct: 9.966
+        ts1_s: 139.2
+        tr1_s: 27.9
+        dev0_pct: 1.367
+        dev1_pct: 1.562
+        steady_dev_pct: 0.3906
+        unsettled_steps: 0.0
+        worst_settle_s: 149.5
+        tripped: 0.0
+        unmodelled: 0.0
+        iae_target: 86.02
+        rec0_s: 108.3
+        loaddev0_pct: 1.509
+        steady_pct: 0.2777
+        cycle_pct: 0.293
+      fopdt-0.85-35-2:
+        iae: 50.69
+        ise: 46.35
+        tv_per_s: 0.08734
+        clamp_s: 0.0
+        at_max_s: 0.0
+        initial_at_max_s: 0.0
+        ov0_pct: 0.2308
+        ts0_s: 68.2
+        tr0_s: 34.8
+        ov1_pct: 0.5339
+        ts1_s: 64.9
+        tr1_s: 27.5
+        dev0_pct: 1.27
+        dev1_pct: 1.465
+        steady_dev_pct: 0.1953
+        unsettled_steps: 0.0
+        worst_settle_s: 70.3
+        tripped: 0.0
+        unmodelled: 0.0
+        iae_target: 50.69
+        rec0_s: 49.5
+        loaddev0_pct: 1.385
+        steady_pct: 0.02681
+        cycle_pct: 0.09766
+      fopdt-0.85-50-8:
+        iae: 66.68
+        ise: 73.86
+        tv_per_s: 0.08585
+        clamp_s: 6.9
+        at_max_s: 6.9
+        initial_at_max_s: 0.0
+        ov0_pct: 4.759
+        ts0_s: 76.7
+        tr0_s: 26.9
+        ov1_pct: 10.68
+        ts1_s: 105.1
+        tr1_s: 14.9
+        dev0_pct: 1.367
+        dev1_pct: 1.855
+        steady_dev_pct: 0.293
+        unsettled_steps: 0.0
+        worst_settle_s: 104.7
+        tripped: 0.0
+        unmodelled: 0.0
+        iae_target: 66.68
+        rec0_s: 93.7
+        loaddev0_pct: 1.802
+        steady_pct: 0.2728
+        cycle_pct: 0.1953
   tsmc:
     tool: tankctl tune
     tankctl: 0.1.0
@@ -248,8 +270,8 @@ provenance:
     date_utc: '2026-12-17T11:04:38Z'
     command: tankctl tune --controller tsmc --profile paper-load --plants eq29:3,eq31,torricelli --seeds
       1 --budget 96 --seed 1 --popsize 12 --gains tuned-robust
-    hand_edit: omega 9.262 -> 13.89 after the search (the paper protocol showed a 0.83 % half
-      peak-to-peak cycle on Eq 29 with 9.262; 0.49 % with 13.89); metrics below are before this edit
+    hand_edit: omega 9.262 -> 13.89 after the search (the paper protocol showed a 0.83 % half peak-to-peak
+      cycle on Eq 29 with 9.262; 0.49 % with 13.89); metrics below are before this edit
     controller: tsmc
     profile: paper-load
     plants:
@@ -591,19 +613,26 @@ derivative_tau_s: 1.0
 ntsmc:
   alpha: 0.1
   beta: 0.35
-  h1: 2.359e-07
-  h2: 0.01447
-  h3: 0.0002178
-  h4: 4.362e-05
-  k: 0.2378
-  omega: 6.408
-  derivative_tau_s: 4.0
-  setpoint_weight: 0.5019
-  tracking_s: 0.2565
-  model_weight_a: 0.02513
-  model_weight_b: 0.002712
+  h1: 1.002e-07
+  h2: 0.01663
+  h3: 1.149e-05
+  h4: 1.085e-05
+  k: 0.06717
+  omega: 0.9638
+  derivative_tau_s: 0.8499
+  setpoint_weight: 1.0
+  tracking_s: 1.736
+  model_weight_a: 0.007444
+  model_weight_b: 0.001126
   feedforward_weight: 0.0
   setpoint_tau_s: 0.0
+  reference_gain: 0.64
+  reference_tau_s: 35.0
+  reference_dead_time_s: 4.0
+  reference_lag_s: 18.05
+  reference_headroom_v: 0.001054
+  level_tau_s: 0.4524
+  reference_weight: 0.9226
 tsmc:
   p: 3
   q: 1

@@ -8,7 +8,8 @@
 - ``pid``: a λ-tuned PI (IMC), λ = 3·L: Kc = T/(K·(λ + L)), Ti = T;
 - ``ntsmc``, ``tsmc``, ``smc``: the base gain set's sections (the shipped default)
   rescaled in time, by the rule below; NTSMC's reference model (laws/reference.py),
-  where the base set has one, becomes the model itself (K, T, L).
+  where the base set has one, becomes the model itself (K, T, L), fed forward in
+  full (κ = 1: the default's κ < 1 hedges the grid's gain spread around Eq 29).
 
 The scaling rule. With the model in the law, u = (1/C)[r̈ + Aθ̇ + Bθ + ...] cancels
 the model's A, B, C, so on the model the error obeys a plant-free equation:
@@ -185,6 +186,9 @@ def from_model(
                 reference_gain=model.gain,
                 reference_tau_s=model.tau_s,
                 reference_dead_time_s=model.dead_time_s,
+                # A share κ < 1 hedges a plant gain unlike the model's (the default's
+                # grid around Eq 29); a rig's own identified model feeds forward fully.
+                reference_weight=1.0,
             )
         sections[law] = scaled
         provenance[law] = {

@@ -18,6 +18,16 @@ per-cycle overhead, so 30 generations of 20 finish the default budget of 600 in 
 half the time of 60 generations of 10."""
 
 
+MODEL_WEIGHT = 4.0
+"""Weight of the identified model itself against each corner of its uncertainty: the
+rig is most likely where its step test put it, so it counts as much as its four
+corners together (the corners still bound what the search may trade away)."""
+MODEL_SIGMA = 0.05
+"""CMA-ES step around a model (normalised log space; tune's default is 0.15): the
+formula path's gains are already close, a wide first step throws the search into the
+corners' slow, safe region and it never comes back within the budget."""
+
+
 @dataclass(frozen=True)
 class Around:
     """A tuning around one model file."""
@@ -28,6 +38,7 @@ class Around:
     uncertainty: str
     start: str
     popsize: int = MODEL_POPSIZE
+    sigma: float = MODEL_SIGMA
 
 
 def _fopdt(plant: FopdtPlant) -> Any:
@@ -86,7 +97,8 @@ def around_models(
     for name, plant, weight in weighted:
         if name == models[0] and spread is not None:
             assert isinstance(plant, FopdtPlant)
-            out += [(n, p, weight) for n, p in uncertain_plants(name, plant, spread)]
+            around = uncertain_plants(name, plant, spread)
+            out += [(n, p, weight * (MODEL_WEIGHT if n == name else 1.0)) for n, p in around]
         else:
             out.append((name, plant, weight))
     out_name = Path(args.output).stem if getattr(args, "output", None) else "tuned-model"

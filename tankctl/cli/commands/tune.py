@@ -164,7 +164,12 @@ def _run_tune(args: argparse.Namespace) -> int:
             bar.update(task, completed=done, best=best)
 
         result = tune(
-            study, budget=args.budget, seed=args.seed, popsize=args.popsize, progress=progress
+            study,
+            budget=args.budget,
+            seed=args.seed,
+            popsize=args.popsize,
+            sigma0=around.sigma if around is not None else 0.15,
+            progress=progress,
         )
 
     values = {k: gainfile.round_sig(v) for k, v in result.values.items()}
@@ -197,6 +202,7 @@ def _run_tune(args: argparse.Namespace) -> int:
         "budget": args.budget,
         "seed": args.seed,
         "popsize": args.popsize,
+        "sigma0": around.sigma if around is not None else 0.15,
         "optimizer": "CMA-ES (cma), log10 space, bounds "
         + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in space_for(law, base).items()),
         "evaluations": result.evaluations,
