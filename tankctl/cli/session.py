@@ -99,7 +99,9 @@ def execute(
         stream = FoxgloveStream(host=foxglove[0], port=foxglove[1])
         stream.open()  # a bad address fails here, before the log and the rig
     try:
-        runtime, _ = build_runtime(plan)
+        # The log is written by its own process, off the loop's GIL; not beside the
+        # Foxglove server, whose native threads a fork would not carry along.
+        runtime, _ = build_runtime(plan, log_process=stream is None)
     except BaseException:
         if stream is not None:
             stream.stop()

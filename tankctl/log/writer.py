@@ -22,8 +22,9 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
+from collections.abc import Iterable
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Protocol
 
 import msgspec
 
@@ -90,6 +91,7 @@ class RunLog:
         self._stats_ch = ids[STATS_TOPIC]
         self._seq = 0
         self.finished = False
+        self._handed_over = False
 
     def metadata(self, name: str, data: dict[str, str]) -> None:
         self._writer.add_metadata(name, data)
@@ -130,8 +132,18 @@ class RunLog:
         except OSError:
             return 0
 
+    def fileno(self) -> int:
+        return self._file.fileno()
+
+    def close_here(self) -> None:
+        """After the file was handed to the writer process (a fork holding the same
+        descriptor): close this process's copy. Nothing is buffered (flushed before the
+        fork), so nothing is written; ``finish`` is then the writer's alone."""
+        self._handed_over = True
+        self._file.close()
+
     def finish(self) -> None:
-        if self.finished:
+        if self.finished or self._handed_over:
             return
         self.finished = True
         try:
@@ -146,6 +158,38 @@ _TIMING = tuple(
     for name in ("lateness_us", "cycle_us", "read_us", "law_us", "write_us", "publish_us")
 )
 """The per-cycle timings summarised in /tank/stats, with their place in a sample tuple."""
+
+
+class LogSink(Protocol):
+    """What the loop, the console and the summary use of a publisher: ``Publisher``
+    (lock-step inline, or a writer thread) or ``log.writerprocess.RingPublisher``."""
+
+    phase: LoopPhase
+    wall0_ns: int
+    period_ns: int
+    dropped: int
+    latest: tuple[Any, ...] | None
+    recent_events: deque[Event]
+    kept: list[tuple[Any, ...]] | None
+
+    @property
+    def failed(self) -> str | None: ...
+
+    @property
+    def latest_stats(self) -> Stats | None: ...
+
+    @property
+    def log(self) -> RunLog | None: ...
+
+    def sample(self, item: tuple[Any, ...]) -> None: ...
+
+    def event(
+        self, t_s: float, kind: str, message: str, details: dict[str, Any] | None = None
+    ) -> None: ...
+
+    def start(self) -> None: ...
+
+    def close(self) -> None: ...
 
 
 class Publisher:
@@ -223,6 +267,10 @@ class Publisher:
         self._buf.append(ev)
 
     # --- writer side --------------------------------------------------------------------------
+
+    def feed(self, items: Iterable[Any]) -> None:
+        """Queue samples and events read from elsewhere (the log writer process's rings)."""
+        self._buf.extend(items)
 
     def start(self) -> None:
         if self.threaded and self._thread is None:

@@ -20,7 +20,7 @@ from tankctl.core.provenance import __version__, git_commit
 from tankctl.core.units import s_to_ns
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
-from tankctl.log.writer import Publisher, RunLog
+from tankctl.log.writer import LogSink, Publisher, RunLog
 from tankctl.runtime.clock import Clock, make_clock
 from tankctl.runtime.heartbeat import Heartbeat, HeartbeatError
 from tankctl.runtime.loop import Commands, Runtime
@@ -82,8 +82,13 @@ def build_runtime(
     clock: Clock | None = None,
     commands: Commands | None = None,
     rig: Rig | None = None,
+    log_process: bool = False,
 ) -> tuple[Runtime, RunLog | None]:
-    """Everything but opening the rig. The log file is created here (before the rig)."""
+    """Everything but opening the rig. The log file is created here (before the rig).
+
+    ``log_process``: in a real-time run, write the log from a separate process fed by
+    shared-memory rings (``log.writerprocess``) where that is possible: POSIX ``fork``
+    and no other thread in this process yet (a fork copies only the calling thread)."""
     import yaml
 
     from tankctl.core.units import pct_to_v
@@ -114,15 +119,29 @@ def build_runtime(
         predictor=plan.predictor,
         period_s=run.period_s,
     )
-    publisher = Publisher(
-        log,
-        wall0_ns=wall0,
-        period_ns=s_to_ns(run.period_s),
-        capacity=run.queue_capacity,
-        threaded=clock.realtime,
-        interval_s=run.writer_interval_s,
-        chunk_interval_s=run.chunk_interval_s,
-    )
+    publisher: LogSink
+    if log is not None and log_process and clock.realtime and _can_fork_writer():
+        from tankctl.log.writerprocess import RingPublisher
+
+        publisher = RingPublisher(
+            log,
+            wall0_ns=wall0,
+            period_ns=s_to_ns(run.period_s),
+            capacity=run.queue_capacity,
+            interval_s=run.writer_interval_s,
+            chunk_interval_s=run.chunk_interval_s,
+            realtime=run.realtime,
+        )
+    else:
+        publisher = Publisher(
+            log,
+            wall0_ns=wall0,
+            period_ns=s_to_ns(run.period_s),
+            capacity=run.queue_capacity,
+            threaded=clock.realtime,
+            interval_s=run.writer_interval_s,
+            chunk_interval_s=run.chunk_interval_s,
+        )
     runtime = Runtime(
         rig=rig,
         clock=clock,
@@ -140,6 +159,12 @@ def build_runtime(
         heartbeat=_attach_heartbeat(plan.heartbeat_path),
     )
     return runtime, log
+
+
+def _can_fork_writer() -> bool:
+    import os
+
+    return hasattr(os, "fork") and threading.active_count() == 1
 
 
 def _attach_heartbeat(path: Path | None) -> Heartbeat | None:

@@ -27,7 +27,7 @@ from tankctl.core.units import clamp, pct_to_v, s_to_ns, v_to_pct
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.log.schema import Stats
-from tankctl.log.writer import Publisher
+from tankctl.log.writer import LogSink
 from tankctl.runtime.clock import Clock, RealTimeClock
 from tankctl.runtime.controller import Controller
 from tankctl.runtime.heartbeat import Heartbeat
@@ -146,7 +146,7 @@ class Runtime:
         clock: Clock,
         controller: Controller,
         safety: SafetyMonitor,
-        publisher: Publisher,
+        publisher: LogSink,
         limits: OutputLimits,
         period_s: float,
         duration_s: float | None,

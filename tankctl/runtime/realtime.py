@@ -20,6 +20,8 @@ import os
 import sys
 from dataclasses import dataclass, field
 
+from tankctl.core.cpus import loop_cpu
+
 FIFO_PRIORITY = 50
 
 
@@ -55,11 +57,12 @@ def enter(realtime: bool) -> RealtimeState:
             "`setcap cap_sys_nice+ep $(readlink -f .venv/bin/python)`): normal priority"
         )
     try:
-        cpus = sorted(os.sched_getaffinity(0))
+        cpus = os.sched_getaffinity(0)
         if len(cpus) > 1:
             state._old_affinity = set(cpus)
-            os.sched_setaffinity(0, {cpus[-1]})
-            state.notes.append(f"loop thread pinned to CPU {cpus[-1]}")
+            cpu = loop_cpu(cpus)
+            os.sched_setaffinity(0, {cpu})
+            state.notes.append(f"loop thread pinned to CPU {cpu}")
     except OSError as exc:
         state.notes.append(f"CPU affinity not set: {exc.strerror}")
     return state

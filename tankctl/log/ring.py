@@ -1,0 +1,363 @@
+"""Shared-memory rings between the loop and its log writer process.
+
+The design: docs/performance-process-model.md.
+
+One shared mapping holds a header, a ring of fixed-size sample records and a
+ring of fixed-size event records. There is one producer (the loop) and one
+consumer (the writer); nothing is locked, nothing is woken: the producer stores
+a record and then its count, the consumer reads up to the count it sees and
+then stores how far it read. A full ring refuses the record (the caller drops
+and counts it), so the producer never overwrites a record not yet read.
+
+The sample record's layout is generated from ``log.schema.Sample`` (field order,
+types): a schema change flows through. float and ``float | None`` are float64
+(None is stored as NaN, which the JSON encoder writes as null, as it does for
+NaN today), int int64, bool one byte, str ``STR_BYTES`` of UTF-8.
+
+Every record starts and ends with its sequence number (1-based). A reader
+accepts a copy only when both equal the number it expects, so a record being
+rewritten while it is copied (a reader of the newest sample racing the loop, or
+a count seen before its record) is refused, never returned half old, half new.
+This relies on stores reaching the other process in program order: true on
+x86-64 (TSO); on weakly ordered CPUs the check still refuses most, not all,
+torn copies (documented there).
+"""
+
+from __future__ import annotations
+
+import mmap
+import struct
+import types
+import typing
+from collections.abc import Callable, Sequence
+from typing import Any, get_args, get_type_hints
+
+import msgspec
+
+from tankctl.log.schema import SAMPLE_FIELDS, Event, Sample
+
+MAGIC = b"TKRING01"
+STR_BYTES = 24
+"""Room for a str field of a sample (modes, law names, reading status: ≤ 12 today)."""
+EVENT_BYTES = 2048
+"""One event record (its JSON text, truncated details beyond that)."""
+
+_HEADER = struct.Struct("<8sIII")  # magic, sample capacity, event capacity, record size
+_I64 = struct.Struct("<q")
+_SEQ = struct.Struct("<q")
+_EVENT_HEAD = struct.Struct("<qqI")  # seq, samples stored before it, payload length
+
+# Header counters (int64 each), after _HEADER.
+_FIELDS = (
+    "sample_w",  # records written (producer)
+    "sample_r",  # records read (consumer)
+    "sample_dropped",  # refused because the ring was full (producer)
+    "event_w",
+    "event_r",
+    "event_dropped",
+    "state",  # WriterState (writer)
+    "closing",  # 1: the loop stored its last record (loop)
+    "writer_beat",  # drains done (writer): it is alive
+    "wall0_ns",  # log_time of k = 0 (loop)
+    "phase_origin_ns",  # the loop's start, perf_counter_ns axis (loop)
+    "phase_period_ns",
+    "stats_seq",  # the latest /tank/stats JSON below (writer; odd while rewritten)
+    "stats_len",
+    "failure_len",
+)
+_AT = {name: _HEADER.size + 8 * i for i, name in enumerate(_FIELDS)}
+_FAILURE_AT = _HEADER.size + 8 * len(_FIELDS)
+FAILURE_BYTES = 512
+_STATS_AT = _FAILURE_AT + FAILURE_BYTES
+STATS_BYTES = 2048
+_HEADER_BYTES = _STATS_AT + STATS_BYTES
+
+
+class WriterState:
+    STARTING = 0
+    RUNNING = 1
+    DONE = 3
+    """The writer finished the file."""
+    LEFT = 4
+    """The loop died: the writer drained and flushed everything, the file is unfinished."""
+    FAILED = 5
+    """The writer could not write; the message is in the failure area."""
+
+
+def _code(tp: Any) -> tuple[str, bool]:
+    """struct code of a Sample field type, and whether it is a str."""
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        inner = [a for a in get_args(tp) if a is not type(None)]
+        if len(inner) == 1 and inner[0] is float:
+            return "d", False
+        raise TypeError(f"no ring layout for {tp}")
+    if tp is float:
+        return "d", False
+    if tp is bool:
+        return "?", False
+    if tp is int:
+        return "q", False
+    if tp is str:
+        return f"{STR_BYTES}s", True
+    raise TypeError(f"no ring layout for {tp}")
+
+
+class SampleLayout:
+    """The record layout of one sample, generated from ``Sample``'s fields."""
+
+    def __init__(self, cls: type[msgspec.Struct] = Sample) -> None:
+        hints = get_type_hints(cls)
+        fields: Sequence[str] = cls.__struct_fields__
+        codes = [_code(hints[name]) for name in fields]
+        self.fields = tuple(fields)
+        self.str_index = tuple(i for i, (_, is_str) in enumerate(codes) if is_str)
+        self.optional_index = tuple(
+            i for i, name in enumerate(fields) if _code(hints[name])[0] == "d"
+        )
+        self.struct = struct.Struct("<q" + "".join(c for c, _ in codes) + "q")
+        self.size = self.struct.size
+
+
+SAMPLE_LAYOUT = SampleLayout()
+assert SAMPLE_LAYOUT.fields == SAMPLE_FIELDS
+
+
+class _Encoded(dict[str, bytes]):
+    """str → its bytes in a record, computed once per distinct value (a handful per run)."""
+
+    def __missing__(self, key: str) -> bytes:
+        data = str(key).encode()
+        if len(data) > STR_BYTES:
+            raise ValueError(f"sample text {key!r} is longer than {STR_BYTES} bytes")
+        self[key] = data
+        return data
+
+
+class _Decoded(dict[bytes, str]):
+    def __missing__(self, key: bytes) -> str:
+        text = key.rstrip(b"\0").decode()
+        self[key] = text
+        return text
+
+
+def _make_packer(layout: SampleLayout) -> Callable[..., None]:
+    """``pack(buf, offset, seq, item, enc)``: one ``pack_into`` with the str fields
+    swapped for their cached bytes, generated from the layout (a loop over the fields
+    in Python would cost a few µs per sample on the loop thread)."""
+    args = [f"item[{i}]" for i in range(len(layout.fields))]
+    for i in layout.str_index:
+        args[i] = f"enc[item[{i}]]"
+    src = (
+        "def pack(buf, offset, seq, item, enc):\n"
+        f"    pack_into(buf, offset, seq, {', '.join(args)}, seq)\n"
+    )
+    scope: dict[str, Any] = {"pack_into": layout.struct.pack_into}
+    exec(compile(src, "<tankctl.log.ring sample packer>", "exec"), scope)
+    pack: Callable[..., None] = scope["pack"]
+    return pack
+
+
+class Rings:
+    """The header and both rings in one shared mapping.
+
+    ``anonymous`` makes a mapping a ``fork`` shares with the child (no file to clean
+    up after a crash); ``Rings(buffer)`` maps any writable buffer (tests)."""
+
+    def __init__(self, buf: mmap.mmap | bytearray, *, layout: SampleLayout = SAMPLE_LAYOUT) -> None:
+        magic, cap, ecap, size = _HEADER.unpack_from(buf, 0)
+        if magic != MAGIC or size != layout.size:
+            raise ValueError("not a tankctl ring, or another sample layout")
+        self.buf = buf
+        self.layout = layout
+        self.capacity = cap
+        self.event_capacity = ecap
+        self._samples_at = _HEADER_BYTES
+        self._events_at = _HEADER_BYTES + cap * layout.size
+        self._pack = _make_packer(layout)
+        self._unpack = layout.struct.unpack_from
+        self._enc = _Encoded()
+        self._dec = _Decoded()
+        # Producer-side copies: the producer alone writes sample_w, so it need not read it.
+        self._w = self.get("sample_w")
+        self._room = 0
+        self._ew = self.get("event_w")
+
+    @staticmethod
+    def nbytes(capacity: int, event_capacity: int, layout: SampleLayout = SAMPLE_LAYOUT) -> int:
+        return _HEADER_BYTES + capacity * layout.size + event_capacity * EVENT_BYTES
+
+    @classmethod
+    def init(
+        cls,
+        buf: mmap.mmap | bytearray,
+        capacity: int,
+        event_capacity: int,
+        layout: SampleLayout = SAMPLE_LAYOUT,
+    ) -> Rings:
+        if capacity < 1 or event_capacity < 1:
+            raise ValueError("ring capacities must be ≥ 1")
+        _HEADER.pack_into(buf, 0, MAGIC, capacity, event_capacity, layout.size)
+        return cls(buf, layout=layout)
+
+    @classmethod
+    def anonymous(cls, capacity: int, event_capacity: int = 1024) -> Rings:
+        buf = mmap.mmap(-1, cls.nbytes(capacity, event_capacity))
+        return cls.init(buf, capacity, event_capacity)
+
+    # --- header ---------------------------------------------------------------------------
+
+    def get(self, name: str) -> int:
+        value: int = _I64.unpack_from(self.buf, _AT[name])[0]
+        return value
+
+    def set(self, name: str, value: int) -> None:
+        _I64.pack_into(self.buf, _AT[name], value)
+
+    def fail(self, message: str) -> None:
+        data = message.encode()[:FAILURE_BYTES]
+        self.buf[_FAILURE_AT : _FAILURE_AT + len(data)] = data
+        self.set("failure_len", len(data))
+        self.set("state", WriterState.FAILED)
+
+    def failure(self) -> str | None:
+        if self.get("state") != WriterState.FAILED:
+            return None
+        n = self.get("failure_len")
+        return bytes(self.buf[_FAILURE_AT : _FAILURE_AT + n]).decode(errors="replace")
+
+    def put_stats(self, data: bytes) -> None:
+        """The latest /tank/stats (writer side), for the loop process's status views."""
+        data = data[:STATS_BYTES]
+        seq = self.get("stats_seq")
+        self.set("stats_seq", seq + 1)  # odd: being rewritten
+        self.buf[_STATS_AT : _STATS_AT + len(data)] = data
+        self.set("stats_len", len(data))
+        self.set("stats_seq", seq + 2)
+
+    def latest_stats(self) -> bytes | None:
+        for _ in range(3):
+            seq = self.get("stats_seq")
+            if seq == 0:
+                return None
+            if seq % 2:
+                continue
+            n = self.get("stats_len")
+            data = bytes(self.buf[_STATS_AT : _STATS_AT + n])
+            if self.get("stats_seq") == seq:
+                return data
+        return None
+
+    # --- samples: producer ------------------------------------------------------------------
+
+    def push(self, item: Sequence[Any]) -> bool:
+        """Store one sample tuple; False (nothing stored) when the ring is full."""
+        w = self._w
+        if self._room <= 0:
+            # Only when the room seen last time is used up: one header read per lap.
+            self._room = self.capacity - (w - self.get("sample_r"))
+            if self._room <= 0:
+                return False
+        n = w + 1
+        offset = self._samples_at + (w % self.capacity) * self.layout.size
+        try:
+            self._pack(self.buf, offset, n, item, self._enc)
+        except struct.error:
+            self._pack(self.buf, offset, n, self._without_none(item), self._enc)
+        _I64.pack_into(self.buf, _AT["sample_w"], n)  # after the record: the consumer's cue
+        self._w = n
+        self._room -= 1
+        return True
+
+    def _without_none(self, item: Sequence[Any]) -> tuple[Any, ...]:
+        """A producer that passes None for a nullable number (the loop passes NaN)."""
+        out = list(item)
+        for i in self.layout.optional_index:
+            if out[i] is None:
+                out[i] = float("nan")
+        return tuple(out)
+
+    # --- samples: consumer and readers ------------------------------------------------------
+
+    def _read(self, n: int) -> tuple[Any, ...] | None:
+        """Record number n (1-based) as a sample tuple, or None if that slot does not
+        hold exactly record n (not written yet, overwritten, or being rewritten)."""
+        offset = self._samples_at + ((n - 1) % self.capacity) * self.layout.size
+        raw = self._unpack(self.buf, offset)
+        if raw[0] != n or raw[-1] != n:
+            return None
+        values = list(raw[1:-1])
+        dec = self._dec
+        for i in self.layout.str_index:
+            values[i] = dec[values[i]]
+        return tuple(values)
+
+    def drain(self, limit: int | None = None) -> list[tuple[Any, ...]]:
+        """Every sample written and not yet read (the consumer); marks them read."""
+        r, w = self.get("sample_r"), self.get("sample_w")
+        if limit is not None:
+            w = min(w, r + limit)
+        out = []
+        for n in range(r + 1, w + 1):
+            item = self._read(n)
+            if item is None:
+                break  # its count arrived before its bytes: next time
+            out.append(item)
+        self.set("sample_r", r + len(out))
+        return out
+
+    def depth(self) -> int:
+        return self.get("sample_w") - self.get("sample_r")
+
+    def latest(self) -> tuple[Any, ...] | None:
+        """The newest sample (any reader, any process), never a torn one."""
+        for _ in range(4):
+            w = self.get("sample_w")
+            if w == 0:
+                return None
+            item = self._read(w)
+            if item is not None:
+                return item
+        return None
+
+    # --- events -----------------------------------------------------------------------------
+
+    def push_event(self, event: Event, encoder: msgspec.json.Encoder) -> bool:
+        """Store one event, after the samples stored so far; False when the ring is full."""
+        w = self._ew
+        if w - self.get("event_r") >= self.event_capacity:
+            return False
+        payload = encoder.encode(event)
+        room = EVENT_BYTES - _EVENT_HEAD.size - _SEQ.size
+        if len(payload) > room:
+            short = Event(
+                event.t_s,
+                event.kind,
+                event.message[:512],
+                {"truncated": f"details of {len(payload)} bytes left out (event ring)"},
+            )
+            payload = encoder.encode(short)[:room]
+        n = w + 1
+        offset = self._events_at + (w % self.event_capacity) * EVENT_BYTES
+        _EVENT_HEAD.pack_into(self.buf, offset, n, self._w, len(payload))
+        start = offset + _EVENT_HEAD.size
+        self.buf[start : start + len(payload)] = payload
+        _SEQ.pack_into(self.buf, offset + EVENT_BYTES - _SEQ.size, n)
+        _I64.pack_into(self.buf, _AT["event_w"], n)
+        self._ew = n
+        return True
+
+    def drain_events(self) -> list[tuple[int, Event]]:
+        """(samples stored before it, event) for every event not yet read (the consumer)."""
+        r, w = self.get("event_r"), self.get("event_w")
+        out = []
+        for n in range(r + 1, w + 1):
+            offset = self._events_at + ((n - 1) % self.event_capacity) * EVENT_BYTES
+            seq, after, length = _EVENT_HEAD.unpack_from(self.buf, offset)
+            (tail,) = _SEQ.unpack_from(self.buf, offset + EVENT_BYTES - _SEQ.size)
+            if seq != n or tail != n:
+                break
+            start = offset + _EVENT_HEAD.size
+            data = bytes(self.buf[start : start + length])
+            out.append((after, msgspec.json.decode(data, type=Event)))
+        self.set("event_r", r + len(out))
+        return out

@@ -1,0 +1,442 @@
+"""The run log written by a separate process (docs/performance-process-model.md).
+
+``RingPublisher`` is what the loop holds in a real-time run: ``sample`` stores
+the tuple in a shared-memory ring (``log.ring``: one ``pack_into`` and one
+count, no encoding, no lock, no system call), ``event`` stores the event's JSON
+in the event ring. The writer is a ``fork`` made when the publisher is built —
+after the log file got its header, metadata and config attachment, before the
+rig is opened and before any thread exists. It owns the file from then on and
+runs today's writer-side code unchanged (``log.writer.Publisher``: encoding,
+chunk-by-time flushes, per-second stats), draining the rings every
+``interval_s``.
+
+Crash safety: the rings are memory the writer shares, so when the loop is
+killed nothing it stored is lost. The writer notices (the loop held the only
+write end of a pipe; it reads end-of-file), drains everything, flushes the last
+chunk and exits leaving the file unfinished for the supervisor's
+``recover_in_place``, which waits for it (``wait_for_writer``: the writer holds
+an ``flock`` on the file). A loop that ends normally marks the header CLOSING
+and waits for the writer to finish the file.
+
+The writer's own death: a write error puts FAILED and the message in the
+header, which the loop reads every cycle (``failed``: one 8-byte read); a
+writer that is killed is seen by ``waitpid`` every ``CHECK_EVERY`` cycles. Both
+stop the loop (0 V, exit 1: a loop must not run without a log); after a death
+the loop's exit path finishes the file itself with what happened.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import select
+import signal
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any, NoReturn
+
+import msgspec
+
+from tankctl.core.cpus import helper_cpus
+from tankctl.core.errors import LogError
+from tankctl.core.phase import LoopPhase
+from tankctl.core.units import s_to_ns
+from tankctl.log.ring import Rings, WriterState
+from tankctl.log.schema import Event, Stats
+from tankctl.log.writer import Publisher, RunLog
+
+CHECK_EVERY = 64
+"""Cycles between two ``waitpid`` checks that the writer process is alive."""
+CLOSE_TIMEOUT_S = 30.0
+"""How long the loop's exit path waits for the writer to finish the file."""
+EVENT_CAPACITY = 1024
+
+
+class _SharedPhase(LoopPhase):
+    """The loop's phase, also stored in the header so the writer drains in the quiet part."""
+
+    def __init__(self, rings: Rings) -> None:
+        super().__init__()
+        self._rings = rings
+
+    def lock(self, origin_ns: int, period_ns: int) -> None:
+        super().lock(origin_ns, period_ns)
+        self._rings.set("phase_period_ns", period_ns)
+        self._rings.set("phase_origin_ns", origin_ns)
+
+
+def lock_log(log: RunLog) -> None:
+    """Hold an exclusive flock on the log file for as long as the file is open in this
+    process or a fork of it (a killed writer releases it with its last descriptor)."""
+    import fcntl
+
+    fcntl.flock(log.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+def wait_for_writer(path: Path, timeout_s: float = CLOSE_TIMEOUT_S) -> bool:
+    """Wait until no process holds the log's flock (its writer has drained, flushed and
+    exited). False after ``timeout_s``, or when locks are not available."""
+    try:
+        import fcntl
+    except ImportError:
+        return False
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                if time.monotonic() >= deadline:
+                    return False
+                time.sleep(0.01)
+                continue
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            return True
+    finally:
+        os.close(fd)
+
+
+class RingPublisher:
+    """The loop's side of a log written by another process (same interface as
+    ``log.writer.Publisher`` where the loop, the console and the summary use it)."""
+
+    threaded = True
+
+    def __init__(
+        self,
+        log: RunLog,
+        *,
+        wall0_ns: int,
+        period_ns: int,
+        capacity: int,
+        interval_s: float = 0.02,
+        chunk_interval_s: float = 1.0,
+        stats_interval_s: float = 1.0,
+        realtime: bool = False,
+    ):
+        self.log = log
+        """The file (for its path and size); only the writer process writes to it."""
+        self.period_ns = period_ns
+        self.capacity = capacity
+        self.rings = Rings.anonymous(capacity, EVENT_CAPACITY)
+        self.phase: LoopPhase = _SharedPhase(self.rings)
+        self.wall0_ns = wall0_ns
+        self.latest: tuple[Any, ...] | None = None
+        self.recent_events: deque[Event] = deque(maxlen=200)
+        self.dropped = 0
+        self.kept: list[tuple[Any, ...]] | None = None
+        self._enc = msgspec.json.Encoder()
+        self._dropping = False
+        self._failed: str | None = None
+        self._checks = 0
+        self._after_death: list[tuple[int, Event]] = []
+        self._stats_seq = 0
+        self._stats: Stats | None = None
+        self._closed = False
+        lock_log(log)
+        log.flush()  # header, schemas, metadata and attachment on disk before the fork
+        read_fd, self._pipe_w = os.pipe()
+        self.pid = os.fork()
+        if self.pid == 0:
+            os.close(self._pipe_w)
+            _writer_main(
+                self.rings,
+                log,
+                read_fd,
+                period_ns=period_ns,
+                interval_s=interval_s,
+                chunk_interval_s=chunk_interval_s,
+                stats_interval_s=stats_interval_s,
+                realtime=realtime,
+            )
+        os.close(read_fd)
+        log.close_here()  # the writer's descriptor (and the flock) stay open
+
+    # --- loop side (hot) --------------------------------------------------------------------
+
+    @property
+    def wall0_ns(self) -> int:
+        return self.rings.get("wall0_ns")
+
+    @wall0_ns.setter
+    def wall0_ns(self, value: int) -> None:
+        self.rings.set("wall0_ns", value)
+
+    def sample(self, item: tuple[Any, ...]) -> None:
+        self.latest = item
+        if self.rings.push(item):
+            if self._dropping:
+                self._dropping = False
+            return
+        self.dropped += 1
+        self.rings.set("sample_dropped", self.dropped)
+        if not self._dropping:
+            self._dropping = True
+            self.event(item[0], "dropped", "log ring full: samples are being dropped")
+
+    def event(
+        self, t_s: float, kind: str, message: str, details: dict[str, Any] | None = None
+    ) -> None:
+        ev = Event(t_s, kind, message, details or {})
+        self.recent_events.append(ev)
+        if self._failed is not None and self.pid_alive is False:
+            self._after_death.append((self.wall0_ns + s_to_ns(t_s), ev))
+            return
+        if not self.rings.push_event(ev, self._enc):
+            self.rings.set("event_dropped", self.rings.get("event_dropped") + 1)
+
+    pid_alive: bool | None = None
+    """False once the writer process is known dead."""
+
+    @property
+    def failed(self) -> str | None:
+        """Why the log cannot be written (the loop checks this every cycle)."""
+        if self._failed is not None:
+            return self._failed
+        if self.rings.get("state") == WriterState.FAILED:
+            self._failed = self.rings.failure()
+            return self._failed
+        self._checks += 1
+        if self._checks >= CHECK_EVERY:
+            self._checks = 0
+            self._check_alive()
+        return self._failed
+
+    def _check_alive(self) -> None:
+        try:
+            pid, status = os.waitpid(self.pid, os.WNOHANG)
+        except ChildProcessError:
+            pid, status = self.pid, 0
+        if pid:
+            self.pid_alive = False
+            self._failed = self.rings.failure() or (
+                f"the log writer process (pid {self.pid}) {_how(status)}: "
+                "stopping (a loop must not run without a log)"
+            )
+
+    # --- for the console and status lines (other threads) -----------------------------------
+
+    @property
+    def latest_stats(self) -> Stats | None:
+        seq = self.rings.get("stats_seq")
+        if seq != self._stats_seq:
+            data = self.rings.latest_stats()
+            if data is not None:
+                self._stats = msgspec.json.decode(data, type=Stats)
+                self._stats_seq = seq
+        return self._stats
+
+    @property
+    def samples_written(self) -> int:
+        return self.rings.get("sample_r")
+
+    # --- lifecycle --------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """The writer runs from construction (it had to be forked before the rig opened)."""
+
+    def close(self) -> None:
+        """Tell the writer the loop is done, wait for it to finish the file."""
+        if self._closed:
+            return
+        self._closed = True
+        self.rings.set("closing", 1)
+        os.close(self._pipe_w)  # the writer wakes now instead of at its next interval
+        status = self._wait(CLOSE_TIMEOUT_S)
+        state = self.rings.get("state")
+        if state == WriterState.DONE:
+            return
+        if state == WriterState.FAILED:
+            self._failed = self.rings.failure()
+            raise LogError(self._failed or "the log writer failed")
+        how = "did not finish the log in time" if status is None else _how(status)
+        self._failed = self._failed or f"the log writer process (pid {self.pid}) {how}"
+        if status is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self.pid, signal.SIGKILL)
+            self._wait(5.0)
+        self._finish_after_death()
+        raise LogError(self._failed)
+
+    def _wait(self, timeout_s: float) -> int | None:
+        """The writer's wait status, or None if it is still running after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:  # already reaped by _check_alive
+                return 0
+            if pid:
+                return status
+            if time.monotonic() >= deadline:
+                return None
+            time.sleep(0.005)
+
+    def _finish_after_death(self) -> None:
+        """The writer died: finish the file here with what happened since (exit path)."""
+        from tankctl.log.recover import Note, recover_in_place
+
+        if not wait_for_writer(self.log.path, 5.0):
+            return
+        notes = [Note(ns, ev.kind, ev.message, dict(ev.details)) for ns, ev in self._after_death]
+        notes.insert(0, Note(time.time_ns(), "fault", self._failed or "log writer died", {}))
+        with contextlib.suppress(Exception):  # the raw file stays; the exit code says why
+            recover_in_place(self.log.path, notes)
+
+
+def _how(status: int) -> str:
+    if os.WIFSIGNALED(status):
+        try:
+            return f"was killed by {signal.Signals(os.WTERMSIG(status)).name}"
+        except ValueError:
+            return f"was killed by signal {os.WTERMSIG(status)}"
+    return f"exited with code {os.waitstatus_to_exitcode(status)}"
+
+
+# --- the writer process -----------------------------------------------------------------------
+
+
+def _writer_main(
+    rings: Rings,
+    log: RunLog,
+    loop_fd: int,
+    *,
+    period_ns: int,
+    interval_s: float,
+    chunk_interval_s: float,
+    stats_interval_s: float,
+    realtime: bool,
+) -> NoReturn:
+    """The body of the writer process (never returns into the loop's code)."""
+    code = 0
+    try:
+        # A terminal's Ctrl-C or hang-up reaches the whole group: the loop decides when
+        # to stop, the writer ends when the loop has (end of file on loop_fd).
+        for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+            signum = getattr(signal, name, None)
+            if signum is not None:
+                signal.signal(signum, signal.SIG_IGN)
+        if realtime and hasattr(os, "sched_setaffinity"):
+            cpus = helper_cpus(os.sched_getaffinity(0))
+            if cpus is not None:
+                with contextlib.suppress(OSError):
+                    os.sched_setaffinity(0, cpus)
+        _drain_until_closed(
+            rings,
+            log,
+            loop_fd,
+            period_ns=period_ns,
+            interval_s=interval_s,
+            chunk_interval_s=chunk_interval_s,
+            stats_interval_s=stats_interval_s,
+        )
+    except BaseException as exc:
+        with contextlib.suppress(BaseException):
+            rings.fail(f"log writer: {type(exc).__name__}: {exc}")
+        code = 1
+    finally:
+        os._exit(code)
+
+
+def _drain_until_closed(
+    rings: Rings,
+    log: RunLog,
+    loop_fd: int,
+    *,
+    period_ns: int,
+    interval_s: float,
+    chunk_interval_s: float,
+    stats_interval_s: float,
+) -> None:
+    pub = Publisher(
+        log,
+        wall0_ns=rings.get("wall0_ns"),
+        period_ns=period_ns,
+        capacity=rings.capacity,
+        threaded=True,
+        interval_s=interval_s,
+        chunk_interval_s=chunk_interval_s,
+        stats_interval_s=stats_interval_s,
+    )
+    move = _Mover(rings, pub)
+    rings.set("state", WriterState.RUNNING)
+    while True:
+        if pub.phase.origin_ns is None and rings.get("phase_origin_ns"):
+            pub.phase.lock(rings.get("phase_origin_ns"), rings.get("phase_period_ns"))
+        ready, _, _ = select.select([loop_fd], [], [], pub.phase.delay_s(interval_s))
+        ended = bool(ready)  # the loop never writes: readable means it closed or died
+        failure = move()
+        rings.set("writer_beat", rings.get("writer_beat") + 1)
+        if failure is not None:
+            rings.fail(failure)
+            return
+        if ended:
+            break
+    failure = move()  # what came between the last drain and the end
+    if failure is not None:
+        rings.fail(failure)
+        return
+    if rings.get("closing"):
+        try:
+            pub.close()
+        except LogError as exc:
+            rings.fail(str(exc))
+            return
+        failure = move.failure()  # the last stats may have failed without raising
+        if failure is not None:
+            rings.fail(failure)
+            return
+        rings.set("state", WriterState.DONE)
+        return
+    # The loop died: everything it stored is in the file; the supervisor finishes it.
+    try:
+        log.flush()
+    except OSError as exc:
+        rings.fail(f"cannot write the log: {exc.strerror or exc}")
+        return
+    rings.set("state", WriterState.LEFT)
+
+
+class _Mover:
+    """Rings → the writer-side Publisher, events in their place among the samples."""
+
+    def __init__(self, rings: Rings, pub: Publisher) -> None:
+        self.rings = rings
+        self.pub = pub
+        self._pending: deque[tuple[int, Event]] = deque()
+        self._stats: Stats | None = None
+
+    def failure(self) -> str | None:
+        return self.pub.failed
+
+    def __call__(self) -> str | None:
+        """Move and write what the rings hold; why writing failed, if it did."""
+        rings, pub = self.rings, self.pub
+        # Events first: an event stored after sample n is only placed once n is read.
+        self._pending.extend(rings.drain_events())
+        before = rings.get("sample_r")
+        samples = rings.drain()
+        items: list[Any] = []
+        pending = self._pending
+        n = before
+        for sample in samples:
+            while pending and pending[0][0] <= n:
+                items.append(pending.popleft()[1])
+            items.append(sample)
+            n += 1
+        while pending and pending[0][0] <= n:
+            items.append(pending.popleft()[1])
+        pub.wall0_ns = rings.get("wall0_ns")
+        pub.dropped = rings.get("sample_dropped")
+        pub.feed(items)
+        pub.drain()
+        stats = pub.latest_stats
+        if stats is not None and stats is not self._stats:
+            self._stats = stats
+            rings.put_stats(msgspec.json.encode(stats))
+        return pub.failed
