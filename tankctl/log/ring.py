@@ -116,10 +116,8 @@ class SampleLayout:
         )
         self.struct = struct.Struct("<q" + "".join(c for c, _ in codes) + "q")
         self.size = self.struct.size
-
-
-SAMPLE_LAYOUT = SampleLayout()
-assert SAMPLE_LAYOUT.fields == SAMPLE_FIELDS
+        self.pack = _make_packer(self)
+        """``pack(buf, offset, seq, item, enc)``: one record into ``buf``."""
 
 
 class _Encoded(dict[str, bytes]):
@@ -157,6 +155,10 @@ def _make_packer(layout: SampleLayout) -> Callable[..., None]:
     return pack
 
 
+SAMPLE_LAYOUT = SampleLayout()
+assert SAMPLE_LAYOUT.fields == SAMPLE_FIELDS
+
+
 class Rings:
     """The header and both rings in one shared mapping.
 
@@ -173,7 +175,7 @@ class Rings:
         self.event_capacity = ecap
         self._samples_at = _HEADER_BYTES
         self._events_at = _HEADER_BYTES + cap * layout.size
-        self._pack = _make_packer(layout)
+        self._pack = layout.pack
         self._unpack = layout.struct.unpack_from
         self._enc = _Encoded()
         self._dec = _Decoded()

@@ -71,7 +71,11 @@ def lock_log(log: RunLog) -> None:
     process or a fork of it (a killed writer releases it with its last descriptor)."""
     import fcntl
 
-    fcntl.flock(log.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    try:
+        fd = log.fileno()
+    except (OSError, ValueError):  # a stream that is not a file (tests' failing streams)
+        return
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
 
 
 def wait_for_writer(path: Path, timeout_s: float = CLOSE_TIMEOUT_S) -> bool:
@@ -284,7 +288,9 @@ class RingPublisher:
         if not wait_for_writer(self.log.path, 5.0):
             return
         notes = [Note(ns, ev.kind, ev.message, dict(ev.details)) for ns, ev in self._after_death]
-        notes.insert(0, Note(time.time_ns(), "fault", self._failed or "log writer died", {}))
+        # Before what the loop did once it knew (its exit path's STOPPED comes after).
+        at_ns = self._after_death[0][0] - 1 if self._after_death else time.time_ns()
+        notes.insert(0, Note(at_ns, "fault", self._failed or "log writer died", {}))
         with contextlib.suppress(Exception):  # the raw file stays; the exit code says why
             recover_in_place(self.log.path, notes)
 

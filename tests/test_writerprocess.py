@@ -1,0 +1,158 @@
+"""The log written by a separate process (tankctl.log.writerprocess): the same file as the
+in-process writer, everything stored reaches it when the loop is killed, and a writer
+that fails or dies stops the loop."""
+
+from __future__ import annotations
+
+import errno
+import io
+import os
+import signal
+from pathlib import Path
+from typing import Any
+
+import pytest
+from mcap_check import read_validated
+
+from tankctl.core.errors import LogError
+from tankctl.log.recover import recover_in_place
+from tankctl.log.schema import SAMPLE_FIELDS, SAMPLE_INDEX
+from tankctl.log.writer import RunLog
+from tankctl.log.writerprocess import CHECK_EVERY, RingPublisher, wait_for_writer
+
+PERIOD_NS = 10_000_000
+
+
+def sample(k: int) -> tuple[Any, ...]:
+    row: dict[str, Any] = dict.fromkeys(SAMPLE_FIELDS, 1.0)
+    row.update(t_s=k * 0.01, k=k, mode="AUTO", controller="smc", status="OK")
+    row["level_pct"] = float("nan")  # a missing reading: null in the file
+    return tuple(row[name] for name in SAMPLE_FIELDS)
+
+
+def publisher(log: RunLog, capacity: int = 4096) -> RingPublisher:
+    return RingPublisher(
+        log, wall0_ns=1_000_000_000, period_ns=PERIOD_NS, capacity=capacity, interval_s=0.005
+    )
+
+
+def test_the_writer_process_writes_the_same_log(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    log = RunLog(path, library="test")
+    log.metadata("run", {"controller": "smc"})
+    pub = publisher(log)
+    assert pub.pid != os.getpid()
+    pub.event(0.0, "run", "loop started")
+    for k in range(500):
+        pub.sample(sample(k))
+        if k == 250:
+            pub.event(k * 0.01, "setpoint", "setpoint 40 → 50 %", {"old": 40.0, "new": 50.0})
+    pub.close()
+    assert pub.failed is None and pub.samples_written == 500
+    topics = read_validated(path)
+    samples = topics["/tank/sample"]
+    assert [s["k"] for s in samples] == list(range(500))
+    assert samples[0]["level_pct"] is None and samples[0]["mode"] == "AUTO"
+    assert [e["message"] for e in topics["/tank/event"]] == ["loop started", "setpoint 40 → 50 %"]
+    assert topics["/tank/stats"][-1]["samples"] > 0  # computed in the writer process
+    # the event sits after sample 250 in the file's own order (log time)
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        order = [
+            (m.log_time, ch.topic)
+            for _, ch, m in make_reader(f).iter_messages(log_time_order=False)
+        ]
+    topics_in_order = [t for _, t in order if t != "/tank/stats"]
+    assert topics_in_order.index("/tank/event", 1) == 1 + 251  # first event, 251 samples
+    # the loop process learns the stats through the header
+    assert pub.latest_stats is not None and pub.latest_stats.samples > 0
+
+
+def test_after_a_sigkill_of_the_loop_every_stored_sample_reaches_the_file(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "run.mcap"
+    pid = os.fork()
+    if pid == 0:  # the loop process: store 300 samples, then die without an exit path
+        try:
+            pub = publisher(RunLog(path, library="test"))
+            for k in range(300):
+                pub.sample(sample(k))
+            os.kill(os.getpid(), signal.SIGKILL)
+        finally:
+            os._exit(3)
+    _, status = os.waitpid(pid, 0)
+    assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL
+    assert wait_for_writer(path, 30.0)  # the orphaned writer drained, flushed, exited
+    report, _ = recover_in_place(path, [])
+    assert report.samples == 300
+    assert [s["k"] for s in read_validated(path)["/tank/sample"]] == list(range(300))
+
+
+def _wait_dead(pid: int) -> None:
+    """Until pid has exited, without reaping it (the publisher's waitpid does that)."""
+    os.waitid(os.P_PID, pid, os.WEXITED | os.WNOWAIT)
+
+
+def test_a_killed_writer_stops_the_loop_and_the_log_says_why(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    pub = publisher(RunLog(path, library="test"))
+    for k in range(50):
+        pub.sample(sample(k))
+    os.kill(pub.pid, signal.SIGKILL)
+    _wait_dead(pub.pid)
+    failures = [pub.failed for _ in range(CHECK_EVERY)]
+    assert failures[-1] is not None and "killed by SIGKILL" in failures[-1]
+    assert "must not run without a log" in failures[-1]
+    pub.event(0.5, "mode", "STOPPED: the log writer died; output 0 V")  # the exit path's
+    with pytest.raises(LogError, match="SIGKILL"):
+        pub.close()
+    events = read_validated(path)["/tank/event"]  # finished by the loop's exit path
+    assert "killed by SIGKILL" in events[-2]["message"]
+    assert events[-1]["message"].startswith("STOPPED")
+
+
+class FullDisk(io.RawIOBase):
+    """A file that takes the first ``limit`` bytes, then fails like a full disk."""
+
+    def __init__(self, limit: int) -> None:
+        self.data = bytearray()
+        self.limit = limit
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, b: Any) -> int:
+        if len(self.data) + len(b) > self.limit:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        self.data += b
+        return len(b)
+
+
+def test_a_writer_that_cannot_write_stops_the_loop(tmp_path: Path) -> None:
+    log = RunLog(tmp_path / "run.mcap", library="test", stream=FullDisk(8 * 1024))
+    pub = publisher(log)
+    for k in range(3000):  # ~1 MB of JSON: more than 8 KiB even compressed
+        pub.sample(sample(k))
+    with pytest.raises(LogError, match="No space left on device"):
+        pub.close()
+    assert pub.failed is not None and pub.failed.endswith("the log: No space left on device")
+
+
+def test_a_full_ring_drops_and_counts(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    pub = publisher(RunLog(path, library="test"), capacity=16)
+    os.kill(pub.pid, signal.SIGSTOP)  # the writer stalls: the ring fills
+    try:
+        for k in range(40):
+            pub.sample(sample(k))
+        assert pub.dropped == 24
+    finally:
+        os.kill(pub.pid, signal.SIGCONT)
+    pub.close()
+    topics = read_validated(path)
+    assert [s["k"] for s in topics["/tank/sample"]] == list(range(16))
+    assert [e["kind"] for e in topics["/tank/event"]] == ["dropped"]
+    assert topics["/tank/stats"][-1]["dropped"] == 24
+    assert SAMPLE_INDEX["k"] == 1
