@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import sys
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from tankctl.core.provenance import __version__
-from tankctl.log.schema import SAMPLE_FIELDS
+from tankctl.log.schema import SAMPLE_FIELDS, Stats
+from tankctl.log.writerprocess import RingPublisher
 from tankctl.runtime.assembly import build_runtime, install_signals
 from tankctl.runtime.loop import RunResult, Runtime
 from tankctl.runtime.plan import RunPlan
@@ -50,8 +52,11 @@ def status_line(runtime: Runtime) -> str:
     st = runtime.status()
     if st.sample is None:
         return ""
-    row = dict(zip(SAMPLE_FIELDS, st.sample, strict=True))
-    stats = st.stats
+    return format_status(st.sample, st.stats, st.misses, st.dropped)
+
+
+def format_status(sample: tuple[Any, ...], stats: Stats | None, misses: int, dropped: int) -> str:
+    row = dict(zip(SAMPLE_FIELDS, sample, strict=True))
     if stats is not None and stats.lateness_us.max is not None:
         p = stats.lateness_us
         late = f"late p50/p99/max {p.p50:.0f}/{p.p99:.0f}/{p.max:.0f} µs"
@@ -60,9 +65,34 @@ def status_line(runtime: Runtime) -> str:
     return (
         f"t={row['t_s']:8.1f} s  level {row['level_pct']:6.2f} %  "
         f"sp {row['setpoint_pct']:6.2f} %  u {row['u_v']:5.3f} V  "
-        f"{row['mode']:<7} {row['controller']:<5} {late}  misses {st.misses}  "
-        f"dropped {st.dropped}"
+        f"{row['mode']:<7} {row['controller']:<5} {late}  misses {misses}  "
+        f"dropped {dropped}"
     )
+
+
+class StatusLines:
+    """The status lines printed by the log writer process (``log.writerprocess``), from
+    what it drains: about once every ``interval_s``, nothing of it in the loop's process."""
+
+    def __init__(self, interval_s: float) -> None:
+        self.interval_s = interval_s
+        self._next_s: float | None = None
+
+    def __call__(
+        self, sample: tuple[Any, ...], stats: Stats | None, misses: int, dropped: int
+    ) -> None:
+        now = time.monotonic()
+        if self._next_s is None:
+            self._next_s = now + self.interval_s
+        if now >= self._next_s:
+            self._next_s = max(self._next_s + self.interval_s, now)
+            print(format_status(sample, stats, misses, dropped), flush=True)
+
+    def start(self) -> None:
+        """The writer process prints from the start."""
+
+    def stop(self) -> None:
+        """It stops when the loop has closed the log."""
 
 
 def summary(plan: RunPlan, runtime: Runtime, result: RunResult) -> str:
@@ -99,9 +129,11 @@ def execute(
         stream = FoxgloveStream(host=foxglove[0], port=foxglove[1])
         stream.open()  # a bad address fails here, before the log and the rig
     try:
-        # The log is written by its own process, off the loop's GIL; not beside the
-        # Foxglove server, whose native threads a fork would not carry along.
-        runtime, _ = build_runtime(plan, log_process=stream is None)
+        # The log is written by its own process, off the loop's GIL (not beside the
+        # Foxglove server, whose native threads a fork would not carry along); the
+        # status lines come from there too.
+        lines = None if console else StatusLines(plan.run.status_interval_s)
+        runtime, _ = build_runtime(plan, log_process=stream is None, status=lines)
     except BaseException:
         if stream is not None:
             stream.stop()
@@ -110,7 +142,13 @@ def execute(
         stream.runtime = runtime
     restore = install_signals(runtime)
     notes = (f"foxglove ws://{stream.host}:{stream.bound_port}",) if stream else ()
-    view = _console_view(plan, runtime, notes) if console else _status_view(plan, runtime)
+    view: ConsoleDriver | StatusPrinter | StatusLines
+    if console:
+        view = _console_view(plan, runtime, notes)
+    else:
+        view = _status_view(plan, runtime)
+        if lines is not None and isinstance(runtime.publisher, RingPublisher):
+            view = lines
     feed = None
     if commands_path is not None:
         from tankctl.console.commandfile import CommandFile

@@ -354,6 +354,11 @@ class Publisher:
 
     latest_stats: Stats | None = None
 
+    @property
+    def misses(self) -> int:
+        """Deadlines missed so far, from the gaps in k (writer side)."""
+        return self._misses
+
     def close(self) -> None:
         """Drain everything, write the last stats and finish the file."""
         self._stop.set()

@@ -31,8 +31,10 @@ import contextlib
 import os
 import select
 import signal
+import sys
 import time
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -51,6 +53,10 @@ CHECK_EVERY = 64
 CLOSE_TIMEOUT_S = 30.0
 """How long the loop's exit path waits for the writer to finish the file."""
 EVENT_CAPACITY = 1024
+
+StatusHook = Callable[[tuple[Any, ...], Stats | None, int, int], None]
+"""Called in the writer process after each drain with (newest sample, latest stats,
+missed deadlines, dropped samples): the plain status lines, off the loop's process."""
 
 
 class _SharedPhase(LoopPhase):
@@ -122,6 +128,7 @@ class RingPublisher:
         chunk_interval_s: float = 1.0,
         stats_interval_s: float = 1.0,
         realtime: bool = False,
+        status: StatusHook | None = None,
     ):
         self.log = log
         """The file (for its path and size); only the writer process writes to it."""
@@ -144,6 +151,9 @@ class RingPublisher:
         self._closed = False
         lock_log(log)
         log.flush()  # header, schemas, metadata and attachment on disk before the fork
+        for stream in (sys.stdout, sys.stderr):  # or the writer repeats what is buffered
+            with contextlib.suppress(Exception):
+                stream.flush()
         read_fd, self._pipe_w = os.pipe()
         self.pid = os.fork()
         if self.pid == 0:
@@ -157,6 +167,7 @@ class RingPublisher:
                 chunk_interval_s=chunk_interval_s,
                 stats_interval_s=stats_interval_s,
                 realtime=realtime,
+                status=status,
             )
         os.close(read_fd)
         log.close_here()  # the writer's descriptor (and the flock) stay open
@@ -317,6 +328,7 @@ def _writer_main(
     chunk_interval_s: float,
     stats_interval_s: float,
     realtime: bool,
+    status: StatusHook | None,
 ) -> NoReturn:
     """The body of the writer process (never returns into the loop's code)."""
     code = 0
@@ -340,6 +352,7 @@ def _writer_main(
             interval_s=interval_s,
             chunk_interval_s=chunk_interval_s,
             stats_interval_s=stats_interval_s,
+            status=status,
         )
     except BaseException as exc:
         with contextlib.suppress(BaseException):
@@ -358,6 +371,7 @@ def _drain_until_closed(
     interval_s: float,
     chunk_interval_s: float,
     stats_interval_s: float,
+    status: StatusHook | None,
 ) -> None:
     pub = Publisher(
         log,
@@ -369,7 +383,7 @@ def _drain_until_closed(
         chunk_interval_s=chunk_interval_s,
         stats_interval_s=stats_interval_s,
     )
-    move = _Mover(rings, pub)
+    move = _Mover(rings, pub, status)
     rings.set("state", WriterState.RUNNING)
     while True:
         if pub.phase.origin_ns is None and rings.get("phase_origin_ns"):
@@ -411,9 +425,10 @@ def _drain_until_closed(
 class _Mover:
     """Rings → the writer-side Publisher, events in their place among the samples."""
 
-    def __init__(self, rings: Rings, pub: Publisher) -> None:
+    def __init__(self, rings: Rings, pub: Publisher, status: StatusHook | None) -> None:
         self.rings = rings
         self.pub = pub
+        self.status = status
         self._pending: deque[tuple[int, Event]] = deque()
         self._stats: Stats | None = None
 
@@ -445,4 +460,9 @@ class _Mover:
         if stats is not None and stats is not self._stats:
             self._stats = stats
             rings.put_stats(msgspec.json.encode(stats))
+        if self.status is not None and samples:
+            try:
+                self.status(samples[-1], stats, pub.misses, pub.dropped)
+            except OSError:  # the terminal went away: the log matters, the lines do not
+                self.status = None
         return pub.failed

@@ -21,6 +21,7 @@ from tankctl.core.units import s_to_ns
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.log.writer import LogSink, Publisher, RunLog
+from tankctl.log.writerprocess import StatusHook
 from tankctl.runtime.clock import Clock, make_clock
 from tankctl.runtime.heartbeat import Heartbeat, HeartbeatError
 from tankctl.runtime.loop import Commands, Runtime
@@ -83,12 +84,15 @@ def build_runtime(
     commands: Commands | None = None,
     rig: Rig | None = None,
     log_process: bool = False,
+    status: StatusHook | None = None,
 ) -> tuple[Runtime, RunLog | None]:
     """Everything but opening the rig. The log file is created here (before the rig).
 
     ``log_process``: in a real-time run, write the log from a separate process fed by
     shared-memory rings (``log.writerprocess``) where that is possible: POSIX ``fork``
-    and no other thread in this process yet (a fork copies only the calling thread)."""
+    and no other thread in this process yet (a fork copies only the calling thread).
+    ``status``: with a writer process, it prints the status lines (``runtime.publisher``
+    is then a ``RingPublisher``)."""
     import yaml
 
     from tankctl.core.units import pct_to_v
@@ -131,6 +135,7 @@ def build_runtime(
             interval_s=run.writer_interval_s,
             chunk_interval_s=run.chunk_interval_s,
             realtime=run.realtime,
+            status=status,
         )
     else:
         publisher = Publisher(
