@@ -89,3 +89,25 @@ def test_the_table_has_every_figure_with_its_target() -> None:
     assert "(steal 0.3 %)" in text  # the worst slice
     for target in bench.TARGETS.values():
         assert target in text
+
+
+def test_the_1khz_console_figure_and_the_1ms_ratio_are_in_the_table() -> None:
+    base = 100.0 * 3 / 60_000
+    run = {"samples": 59_994, "misses": 6, "dropped": 0, "console": True,
+           "lateness_us": np.array([3.0, 5.0, 900.0])}  # fmt: skip
+    c = bench._rt1k(60.0, np.array([1.0] * 59_997 + [np.nan] * 3), run)
+    assert c["missed_pct"] == pytest.approx(0.01) and c["baseline_missed_pct"] == pytest.approx(
+        base
+    )
+    assert c["missed_ratio"] == pytest.approx(2.0)
+    rows = bench._console_1k_rows({"rt1k_console": c}, lambda name: "")
+    assert rows == [
+        (
+            "1 kHz with logging + console, 60 s: missed fraction",
+            "0.010 % → 2.00× (dropped 0)",
+            "0.005 %",
+            "≤ 1.5× (issue 17)",
+        )
+    ]
+    assert bench._console_1k_rows({}, lambda name: "") == []  # older results files
+    assert bench._ratio(0.3, 0.2) == "1.50×" and bench._ratio(0.3, 0.0) == "baseline 0"

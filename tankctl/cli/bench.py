@@ -364,6 +364,10 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
         base1k, run1k = _interleaved(
             "rt1k", 0.001, cfg.rt1k_s, cfg.slices, Path(tmp), phases, say, tty=False
         )
+        say(f"1 kHz: baseline and tankctl with logging and console ({cfg.rt1k_s:g} s each)…")
+        base1kc, run1kc = _interleaved(
+            "rt1kc", 0.001, cfg.rt1k_s, cfg.slices, Path(tmp), phases, say, tty=True
+        )
     late, blate = run100["lateness_us"], base100
     res["rt100"] = {
         "duration_s": cfg.rt100_s,
@@ -402,11 +406,34 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
     }
     base_pct = res["rt1k"]["baseline_missed_pct"]
     res["rt1k"]["missed_ratio"] = res["rt1k"]["missed_pct"] / base_pct if base_pct > 0 else None
+    res["rt1k_console"] = _rt1k(cfg.rt1k_s, base1kc, run1kc)
     res["phases"] = [p.__dict__ for p in phases]
     if cfg.out is not None:
         cfg.out.parent.mkdir(parents=True, exist_ok=True)
         cfg.out.write_text(json.dumps(res, indent=2, default=float))
     return res
+
+
+def _rt1k(duration_s: float, base: np.ndarray, run: dict[str, Any]) -> dict[str, Any]:
+    """The 1 kHz figures of one interleaved pair (tankctl's misses are absent samples)."""
+    n = run["samples"] + run["misses"]
+    missed = 100.0 * run["misses"] / n if n else float("nan")
+    base_missed = 100.0 * float(np.isnan(base).mean())
+    return {
+        "duration_s": duration_s,
+        "console": run["console"],
+        "misses": run["misses"],
+        "dropped": run["dropped"],
+        "missed_pct": missed,
+        "baseline_missed_pct": base_missed,
+        "missed_ratio": missed / base_missed if base_missed > 0 else None,
+        "p99_us": _pct(run["lateness_us"], 99),
+        "baseline_p99_us": _pct(base, 99),
+    }
+
+
+def _ratio(a: float, b: float) -> str:
+    return f"{a / b:.2f}×" if b > 0 else "baseline 0"
 
 
 def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
@@ -445,11 +472,18 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             "— (the tail behind p99)",
         ),
         (
+            "100 Hz: share of cycles later than 1 ms, tankctl ÷ baseline",
+            _ratio(r["late_1ms_pct"], r["baseline_late_1ms_pct"]),
+            "—",
+            "≤ 1.5× (issue 17)",
+        ),
+        (
             f"1 kHz with logging, {k['duration_s']:g} s: missed fraction",
             f"{k['missed_pct']:.3f} % → {ratio}{st('rt1k_tankctl')}",
             f"{k['baseline_missed_pct']:.3f} %{st('rt1k_baseline')}",
             TARGETS["rt1k_missed_ratio"],
         ),
+        *_console_1k_rows(res, st),
         (
             "lock-step paper protocol (1000 s), logging on: 10 Hz / 100 Hz",
             f"{res['lockstep_10hz_s']:.3f} s / {res['lockstep_100hz_s']:.3f} s",
@@ -474,6 +508,24 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             f"python -c pass {res['python_ms']:.0f} ms",
             f"{TARGETS['help_ms']}; {TARGETS['first_cycle_ms']}",
         ),
+    ]
+
+
+def _console_1k_rows(
+    res: dict[str, Any], st: Callable[[str], str]
+) -> list[tuple[str, str, str, str]]:
+    c = res.get("rt1k_console")
+    if c is None:  # results from before the console-on 1 kHz figure
+        return []
+    view = "console" if c["console"] else "status lines (no console)"
+    ratio = f"{c['missed_ratio']:.2f}×" if c["missed_ratio"] is not None else "baseline 0"
+    return [
+        (
+            f"1 kHz with logging + {view}, {c['duration_s']:g} s: missed fraction",
+            f"{c['missed_pct']:.3f} % → {ratio} (dropped {c['dropped']}){st('rt1kc_tankctl')}",
+            f"{c['baseline_missed_pct']:.3f} %{st('rt1kc_baseline')}",
+            "≤ 1.5× (issue 17)",
+        )
     ]
 
 
