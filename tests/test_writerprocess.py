@@ -156,3 +156,43 @@ def test_a_full_ring_drops_and_counts(tmp_path: Path) -> None:
     assert [e["kind"] for e in topics["/tank/event"]] == ["dropped"]
     assert topics["/tank/stats"][-1]["dropped"] == 24
     assert SAMPLE_INDEX["k"] == 1
+
+
+def test_tankctl_run_killed_with_sigkill_loses_at_most_one_cycle(
+    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
+) -> None:
+    """The supervised run: the loop process is killed; the writer process drains the
+    rings, the supervisor drives 0 V and finishes the log. Every cycle the loop wrote
+    to the pump is in the log but the one in progress (the register counts the writes)."""
+    import json
+    import subprocess
+
+    from tankctl.hal.sim.register import read_register
+
+    log, reg = tmp_path / "run.mcap", tmp_path / "ao.reg"
+    proc = subprocess.Popen(
+        [*tankctl_cmd, "run", "--period", "0.01", "--setpoint", "40", "--no-console",
+         "--log", str(log), "--sim-ao", str(reg)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**subprocess_env, "PYTHONUNBUFFERED": "1"},
+    )  # fmt: skip
+    assert proc.stdout is not None
+    proc.stdout.readline()  # the header line
+    assert "level" in proc.stdout.readline()  # a status line, from the writer process
+    loop = read_register(reg)
+    assert loop.writer_name == "loop" and loop.pid != proc.pid
+    os.kill(loop.pid, signal.SIGKILL)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    after = read_register(reg)
+    assert after.writer_name == "supervisor" and after.u_v == 0.0
+    topics = read_validated(log)
+    samples = topics["/tank/sample"]
+    produced = after.writes - 2  # minus the 0 V at open and the supervisor's store
+    assert produced - 1 <= len(samples) <= produced
+    ks = [s["k"] for s in samples]
+    assert ks == sorted(set(ks))  # in order, none twice (gaps are missed deadlines)
+    note, last = topics["/tank/event"][-2:]
+    assert note["details"]["source"] == "supervisor" and "SIGKILL" in note["message"]
+    assert last["details"]["new"] == "STOPPED"
+    assert json.loads(json.dumps(topics["/tank/stats"][-1]))["dropped"] == 0
