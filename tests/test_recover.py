@@ -151,6 +151,26 @@ def test_notes_are_added_as_events_at_their_run_time(finished_log: Path, tmp_pat
     assert events[-1]["t_s"] == pytest.approx(500.0)
 
 
+def test_notes_never_go_before_the_last_message(finished_log: Path, tmp_path: Path) -> None:
+    """At --speed > 1 the log's time runs ahead of the wall clock: a supervisor note
+    written "now" would sort before what the loop logged last; it goes after it."""
+    ends = chunk_ends(finished_log)
+    broken = tmp_path / "b.mcap"
+    broken.write_bytes(finished_log.read_bytes()[: ends[0] + 10])
+    report = Salvage()
+    with open(broken, "rb") as f:
+        for _ in salvage(f, report):
+            pass
+    assert report.wall0_ns is not None and report.last_t_s is not None
+    early = report.wall0_ns + 1_000_000_000  # 1 s into the run: before the last sample
+    fixed = tmp_path / "f.mcap"
+    notes = [Note(early, "fault", "first", {}), Note(early, "mode", "second", {})]
+    recover(broken, fixed, notes)
+    events = read_validated(fixed)["/tank/event"]
+    assert [e["message"] for e in events[-2:]] == ["first", "second"]
+    assert events[-2]["t_s"] >= report.last_t_s
+
+
 def test_recover_refuses_bad_arguments(finished_log: Path, tmp_path: Path) -> None:
     text = tmp_path / "notes.txt"
     text.write_text("not a log\n")

@@ -167,6 +167,7 @@ def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) 
     schemas: dict[int, int] = {}
     channels: dict[int, int] = {}
     event_channel: int | None = None
+    last_ns = 0  # the latest log time copied: notes go after it
 
     def start(profile: str = "", library: str = "") -> None:
         nonlocal started
@@ -197,6 +198,7 @@ def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) 
                     event_channel = channels[record.id]
         elif isinstance(record, Message):
             if record.channel_id in channels:
+                last_ns = max(last_ns, record.log_time)
                 writer.add_message(
                     channel_id=channels[record.channel_id],
                     log_time=record.log_time,
@@ -227,11 +229,15 @@ def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) 
             )
         enc = msgspec.json.Encoder()
         wall0 = report.wall0_ns if report.wall0_ns is not None else notes[0].wall_ns
+        at_ns = last_ns
         for note in notes:
-            event = Event((note.wall_ns - wall0) / 1e9, note.kind, note.message, note.details)
+            # A note tells what happened after everything in the file: never before its
+            # last message (at --speed > 1 the log's time runs ahead of the wall clock).
+            at_ns = max(note.wall_ns, at_ns + 1)
+            event = Event((at_ns - wall0) / 1e9, note.kind, note.message, note.details)
             writer.add_message(
                 channel_id=event_channel,
-                log_time=note.wall_ns,
+                log_time=at_ns,
                 data=enc.encode(event),
                 publish_time=note.wall_ns,
             )
