@@ -13,10 +13,16 @@ def register(sub: Any) -> None:
         help="measure loop timing, lock-step speed, law cost and startup",
         description="Runs every figure of the timing targets and prints a table (also JSON). "
         "Timing is compared with a bare sleep loop measured in the same run; host steal "
-        "time is recorded beside each phase. The full run takes ~24 minutes; --quick ~3.",
+        "time is recorded beside each phase. The full run takes ~26 minutes; --quick ~4.",
     )
     p.add_argument("--rt100", type=float, default=600.0, metavar="S", help="100 Hz run length (s)")
-    p.add_argument("--rt1k", type=float, default=60.0, metavar="S", help="1 kHz run length (s)")
+    p.add_argument(
+        "--rt1k",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="1 kHz run length (s), once without the console and once with it",
+    )
     p.add_argument("--quick", action="store_true", help="60 s at 100 Hz and 20 s at 1 kHz")
     p.add_argument(
         "--slices",
