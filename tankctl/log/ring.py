@@ -67,6 +67,8 @@ _FIELDS = (
 )
 _AT = {name: _HEADER.size + 8 * i for i, name in enumerate(_FIELDS)}
 _FAILURE_AT = _HEADER.size + 8 * len(_FIELDS)
+_W_AT, _STATE_AT = _AT["sample_w"], _AT["state"]
+_pack_i64, _unpack_i64 = _I64.pack_into, _I64.unpack_from
 FAILURE_BYTES = 512
 _STATS_AT = _FAILURE_AT + FAILURE_BYTES
 STATS_BYTES = 2048
@@ -182,6 +184,9 @@ class Rings:
         # Producer-side copies: the producer alone writes sample_w, so it need not read it.
         self._w = self.get("sample_w")
         self._room = 0
+        self._size = layout.size
+        self._samples_end = self._samples_at + cap * layout.size
+        self._next = self._samples_at + (self._w % cap) * layout.size
         self._ew = self.get("event_w")
 
     @staticmethod
@@ -203,7 +208,9 @@ class Rings:
 
     @classmethod
     def anonymous(cls, capacity: int, event_capacity: int = 1024) -> Rings:
-        buf = mmap.mmap(-1, cls.nbytes(capacity, event_capacity))
+        # Populated now: a page first touched by the loop would cost it a page fault.
+        flags = mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0)
+        buf = mmap.mmap(-1, cls.nbytes(capacity, event_capacity), flags=flags)
         return cls.init(buf, capacity, event_capacity)
 
     # --- header ---------------------------------------------------------------------------
@@ -253,22 +260,28 @@ class Rings:
 
     def push(self, item: Sequence[Any]) -> bool:
         """Store one sample tuple; False (nothing stored) when the ring is full."""
-        w = self._w
         if self._room <= 0:
             # Only when the room seen last time is used up: one header read per lap.
-            self._room = self.capacity - (w - self.get("sample_r"))
+            self._room = self.capacity - (self._w - self.get("sample_r"))
             if self._room <= 0:
                 return False
-        n = w + 1
-        offset = self._samples_at + (w % self.capacity) * self.layout.size
+        n = self._w + 1
+        offset = self._next
         try:
             self._pack(self.buf, offset, n, item, self._enc)
         except struct.error:
             self._pack(self.buf, offset, n, self._without_none(item), self._enc)
-        _I64.pack_into(self.buf, _AT["sample_w"], n)  # after the record: the consumer's cue
+        _pack_i64(self.buf, _W_AT, n)  # after the record: the consumer's cue
         self._w = n
         self._room -= 1
+        offset += self._size
+        self._next = offset if offset < self._samples_end else self._samples_at
         return True
+
+    def writer_failed(self) -> bool:
+        """The writer stored FAILED (the loop asks every cycle: one 8-byte read)."""
+        state: int = _unpack_i64(self.buf, _STATE_AT)[0]
+        return state == WriterState.FAILED
 
     def _without_none(self, item: Sequence[Any]) -> tuple[Any, ...]:
         """A producer that passes None for a nullable number (the loop passes NaN)."""

@@ -213,7 +213,7 @@ class RingPublisher:
         """Why the log cannot be written (the loop checks this every cycle)."""
         if self._failed is not None:
             return self._failed
-        if self.rings.get("state") == WriterState.FAILED:
+        if self.rings.writer_failed():
             self._failed = self.rings.failure()
             return self._failed
         self._checks += 1
