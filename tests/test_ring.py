@@ -187,3 +187,30 @@ def test_writer_state_failure_and_stats_in_the_header() -> None:
     r.fail("cannot write the log: No space left on device")
     assert r.get("state") == WriterState.FAILED
     assert r.failure() == "cannot write the log: No space left on device"
+
+
+def test_commands_cross_in_order_and_a_full_command_ring_refuses() -> None:
+    from tankctl.log.ring import COMMAND_SLOTS
+    from tankctl.log.writerprocess import CommandSink
+    from tankctl.runtime.commandring import RingCommands
+    from tankctl.runtime.loop import Command
+
+    r = rings(2)
+    inbox = RingCommands(r)
+    assert inbox.empty()
+    sink = CommandSink(r)  # the writer process's side
+    sink.put(Command("setpoint", 45.0, "file"))
+    sink.invalid("ctl: bad line")
+    inbox.put(Command("ack"))  # this process's own queue still works
+    assert not inbox.empty()
+    assert inbox.drain() == [
+        Command("ack"),
+        Command("setpoint", 45.0, "file"),
+        Command("invalid", "ctl: bad line", "file"),
+    ]
+    assert inbox.empty()
+    for i in range(COMMAND_SLOTS + 3):  # the loop is not taking them
+        sink.put(Command("setpoint", float(i), "file"))
+    assert sink.refused == 3
+    assert [c.value for c in inbox.drain()] == [float(i) for i in range(COMMAND_SLOTS)]
+    assert not r.push_command(b"x" * 300)  # too long for a slot: refused, not cut

@@ -3,6 +3,7 @@ plain status lines), the Foxglove stream and the command file; print the summary
 
 from __future__ import annotations
 
+import functools
 import sys
 import threading
 import time
@@ -133,7 +134,14 @@ def execute(
         # Foxglove server, whose native threads a fork would not carry along); the
         # status lines come from there too.
         lines = None if console else StatusLines(plan.run.status_interval_s)
-        runtime, _ = build_runtime(plan, log_process=stream is None, status=lines)
+        file_feed = None
+        if commands_path is not None:
+            from tankctl.console.commandfile import CommandFile
+
+            file_feed = functools.partial(CommandFile, commands_path)
+        runtime, _ = build_runtime(
+            plan, log_process=stream is None, status=lines, command_feed=file_feed
+        )
     except BaseException:
         if stream is not None:
             stream.stop()
@@ -150,10 +158,10 @@ def execute(
         if lines is not None and isinstance(runtime.publisher, RingPublisher):
             view = lines
     feed = None
-    if commands_path is not None:
+    if commands_path is not None and not isinstance(runtime.publisher, RingPublisher):
         from tankctl.console.commandfile import CommandFile
 
-        feed = CommandFile(commands_path, runtime.commands)
+        feed = CommandFile(commands_path, runtime.commands)  # a thread here, as before
     try:
         if feed is not None:
             feed.start()

@@ -20,9 +20,10 @@ import os
 import stat
 import threading
 from pathlib import Path
+from typing import Protocol
 
 from tankctl.core.errors import UsageError
-from tankctl.runtime.loop import Command, Commands
+from tankctl.runtime.loop import Command
 
 SOURCE = "file"
 MAX_LINE = 200
@@ -86,10 +87,17 @@ def prepare(path: str) -> Path:
     return p
 
 
+class Inbox(Protocol):
+    """Where commands go: the loop's ``Commands``, or the command ring when the log
+    writer process polls the file (``log.writerprocess.CommandSink``)."""
+
+    def put(self, command: Command) -> None: ...
+
+
 class CommandFile:
     """Reads new lines from ``path`` and puts their commands into ``commands``."""
 
-    def __init__(self, path: Path, commands: Commands, *, interval_s: float = 0.1):
+    def __init__(self, path: Path, commands: Inbox, *, interval_s: float = 0.1):
         self.path = path
         self.commands = commands
         self.interval_s = interval_s

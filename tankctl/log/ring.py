@@ -64,15 +64,22 @@ _FIELDS = (
     "stats_seq",  # the latest /tank/stats JSON below (writer; odd while rewritten)
     "stats_len",
     "failure_len",
+    "command_w",  # operator commands stored (writer process: the command file)
+    "command_r",  # commands taken (loop)
 )
 _AT = {name: _HEADER.size + 8 * i for i, name in enumerate(_FIELDS)}
 _FAILURE_AT = _HEADER.size + 8 * len(_FIELDS)
-_W_AT, _STATE_AT = _AT["sample_w"], _AT["state"]
+_W_AT, _STATE_AT, _COMMAND_W_AT = _AT["sample_w"], _AT["state"], _AT["command_w"]
 _pack_i64, _unpack_i64 = _I64.pack_into, _I64.unpack_from
 FAILURE_BYTES = 512
 _STATS_AT = _FAILURE_AT + FAILURE_BYTES
 STATS_BYTES = 2048
-_HEADER_BYTES = _STATS_AT + STATS_BYTES
+_COMMANDS_AT = _STATS_AT + STATS_BYTES
+COMMAND_SLOTS = 32
+COMMAND_BYTES = 256
+"""One operator command (JSON of kind, value, source): the command ring, writer → loop."""
+_COMMAND_HEAD = struct.Struct("<qI")  # seq, payload length
+_HEADER_BYTES = _COMMANDS_AT + COMMAND_SLOTS * COMMAND_BYTES
 
 
 class WriterState:
@@ -188,6 +195,7 @@ class Rings:
         self._samples_end = self._samples_at + cap * layout.size
         self._next = self._samples_at + (self._w % cap) * layout.size
         self._ew = self.get("event_w")
+        self._command_r = self.get("command_r")
 
     @staticmethod
     def nbytes(capacity: int, event_capacity: int, layout: SampleLayout = SAMPLE_LAYOUT) -> int:
@@ -375,4 +383,43 @@ class Rings:
             data = bytes(self.buf[start : start + length])
             out.append((after, msgspec.json.decode(data, type=Event)))
         self.set("event_r", r + len(out))
+        return out
+
+    # --- operator commands: the writer process (command file) → the loop ---------------------
+
+    def push_command(self, data: bytes) -> bool:
+        """Store one command's JSON (producer: the writer process); False when the ring is
+        full or the text too long."""
+        w = self.get("command_w")
+        room = COMMAND_BYTES - _COMMAND_HEAD.size - _SEQ.size
+        if len(data) > room or w - self.get("command_r") >= COMMAND_SLOTS:
+            return False
+        n = w + 1
+        offset = _COMMANDS_AT + (w % COMMAND_SLOTS) * COMMAND_BYTES
+        _COMMAND_HEAD.pack_into(self.buf, offset, n, len(data))
+        start = offset + _COMMAND_HEAD.size
+        self.buf[start : start + len(data)] = data
+        _SEQ.pack_into(self.buf, offset + COMMAND_BYTES - _SEQ.size, n)
+        self.set("command_w", n)
+        return True
+
+    def commands_waiting(self) -> bool:
+        """Whether a command is waiting (the loop asks every cycle: one 8-byte read)."""
+        w: int = _unpack_i64(self.buf, _COMMAND_W_AT)[0]
+        return w != self._command_r
+
+    def drain_commands(self) -> list[bytes]:
+        """Every command stored and not yet taken (consumer: the loop)."""
+        r, w = self._command_r, self.get("command_w")
+        out = []
+        for n in range(r + 1, w + 1):
+            offset = _COMMANDS_AT + ((n - 1) % COMMAND_SLOTS) * COMMAND_BYTES
+            seq, length = _COMMAND_HEAD.unpack_from(self.buf, offset)
+            (tail,) = _SEQ.unpack_from(self.buf, offset + COMMAND_BYTES - _SEQ.size)
+            if seq != n or tail != n:
+                break
+            start = offset + _COMMAND_HEAD.size
+            out.append(bytes(self.buf[start : start + length]))
+        self._command_r = r + len(out)
+        self.set("command_r", self._command_r)
         return out

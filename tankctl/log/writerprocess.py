@@ -36,7 +36,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, NoReturn, Protocol
 
 import msgspec
 
@@ -53,6 +53,40 @@ CHECK_EVERY = 64
 CLOSE_TIMEOUT_S = 30.0
 """How long the loop's exit path waits for the writer to finish the file."""
 EVENT_CAPACITY = 1024
+
+
+class CommandSink:
+    """Where the command file puts its commands in the writer process: the command ring,
+    which the loop polls every cycle (``runtime.commandring.RingCommands``)."""
+
+    def __init__(self, rings: Rings) -> None:
+        self._rings = rings
+        self.refused = 0
+
+    def put(self, command: Any) -> None:
+        """``command``: a ``runtime.loop.Command`` (kind, value, source)."""
+        self._store([command.kind, command.value, command.source])
+
+    def invalid(self, why: str) -> None:
+        self._store(["invalid", why, "file"])
+
+    def _store(self, fields: list[Any]) -> None:
+        if not self._rings.push_command(msgspec.json.encode(fields)):
+            self.refused += 1  # 32 commands not yet taken: the loop is not cycling
+
+
+class CommandFeed(Protocol):
+    """A command file as the writer process polls it (``console.commandfile.CommandFile``)."""
+
+    path: Path
+
+    def open(self) -> None: ...
+
+    def poll(self) -> int: ...
+
+
+CommandFeedFactory = Callable[[CommandSink], CommandFeed]
+"""Makes the command feed in the writer process, given where its commands go."""
 
 StatusHook = Callable[[tuple[Any, ...], Stats | None, int, int], None]
 """Called in the writer process after each drain with (newest sample, latest stats,
@@ -129,6 +163,7 @@ class RingPublisher:
         stats_interval_s: float = 1.0,
         realtime: bool = False,
         status: StatusHook | None = None,
+        command_feed: CommandFeedFactory | None = None,
     ):
         self.log = log
         """The file (for its path and size); only the writer process writes to it."""
@@ -168,6 +203,7 @@ class RingPublisher:
                 stats_interval_s=stats_interval_s,
                 realtime=realtime,
                 status=status,
+                command_feed=command_feed,
             )
         os.close(read_fd)
         log.close_here()  # the writer's descriptor (and the flock) stay open
@@ -329,6 +365,7 @@ def _writer_main(
     stats_interval_s: float,
     realtime: bool,
     status: StatusHook | None,
+    command_feed: CommandFeedFactory | None,
 ) -> NoReturn:
     """The body of the writer process (never returns into the loop's code)."""
     code = 0
@@ -353,6 +390,7 @@ def _writer_main(
             chunk_interval_s=chunk_interval_s,
             stats_interval_s=stats_interval_s,
             status=status,
+            command_feed=command_feed,
         )
     except BaseException as exc:
         with contextlib.suppress(BaseException):
@@ -372,7 +410,9 @@ def _drain_until_closed(
     chunk_interval_s: float,
     stats_interval_s: float,
     status: StatusHook | None,
+    command_feed: CommandFeedFactory | None,
 ) -> None:
+    feed = _Commands(rings, command_feed)
     pub = Publisher(
         log,
         wall0_ns=rings.get("wall0_ns"),
@@ -391,6 +431,7 @@ def _drain_until_closed(
         ready, _, _ = select.select([loop_fd], [], [], pub.phase.delay_s(interval_s))
         ended = bool(ready)  # the loop never writes: readable means it closed or died
         failure = move()
+        feed.poll()
         rings.set("writer_beat", rings.get("writer_beat") + 1)
         if failure is not None:
             rings.fail(failure)
@@ -420,6 +461,31 @@ def _drain_until_closed(
         rings.fail(f"cannot write the log: {exc.strerror or exc}")
         return
     rings.set("state", WriterState.LEFT)
+
+
+class _Commands:
+    """The command file, polled by the writer between drains (no thread anywhere)."""
+
+    def __init__(self, rings: Rings, factory: CommandFeedFactory | None) -> None:
+        self.sink = CommandSink(rings)
+        self.feed = factory(self.sink) if factory is not None else None
+        if self.feed is not None:
+            try:
+                self.feed.open()
+            except OSError as exc:
+                self._failed(exc)
+
+    def poll(self) -> None:
+        if self.feed is not None:
+            try:
+                self.feed.poll()
+            except OSError as exc:
+                self._failed(exc)
+
+    def _failed(self, exc: OSError) -> None:
+        assert self.feed is not None
+        self.sink.invalid(f"{self.feed.path}: read failed: {exc}")
+        self.feed = None
 
 
 class _Mover:

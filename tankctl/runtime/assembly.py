@@ -21,7 +21,7 @@ from tankctl.core.units import s_to_ns
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.log.writer import LogSink, Publisher, RunLog
-from tankctl.log.writerprocess import StatusHook
+from tankctl.log.writerprocess import CommandFeedFactory, StatusHook
 from tankctl.runtime.clock import Clock, make_clock
 from tankctl.runtime.heartbeat import Heartbeat, HeartbeatError
 from tankctl.runtime.loop import Commands, Runtime
@@ -85,6 +85,7 @@ def build_runtime(
     rig: Rig | None = None,
     log_process: bool = False,
     status: StatusHook | None = None,
+    command_feed: CommandFeedFactory | None = None,
 ) -> tuple[Runtime, RunLog | None]:
     """Everything but opening the rig. The log file is created here (before the rig).
 
@@ -92,7 +93,8 @@ def build_runtime(
     shared-memory rings (``log.writerprocess``) where that is possible: POSIX ``fork``
     and no other thread in this process yet (a fork copies only the calling thread).
     ``status``: with a writer process, it prints the status lines (``runtime.publisher``
-    is then a ``RingPublisher``)."""
+    is then a ``RingPublisher``). ``command_feed``: likewise, the command file is polled
+    there and its commands reach the loop through the command ring."""
     import yaml
 
     from tankctl.core.units import pct_to_v
@@ -136,7 +138,12 @@ def build_runtime(
             chunk_interval_s=run.chunk_interval_s,
             realtime=run.realtime,
             status=status,
+            command_feed=command_feed,
         )
+        if command_feed is not None and commands is None:
+            from tankctl.runtime.commandring import RingCommands
+
+            commands = RingCommands(publisher.rings)
     else:
         publisher = Publisher(
             log,
