@@ -5,7 +5,9 @@ a deque, ~0.1 µs, no lock, no wake-up. In real time a writer thread drains the
 deque in batches every ``interval_s`` (it never wakes per sample), encodes with
 msgspec and writes MCAP; if the deque is full the sample is dropped and counted.
 In lock-step there is no thread: the loop drains inline every few thousand
-samples, so nothing is ever dropped and the run stays deterministic.
+samples, so nothing is ever dropped and the run stays deterministic. A real-time
+``tankctl run`` normally gets ``log.writerprocess.RingPublisher`` instead: this
+module's writer side, run in a process of its own (docs/performance-process-model.md).
 
 Crash safety: in real time the writer closes and flushes a chunk as soon as
 its oldest message entered it ``0.9·chunk_interval_s − 2·interval_s`` ago
