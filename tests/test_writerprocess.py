@@ -26,7 +26,7 @@ PERIOD_NS = 10_000_000
 def sample(k: int) -> tuple[Any, ...]:
     row: dict[str, Any] = dict.fromkeys(SAMPLE_FIELDS, 1.0)
     row.update(t_s=k * 0.01, k=k, mode="AUTO", controller="smc", status="OK")
-    row["level_pct"] = float("nan")  # a missing reading: null in the file
+    row["level_pct"] = float("nan")  # a missing reading: left out of the message
     return tuple(row[name] for name in SAMPLE_FIELDS)
 
 
@@ -52,7 +52,7 @@ def test_the_writer_process_writes_the_same_log(tmp_path: Path) -> None:
     topics = read_validated(path)
     samples = topics["/tank/sample"]
     assert [s["k"] for s in samples] == list(range(500))
-    assert samples[0]["level_pct"] is None and samples[0]["mode"] == "AUTO"
+    assert "level_pct" not in samples[0] and samples[0]["mode"] == "AUTO"
     assert [e["message"] for e in topics["/tank/event"]] == ["loop started", "setpoint 40 → 50 %"]
     assert topics["/tank/stats"][-1]["samples"] > 0  # computed in the writer process
     # the event sits after sample 250 in the file's own order (log time)

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from tankctl.config import LawModel, OutputLimits
+from tankctl.laws.ntsmc import TRACK_Z
 from tankctl.laws.smcr import PCT_PER_V, SmcrTuning
 
 Array = np.ndarray
@@ -110,6 +111,11 @@ class BatchNtsmc(_Model):
         self.h4 = _col(gains, "h4")
         self.k = _col(gains, "k")
         self.omega = _col(gains, "omega")
+        self.weight = _col(gains, "setpoint_weight")
+        self.tracking = _col(gains, "tracking_s")
+        self.wa = _col(gains, "model_weight_a")
+        self.wb = _col(gains, "model_weight_b")
+        self.ff = _col(gains, "feedforward_weight")
         self.integral = np.zeros(len(gains))
 
     def update(
@@ -117,19 +123,27 @@ class BatchNtsmc(_Model):
     ) -> tuple[Array, Array, Array]:
         e = r - theta
         e_dot = r_dot - theta_dot
-        g = (
-            self.h1 * sig(e, self.alpha)
-            + self.h2 * e
-            + self.h3 * e * e * e
-            + self.h4 * sig(e_dot, self.beta)
-        )
-        base = r_ddot + self.a * theta_dot + self.b * theta + g
+        d_term = self.h4 * sig(e_dot, self.beta)
+        g = self.h1 * sig(e, self.alpha) + self.h2 * e + self.h3 * e * e * e + d_term
+        e_w = self.weight * r - theta
+        g_out = self.h1 * sig(e_w, self.alpha) + self.h2 * e_w + self.h3 * e_w * e_w * e_w + d_term
+        b_level = self.wb * theta + self.ff * r
+        base = (r_ddot + self.a * self.wa * theta_dot + self.b * b_level) + g_out
         s = e_dot + self.integral
         u_raw = (base + self.k * np.tanh(s / self.omega)) / self.c
-        freeze = ((u_raw > self.hi) & (g > 0.0)) | ((u_raw < self.lo) & (g < 0.0))
-        self.integral = np.where(
-            freeze, self.integral, keep_finite(self.integral + dt * g, self.integral)
-        )
+        high, low = u_raw > self.hi, u_raw < self.lo
+        freeze = (high & (g > 0.0)) | (low & (g < 0.0))
+        plain = np.where(freeze, self.integral, keep_finite(self.integral + dt * g, self.integral))
+        track = (self.tracking > 0.0) & (self.k > 0.0) & (high | low)
+        if track.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                limit = np.where(high, self.hi, self.lo)
+                z = np.clip((self.c * limit - base) / self.k, -TRACK_Z, TRACK_Z)
+                edge = self.omega * np.arctanh(z) - e_dot
+                frac = np.minimum(1.0, dt / self.tracking)
+                moved = self.integral + dt * g + frac * (edge - self.integral)
+            plain = np.where(track, keep_finite(moved, self.integral), plain)
+        self.integral = plain
         return clamp(u_raw, self.lo, self.hi), u_raw, s
 
 
@@ -138,6 +152,7 @@ class BatchPid:
         self.kp = _col(gains, "kp")
         self.ki = _col(gains, "ki")
         self.kd = _col(gains, "kd")
+        self.tracking = _col(gains, "tracking_s")
         self.lo = limits.u_min_v
         self.hi = limits.u_max_v
         self.integral = np.zeros(len(gains))
@@ -147,11 +162,19 @@ class BatchPid:
     ) -> tuple[Array, Array, Array]:
         e = r - theta
         u_raw = self.kp * e + self.integral - self.kd * theta_dot
+        u = clamp(u_raw, self.lo, self.hi)
         freeze = ((u_raw > self.hi) & (e > 0.0)) | ((u_raw < self.lo) & (e < 0.0))
-        self.integral = np.where(
+        plain = np.where(
             freeze, self.integral, keep_finite(self.integral + self.ki * e * dt, self.integral)
         )
-        return clamp(u_raw, self.lo, self.hi), u_raw, e
+        track = self.tracking > 0.0
+        if track.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                frac = np.minimum(1.0, dt / self.tracking)
+                moved = self.integral + self.ki * e * dt + frac * (u - u_raw)
+            plain = np.where(track, keep_finite(moved, self.integral), plain)
+        self.integral = plain
+        return u, u_raw, e
 
 
 class BatchSmcr:
@@ -193,3 +216,39 @@ BATCH_LAWS: dict[str, type[BatchLaw]] = {
     "pid": BatchPid,
     "smcr": BatchSmcr,
 }
+
+
+class ScalarLaws:
+    """The batch form of a law without a vectorised one (a user's law): one scalar law
+    per run, stepped in a Python loop. Slower, the same numbers as the runtime's. A law
+    that raises gives NaN for that run, which the batch loop trips (0 V) as the runtime
+    does."""
+
+    def __init__(self, law: str, gains: Sequence[Any], limits: OutputLimits):
+        from tankctl.laws import LawInput, make_law
+
+        self._input = LawInput
+        self.laws = [make_law(law, g, limits) for g in gains]
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        n = len(self.laws)
+        u, u_raw, s = np.empty(n), np.empty(n), np.empty(n)
+        make = self._input
+        for i, law in enumerate(self.laws):
+            try:
+                out = law.update(
+                    make(
+                        float(r[i]),
+                        float(r_dot[i]),
+                        float(r_ddot[i]),
+                        float(theta[i]),
+                        float(theta_dot[i]),
+                        dt,
+                    )
+                )
+                u[i], u_raw[i], s[i] = out
+            except Exception:
+                u[i], u_raw[i], s[i] = 0.0, np.nan, np.nan
+        return u, u_raw, s

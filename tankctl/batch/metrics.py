@@ -1,4 +1,4 @@
-"""Vectorized run metrics over a batch (SPEC §7), one value per run.
+"""Vectorized run metrics over a batch (docs/experiments.md), one value per run.
 
 - Error indices over the run, e = r − θ on the measured level: IAE = Σ|e|·T,
   ISE = Σe²·T (V·s, V²·s; the rectangle rule on the samples).
@@ -126,5 +126,7 @@ def compute(
 
 
 def disturbance_starts(profile: object) -> tuple[float, ...]:
+    """Start times of a profile's measurement offsets and loads (each starts a segment)."""
     dists = getattr(profile, "disturbances", ()) or ()
-    return tuple(d.t_s for d in dists)
+    loads = getattr(profile, "loads", ()) or ()
+    return tuple(sorted({d.t_s for d in dists} | {d.t_s for d in loads}))

@@ -4,6 +4,7 @@ plain status lines), the Foxglove stream and the command file; print the summary
 from __future__ import annotations
 
 import functools
+import math
 import sys
 import threading
 import time
@@ -27,10 +28,17 @@ __all__ = ["execute", "status_line", "summary"]
 class StatusPrinter:
     """Plain status lines about once a second, from the latest sample, off the loop thread."""
 
-    def __init__(self, runtime: Runtime, interval_s: float, out: Callable[[str], None]):
+    def __init__(
+        self,
+        runtime: Runtime,
+        interval_s: float,
+        out: Callable[[str], None],
+        speed: float = 1.0,
+    ):
         self.runtime = runtime
         self.interval_s = interval_s
         self.out = out
+        self.speed = speed
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="tankctl-status", daemon=True)
 
@@ -44,23 +52,49 @@ class StatusPrinter:
     def _run(self) -> None:
         phase = self.runtime.publisher.phase
         while not self._stop.wait(phase.delay_s(self.interval_s)):
-            line = status_line(self.runtime)
+            line = status_line(self.runtime, self.speed)
             if line:
                 self.out(line)
 
 
-def status_line(runtime: Runtime) -> str:
+P99_MIN_SAMPLES = 100
+"""A p99 needs about this many samples to differ from the max: below it (a 1 s stats
+window at 10 Hz has 10) only p50 and max are shown."""
+
+
+def _duration_us(us: float) -> str:
+    return f"{us:.0f} µs" if abs(us) < 10_000 else f"{us / 1000:.1f} ms"
+
+
+def lateness_text(stats: Any, speed: float) -> str:
+    """Lateness of the last stats window, saying which clock it is measured on: the
+    run's (at --speed 10 a 1 ms wall-clock delay is 10 ms of run time)."""
+    p = stats.lateness_us
+    if stats.samples >= P99_MIN_SAMPLES and p.p99 is not None:
+        text = f"late p50/p99/max {p.p50:.0f}/{p.p99:.0f}/{p.max:.0f} µs"
+    else:
+        text = f"late p50/max {p.p50:.0f}/{p.max:.0f} µs"
+    window = f"{stats.window_s:.0f} s"
+    if speed == 1.0:
+        return f"{text} ({window})"
+    if math.isinf(speed):
+        return f"{text} of virtual time (lock-step)"
+    return f"{text} of run time ({window}; max {_duration_us(p.max / speed)} of wall time)"
+
+
+def status_line(runtime: Runtime, speed: float = 1.0) -> str:
     st = runtime.status()
     if st.sample is None:
         return ""
-    return format_status(st.sample, st.stats, st.misses, st.dropped)
+    return format_status(st.sample, st.stats, st.misses, st.dropped, speed)
 
 
-def format_status(sample: tuple[Any, ...], stats: Stats | None, misses: int, dropped: int) -> str:
+def format_status(
+    sample: tuple[Any, ...], stats: Stats | None, misses: int, dropped: int, speed: float = 1.0
+) -> str:
     row = dict(zip(SAMPLE_FIELDS, sample, strict=True))
     if stats is not None and stats.lateness_us.max is not None:
-        p = stats.lateness_us
-        late = f"late p50/p99/max {p.p50:.0f}/{p.p99:.0f}/{p.max:.0f} µs"
+        late = lateness_text(stats, speed)
     else:
         late = f"late {row['lateness_us']:.0f} µs"
     return (
@@ -75,8 +109,9 @@ class StatusLines:
     """The status lines printed by the log writer process (``log.writerprocess``), from
     what it drains: about once every ``interval_s``, nothing of it in the loop's process."""
 
-    def __init__(self, interval_s: float) -> None:
+    def __init__(self, interval_s: float, speed: float = 1.0) -> None:
         self.interval_s = interval_s
+        self.speed = speed
         self._next_s: float | None = None
 
     def __call__(
@@ -87,7 +122,7 @@ class StatusLines:
             self._next_s = now + self.interval_s
         if now >= self._next_s:
             self._next_s = max(self._next_s + self.interval_s, now)
-            print(format_status(sample, stats, misses, dropped), flush=True)
+            print(format_status(sample, stats, misses, dropped, self.speed), flush=True)
 
     def start(self) -> None:
         """The writer process prints from the start."""
@@ -108,8 +143,20 @@ def summary(plan: RunPlan, runtime: Runtime, result: RunResult) -> str:
             f"  final level {result.final_level_pct:.2f} %  setpoint {runtime.setpoint_pct:g} %"
             f"  mode {result.final_mode}",
             f"  log {plan.log_path}{size}" if plan.log_path else "  log: none",
+            *next_steps(plan.log_path),
         ]
     )
+
+
+def next_steps(log_path: Path | None) -> list[str]:
+    """What to run next on the log (the commands, ready to paste)."""
+    if log_path is None or not log_path.exists():
+        return []
+    return [
+        f"  next: tankctl analyze {log_path}   (metrics)",
+        f"        tankctl plot {log_path}      (figure; needs matplotlib)",
+        f"        tankctl export {log_path} --csv",
+    ]
 
 
 def execute(
@@ -127,18 +174,18 @@ def execute(
     if foxglove is not None:
         from tankctl.console.foxglove import FoxgloveStream
 
-        stream = FoxgloveStream(host=foxglove[0], port=foxglove[1])
+        stream = FoxgloveStream(host=foxglove[0], port=foxglove[1], gains_name=plan.gains.name)
         stream.open()  # a bad address fails here, before the log and the rig
     try:
         # The log is written by its own process, off the loop's GIL (not beside the
         # Foxglove server, whose native threads a fork would not carry along); the
         # status lines come from there too.
-        lines = None if console else StatusLines(plan.run.status_interval_s)
+        lines = None if console else StatusLines(plan.run.status_interval_s, plan.speed)
         file_feed = None
         if commands_path is not None:
             from tankctl.console.commandfile import CommandFile
 
-            file_feed = functools.partial(CommandFile, commands_path)
+            file_feed = functools.partial(CommandFile, commands_path, wait_for_room=False)
         runtime, _ = build_runtime(
             plan, log_process=stream is None, status=lines, command_feed=file_feed
         )
@@ -180,6 +227,8 @@ def execute(
         if stream is not None:
             stream.stop()
         restore()
+        if runtime.parent is not None and runtime.parent.gone():
+            _remove_supervisor_files(plan, runtime.parent.pid)
     farewell = getattr(view, "farewell", None)
     try:
         if farewell is not None:
@@ -188,6 +237,17 @@ def execute(
     except OSError:
         pass  # the terminal is gone (hangup): the run itself ended safely and is logged
     return result.exit_code
+
+
+def _remove_supervisor_files(plan: RunPlan, supervisor_pid: int) -> None:
+    """The supervisor died: its heartbeat and temp register (named for its pid) would
+    leak; the loop is the last one that knows them. A ``--sim-ao`` file of the user's
+    stays."""
+    from tankctl.runtime.supervisor import owner_pid
+
+    for path in (plan.heartbeat_path, plan.sim_ao_path):
+        if path is not None and owner_pid(path) == supervisor_pid:
+            path.unlink(missing_ok=True)
 
 
 def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
@@ -199,7 +259,9 @@ def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
         f"log {plan.log_path}",
         flush=True,
     )
-    return StatusPrinter(runtime, plan.run.status_interval_s, lambda line: print(line, flush=True))
+    return StatusPrinter(
+        runtime, plan.run.status_interval_s, lambda line: print(line, flush=True), plan.speed
+    )
 
 
 def _console_view(plan: RunPlan, runtime: Runtime, notes: tuple[str, ...]) -> ConsoleDriver:
@@ -211,5 +273,5 @@ def _console_view(plan: RunPlan, runtime: Runtime, notes: tuple[str, ...]) -> Co
     from tankctl.console.view import ViewProcess
 
     # Frames are drawn by a separate process: rendering in this interpreter measurably
-    # delayed the loop (README, "Loop lateness with the console on and off").
+    # delayed the loop (docs/performance.md, "Loop lateness with the console on and off").
     return live.ConsoleDriver(runtime, static, keys=keys_possible(), view=ViewProcess())

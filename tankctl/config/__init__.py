@@ -1,4 +1,4 @@
-"""Typed, frozen configuration and where its files live (SPEC §2 "Config").
+"""Typed, frozen configuration and where its files live (docs/configuration.md).
 
 Each file owns its part:
 
@@ -16,6 +16,7 @@ from tankctl.config.files import (
     available,
     load_file,
     load_gains,
+    load_named,
     load_profile,
     load_rig,
     load_run_config,
@@ -24,7 +25,7 @@ from tankctl.config.files import (
     search_roots,
 )
 from tankctl.config.gains import GainSet, PredictorModel
-from tankctl.config.profile import Disturbance, FaultSpec, Profile, SetpointChange
+from tankctl.config.profile import Disturbance, FaultSpec, LoadStep, Profile, SetpointChange
 from tankctl.config.rig import (
     Alarms,
     DaqmxHardware,
@@ -58,6 +59,7 @@ __all__ = [
     "GainSet",
     "Hardware",
     "LawModel",
+    "LoadStep",
     "NtsmcGains",
     "OutputLimits",
     "PidGains",
@@ -79,6 +81,7 @@ __all__ = [
     "available",
     "load_file",
     "load_gains",
+    "load_named",
     "load_profile",
     "load_rig",
     "load_run_config",

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -12,28 +14,96 @@ from tankctl.config.profile import Profile
 from tankctl.config.rig import RigConfig
 from tankctl.config.run import RunConfig
 from tankctl.core.errors import ConfigError
+from tankctl.core.yamlsafe import MAX_YAML_BYTES, parse_yaml
 
 __all__ = [
+    "SearchRoot",
     "available",
+    "is_package_data",
+    "labelled_roots",
     "load_file",
     "load_gains",
+    "load_named",
     "load_profile",
     "load_rig",
     "load_run_config",
     "read_yaml",
     "resolve",
     "search_roots",
+    "shipped_dir",
+    "user_config_dir",
 ]
 
 
-def search_roots() -> list[Path]:
-    """Where named files are looked up: $TANKCTL_HOME, the working directory, the checkout."""
-    roots = []
+@dataclass(frozen=True)
+class SearchRoot:
+    """One folder named files are looked up in, and what it is (for ``tankctl paths``)."""
+
+    label: str
+    path: Path
+
+
+def user_config_dir() -> Path:
+    """The user's own tankctl folder: $TANKCTL_HOME, else the platform's config folder
+    (%APPDATA%\\tankctl, ~/Library/Application Support/tankctl, $XDG_CONFIG_HOME/tankctl
+    or ~/.config/tankctl). No dependency: these three rules are all platformdirs would do."""
     if home := os.environ.get("TANKCTL_HOME"):
-        roots.append(Path(home))
-    roots.append(Path.cwd())
-    roots.append(Path(__file__).resolve().parents[2])  # the checkout (tankctl/config/ is 2 deep)
-    return roots
+        return Path(home)
+    if sys.platform == "win32":
+        base = Path(os.environ.get("APPDATA") or Path.home() / "AppData" / "Roaming")
+    elif sys.platform == "darwin":
+        base = Path.home() / "Library" / "Application Support"
+    else:
+        base = Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config")
+    return base / "tankctl"
+
+
+def shipped_dir() -> Path:
+    """The files that come with tankctl: ``tankctl/data/`` in an installed wheel (package
+    data), else the source checkout this package sits in (its ``hardware/``, ``config/``)."""
+    from importlib.resources import files
+
+    data = files("tankctl") / "data"
+    if data.is_dir():
+        return Path(str(data))  # installed as plain files (wheels unpack; zip imports don't)
+    return Path(__file__).resolve().parents[2]  # tankctl/config/ is 2 deep in the checkout
+
+
+def is_package_data(path: Path) -> bool:
+    """True for a file inside an installed tankctl's shipped defaults (not a clone's):
+    rewriting it would change the installation, and the next install would undo it."""
+    shipped = shipped_dir()
+    if shipped.name != "data":
+        return False  # a source checkout: its hardware/ and config/ are the editable files
+    return path.resolve().is_relative_to(shipped.resolve())
+
+
+def labelled_roots() -> list[SearchRoot]:
+    """The search order after an explicit path: the lab folder (the working directory),
+    the user config folder, then the shipped defaults."""
+    home = "$TANKCTL_HOME" if os.environ.get("TANKCTL_HOME") else "user config folder"
+    roots = [
+        SearchRoot("lab folder (current directory)", Path.cwd()),
+        SearchRoot(home, user_config_dir()),
+        SearchRoot("shipped defaults", shipped_dir()),
+    ]
+    unique: dict[Path, SearchRoot] = {}
+    for root in roots:
+        unique.setdefault(root.path.resolve(), root)
+    return list(unique.values())
+
+
+def search_roots() -> list[Path]:
+    return [root.path for root in labelled_roots()]
+
+
+def _shown(path: Path) -> str:
+    """A folder as the user would type it: relative to the working directory if inside it."""
+    try:
+        rel = path.relative_to(Path.cwd())
+    except ValueError:
+        return str(path)
+    return f"./{rel}" if str(rel) != "." else "."
 
 
 def resolve(name: str, folder: str, what: str) -> Path:
@@ -41,15 +111,24 @@ def resolve(name: str, folder: str, what: str) -> Path:
     if name.endswith((".yaml", ".yml")) or os.sep in name or "/" in name:
         path = Path(name)
         if not path.is_file():
-            raise ConfigError(f"{what} file not found", file=name)
+            raise ConfigError(
+                f"{what} file not found (by name instead: {_what_exists(folder, what)})",
+                file=name,
+            )
         return path
-    tried = []
     for root in search_roots():
         path = root / folder / f"{name}.yaml"
         if path.is_file():
             return path
-        tried.append(str(path.parent))
-    raise ConfigError(f"no {what} named {name!r} (looked in {', '.join(dict.fromkeys(tried))})")
+    raise ConfigError(f"no {what} named {name!r} ({_what_exists(folder, what)})")
+
+
+def _what_exists(folder: str, what: str) -> str:
+    """The folders searched, in order, and the names found there (every 'not found')."""
+    tried = ", ".join(_shown(root / folder) for root in search_roots())
+    names = available(folder)
+    there = f"{what}s there: {', '.join(names)}" if names else f"no {what} files there"
+    return f"looked in {tried}; {there}; see tankctl paths"
 
 
 def available(folder: str) -> list[str]:
@@ -60,40 +139,26 @@ def available(folder: str) -> list[str]:
 
 
 def read_yaml(path: Path) -> Any:
-    import yaml
-
-    # libyaml's parser where PyYAML has it (~10x faster: gain sets carry provenance).
-    base: type[yaml.SafeLoader] = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-
-    class StrictLoader(base):  # type: ignore[valid-type,misc]
-        pass
-
-    def no_duplicates(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict[Any, Any]:
-        seen = set()
-        for key_node, _ in node.value:
-            key = loader.construct_object(key_node)
-            if key in seen:
-                raise ConfigError(
-                    f"duplicate key {key!r} (line {key_node.start_mark.line + 1})", file=str(path)
-                )
-            seen.add(key)
-        return loader.construct_mapping(node)
-
-    StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, no_duplicates)
     try:
-        text = path.read_text(encoding="utf-8")
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise ConfigError(
+                f"file is {size} bytes; a tankctl file is at most {MAX_YAML_BYTES} bytes",
+                file=str(path),
+            )
+        with open(path, "rb") as f:
+            raw = f.read(MAX_YAML_BYTES + 1)
     except OSError as exc:
-        raise ConfigError(f"cannot read: {exc.strerror}", file=str(path)) from None
+        raise ConfigError(f"cannot read: {exc.strerror or exc}", file=str(path)) from None
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ConfigError("not a UTF-8 text file", file=str(path)) from None
-    try:
-        return yaml.load(text, Loader=StrictLoader)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark
-        line = f"line {mark.line + 1}: " if mark is not None else ""
-        raise ConfigError(f"{line}invalid YAML ({exc.problem})", file=str(path)) from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"invalid YAML ({exc})", file=str(path)) from None
+    data = parse_yaml(text, str(path))
+    if data is None:
+        # An empty file is a mistake (a truncated copy), not "all defaults": say so.
+        raise ConfigError("the file is empty (no settings)", file=str(path))
+    return data
 
 
 def load_file(cls: type[typedload.T], path: Path) -> typedload.T:
@@ -105,20 +170,24 @@ def load_rig(name: str) -> tuple[RigConfig, Path]:
     return load_file(RigConfig, path), path
 
 
+def load_named(
+    cls: type[typedload.T], name: str, folder: str, what: str
+) -> tuple[typedload.T, Path]:
+    """A file with a ``name:`` field (gain set, profile, model): named after its file
+    when the field is empty."""
+    path = resolve(name, folder, what)
+    loaded = load_file(cls, path)
+    if not getattr(loaded, "name", ""):
+        loaded = typedload.replace(loaded, {"name": path.stem}, source=str(path))
+    return loaded, path
+
+
 def load_gains(name: str) -> tuple[GainSet, Path]:
-    path = resolve(name, "config/gains", "gain set")
-    gains = load_file(GainSet, path)
-    if not gains.name:
-        gains = typedload.replace(gains, {"name": path.stem}, source=str(path))
-    return gains, path
+    return load_named(GainSet, name, "config/gains", "gain set")
 
 
 def load_profile(name: str) -> tuple[Profile, Path]:
-    path = resolve(name, "config/profiles", "profile")
-    profile = load_file(Profile, path)
-    if not profile.name:
-        profile = typedload.replace(profile, {"name": path.stem}, source=str(path))
-    return profile, path
+    return load_named(Profile, name, "config/profiles", "profile")
 
 
 def load_run_config(path: str | None) -> tuple[RunConfig, Path | None]:

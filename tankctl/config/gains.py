@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from tankctl.core.bounds import NONNEGATIVE, POSITIVE
+from tankctl.core.bounds import DEAD, GAIN, NONNEGATIVE, TAU
 from tankctl.core.errors import ConfigError
 from tankctl.laws import LawModel, NtsmcGains, PidGains, SmcGains, SmcrGains, TsmcGains
 
@@ -18,9 +18,9 @@ __all__ = ["GainSet", "PredictorModel"]
 class PredictorModel:
     """The FOPDT model a Smith predictor runs: gain·e^(−dead_time·s)/(tau·s + 1)."""
 
-    gain: float = field(default=0.64, metadata=POSITIVE)
-    tau_s: float = field(default=35.0, metadata=POSITIVE)
-    dead_time_s: float = field(default=4.0, metadata=NONNEGATIVE)
+    gain: float = field(default=0.64, metadata=GAIN)
+    tau_s: float = field(default=35.0, metadata=TAU)
+    dead_time_s: float = field(default=4.0, metadata=DEAD)
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,10 @@ class GainSet:
         """The derivative filter τ the law runs with: its own, else the gain set's."""
         own = getattr(getattr(self, law, None), "derivative_tau_s", None)
         return self.derivative_tau_s if own is None else float(own)
+
+    def setpoint_tau_for(self, law: str) -> float:
+        """The law's own setpoint filter τ from this gain set (0: none)."""
+        return float(getattr(getattr(self, law, None), "setpoint_tau_s", 0.0) or 0.0)
 
     def for_law(self, law: str) -> Any:
         gains = getattr(self, law, None)

@@ -9,25 +9,37 @@ from dataclasses import dataclass, field
 from tankctl.config import typedload
 from tankctl.config.rig import Plant
 from tankctl.config.run import RunConfig
-from tankctl.core.bounds import NONNEGATIVE, PERCENT, POSITIVE
+from tankctl.core.bounds import PERCENT, RUN_D, RUN_T, TAU
 from tankctl.core.names import FAULT_KINDS, FAULT_VALUES
 
-__all__ = ["Disturbance", "FaultSpec", "Profile", "SetpointChange"]
+__all__ = ["Disturbance", "FaultSpec", "LoadStep", "Profile", "SetpointChange"]
 
 
 @dataclass(frozen=True)
 class SetpointChange:
-    t_s: float = field(default=0.0, metadata=NONNEGATIVE)
+    t_s: float = field(default=0.0, metadata=RUN_T)
     pct: float = field(default=0.0, metadata=PERCENT)
 
 
 @dataclass(frozen=True)
 class Disturbance:
-    """A level disturbance in the sim: the tank level is raised by level_pct for duration_s."""
+    """A measurement offset in the sim: the level the transmitter sees (not the water in
+    the tank) is raised by level_pct for duration_s. The paper calls it a level
+    disturbance; the profile key is ``disturbances`` (kept so old profiles load)."""
 
-    t_s: float = field(default=0.0, metadata=NONNEGATIVE)
-    duration_s: float = field(default=10.0, metadata=POSITIVE)
-    level_pct: float = 1.2
+    t_s: float = field(default=0.0, metadata=RUN_T)
+    duration_s: float = field(default=10.0, metadata=RUN_D)
+    level_pct: float = field(default=1.2, metadata={"ge": -100.0, "le": 100.0})
+
+
+@dataclass(frozen=True)
+class LoadStep:
+    """A load disturbance in the sim: u_v volts added at the pump's input (negative: a
+    lost inflow, or an extra outflow) from t_s for duration_s (None: to the end)."""
+
+    t_s: float = field(default=0.0, metadata=RUN_T)
+    duration_s: float | None = field(default=None, metadata=RUN_D)
+    u_v: float = field(default=-0.5, metadata={"ge": -5.0, "le": 5.0})
 
 
 @dataclass(frozen=True)
@@ -35,10 +47,11 @@ class FaultSpec:
     """A fault injected into the sim at t_s; without duration_s it lasts to the end."""
 
     kind: str = field(default="nan", metadata={"one_of": FAULT_KINDS})
-    t_s: float = field(default=0.0, metadata=NONNEGATIVE)
-    duration_s: float | None = field(default=None, metadata=POSITIVE)
+    t_s: float = field(default=0.0, metadata=RUN_T)
+    duration_s: float | None = field(default=None, metadata=RUN_D)
     value: float | None = None
-    """Kind-specific size: spike volts, slow_read seconds, disturbance percent, over_range mA."""
+    """Kind-specific size: spike volts, slow_read seconds, disturbance (measurement offset)
+    percent, load pump volts, over_range mA."""
 
     def check(self) -> None:
         if self.value is None:
@@ -46,24 +59,29 @@ class FaultSpec:
         rule = FAULT_VALUES.get(self.kind)
         if rule is None:
             raise ValueError(f"fault {self.kind} takes no value")
-        _, lowest, what = rule
+        _, lowest, what, highest = rule
         if not math.isfinite(self.value) or self.value < lowest:
             raise ValueError(f"fault {self.kind}: the value ({what}) must be >= {lowest:g}")
+        if self.value > highest:
+            raise ValueError(f"fault {self.kind}: the value ({what}) must be <= {highest:g}")
 
 
 @dataclass(frozen=True)
 class Profile:
     name: str = ""
     description: str = ""
-    duration_s: float | None = field(default=None, metadata=POSITIVE)
+    duration_s: float | None = field(default=None, metadata=RUN_D)
     setpoints: tuple[SetpointChange, ...] = ()
     disturbances: tuple[Disturbance, ...] = ()
+    """Measurement offsets (the paper's "level disturbance")."""
+    loads: tuple[LoadStep, ...] = ()
+    """Load steps at the pump (volts)."""
     faults: tuple[FaultSpec, ...] = ()
     plant: Plant | None = None
     """Replaces the sim rig's plant for this experiment (e.g. the Eq 31 plant)."""
-    setpoint_ramp_pct_per_s: float | None = field(default=None, metadata=POSITIVE)
+    setpoint_ramp_pct_per_s: float | None = field(default=None, metadata={"gt": 0.0, "le": 1e4})
     """Setpoint changes ramp at this rate (replaces the run config's setting)."""
-    setpoint_filter_tau_s: float | None = field(default=None, metadata=POSITIVE)
+    setpoint_filter_tau_s: float | None = field(default=None, metadata=TAU)
     """Setpoint changes go through a first-order filter (replaces the run config's)."""
 
     def check(self) -> None:

@@ -1,4 +1,4 @@
-"""Operator commands as lines of text from a file or a FIFO (SPEC §5): ``--commands PATH``.
+"""Operator commands as lines of text from a file or a FIFO (docs/console.md): ``--commands PATH``.
 
     setpoint 45        manual            manual 2.5       output 3.1
     auto               controller pid    ack              stop
@@ -19,6 +19,7 @@ import math
 import os
 import stat
 import threading
+from collections import deque
 from pathlib import Path
 from typing import Protocol
 
@@ -27,6 +28,8 @@ from tankctl.runtime.loop import Command
 
 SOURCE = "file"
 MAX_LINE = 200
+READ_CHUNKS = 4
+"""At most this many 4 KiB reads per poll: a flood is read a bit at a time."""
 _NO_ARG = ("auto", "ack", "stop")
 
 
@@ -57,6 +60,8 @@ def parse_line(line: str, *, where: str = "", source: str = SOURCE) -> Command |
             unit = "PCT" if kind == "setpoint" else "VOLTS"
             return invalid(f"expected: {kind} {unit}")
         try:
+            if not args[0].isascii():  # float() takes '٣٠' and '３０'; an operator means ASCII
+                raise ValueError
             value = float(args[0])
         except ValueError:
             return invalid(f"{args[0]!r} is not a number")
@@ -89,18 +94,33 @@ def prepare(path: str) -> Path:
 
 class Inbox(Protocol):
     """Where commands go: the loop's ``Commands``, or the command ring when the log
-    writer process polls the file (``log.writerprocess.CommandSink``)."""
+    writer process polls the file (``log.writerprocess.CommandSink``). ``put`` is False
+    when the command was not taken within ``timeout`` (the inbox is full)."""
 
-    def put(self, command: Command) -> None: ...
+    def put(self, command: Command, timeout: float | None = None) -> bool: ...
 
 
 class CommandFile:
     """Reads new lines from ``path`` and puts their commands into ``commands``."""
 
-    def __init__(self, path: Path, commands: Inbox, *, interval_s: float = 0.1):
+    def __init__(
+        self,
+        path: Path,
+        commands: Inbox,
+        *,
+        interval_s: float = 0.1,
+        wait_for_room: bool = True,
+    ):
+        """``wait_for_room``: ``poll`` waits while the inbox is full (its own thread);
+        False: it keeps what the inbox refused for the next poll and returns at once (the
+        log writer process, which must not stall its drains)."""
         self.path = path
         self.commands = commands
         self.interval_s = interval_s
+        self.wait_for_room = wait_for_room
+        self._backlog: deque[Command] = deque()
+        """Commands read but not yet taken by a full inbox: nothing more is read until
+        they are (so a flood waits in the FIFO, which then blocks its writer)."""
         self.lines = 0
         self._fd: int | None = None
         self._fifo = False
@@ -114,7 +134,8 @@ class CommandFile:
         self._fifo = stat.S_ISFIFO(st.st_mode)
         if self._fifo:
             # Read-write: we are a writer ourselves, so no EOF when the last writer leaves.
-            self._fd = os.open(self.path, os.O_RDWR | os.O_NONBLOCK)
+            # (FIFOs are POSIX: on Windows stat never says FIFO, O_NONBLOCK does not exist)
+            self._fd = os.open(self.path, os.O_RDWR | getattr(os, "O_NONBLOCK", 0))
         else:
             self._fd = os.open(self.path, os.O_RDONLY)
             self._pos = st.st_size
@@ -123,23 +144,38 @@ class CommandFile:
         """Read what is there now; returns how many commands were put."""
         if self._fd is None:
             return 0
+        n = self._hand_over()
+        if self._backlog:
+            return n
         data = self._read()
         if not data:
-            return 0
+            return n
         data = self._partial + data
         *lines, self._partial = data.split(b"\n")
         if len(self._partial) > 4 * MAX_LINE:  # no newline in sight: refuse, resync
             lines.append(self._partial)
             self._partial = b""
-        n = 0
         for raw in lines:
             self.lines += 1
             cmd = parse_line(
                 raw.decode("utf-8", errors="replace"), where=f"{self.path.name}:{self.lines}"
             )
             if cmd is not None:
-                self.commands.put(cmd)
+                self._backlog.append(cmd)
+        return n + self._hand_over()
+
+    def _hand_over(self) -> int:
+        """Put the backlog into the inbox, oldest first, while it takes them. With
+        ``wait_for_room`` a full inbox is waited for: a flood waits here (and in the FIFO
+        behind us), never in the loop."""
+        n = 0
+        backlog = self._backlog
+        while backlog:
+            if self.commands.put(backlog[0], timeout=self.interval_s if self.wait_for_room else 0):
+                backlog.popleft()
                 n += 1
+            elif not self.wait_for_room or self._stop.is_set():
+                break
         return n
 
     def _read(self) -> bytes:
@@ -154,6 +190,8 @@ class CommandFile:
                 if not chunk:
                     break
                 chunks.append(chunk)
+                if len(chunks) >= READ_CHUNKS:  # the rest stays in the FIFO for next time
+                    break
             return b"".join(chunks)
         size = os.fstat(self._fd).st_size
         if size < self._pos:  # truncated: start again from the top
@@ -162,7 +200,7 @@ class CommandFile:
         if size == self._pos:
             return b""
         os.lseek(self._fd, self._pos, os.SEEK_SET)  # not pread: Windows has none
-        data = os.read(self._fd, size - self._pos)
+        data = os.read(self._fd, min(size - self._pos, READ_CHUNKS * 4096))
         self._pos += len(data)
         return data
 

@@ -17,7 +17,7 @@ the CPU to the loop (at nice 0 a 3 ms burst could hold a CPU the loop needs on a
 busy 2-core machine). Rendering also holds the GIL: with Python's default 5 ms
 switch interval a frame could make the loop wait that long for it after its
 wake-up; the runtime lowers the interval to 0.1 ms for every real-time run
-(SPEC §2), which bounds that wait.
+(docs/performance.md), which bounds that wait.
 """
 
 from __future__ import annotations
@@ -170,6 +170,7 @@ class ConsoleDriver:
         return take(self.runtime, self.static, self.trend).with_view(
             prompt=self.handler.prompt_line(),
             notice=self.handler.notice,
+            details=self.handler.details,
             render_ms=self._last_ms,
             keys=self.reader is not None,
         )
@@ -242,12 +243,13 @@ class ConsoleDriver:
 def lower_thread_priority(nice: int) -> bool:
     """Linux: set the calling thread's nice value (threads have their own there; raising
     it needs no privilege). Elsewhere setpriority acts on the whole process: left alone."""
-    if not sys.platform.startswith("linux"):
-        return False
-    tid = threading.get_native_id()
-    try:
-        if os.getpriority(os.PRIO_PROCESS, tid) < nice:  # only ever lower the priority
-            os.setpriority(os.PRIO_PROCESS, tid, nice)
-    except OSError:
-        return False
-    return True
+    lowered = False
+    if sys.platform == "linux":
+        tid = threading.get_native_id()
+        try:
+            if os.getpriority(os.PRIO_PROCESS, tid) < nice:  # only ever lower the priority
+                os.setpriority(os.PRIO_PROCESS, tid, nice)
+            lowered = True
+        except OSError:
+            lowered = False
+    return lowered

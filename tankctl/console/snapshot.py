@@ -56,6 +56,8 @@ class Static:
     """Laws the gain set has parameters for (the ones a switch can go to)."""
     notes: tuple[str, ...] = ()
     """Extra lines for the loop-health panel, e.g. where Foxglove can connect."""
+    alarm_levels: tuple[tuple[str, float], ...] = ()
+    """(name, level %) of the level alarms, drawn as lines on the level trend."""
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,11 @@ class Snapshot:
     """What the previous frame cost the render thread, ms."""
     keys: bool = True
     """Keys are read (False when stdin is not a terminal)."""
+    details: bool = False
+    """The details view (key d): loop health and the law's gains in full."""
+    alarm_history: tuple[tuple[str, bool], ...] = ()
+    """(alarm, active) of the latest alarm event of each alarm in the recent events (the
+    200 the publisher keeps, more than the events shown): cleared ones stay listed."""
 
     @property
     def clamped(self) -> bool:
@@ -124,10 +131,16 @@ def static_from(
         u_max_v=st.u_max_v,
         laws=laws,
         notes=notes,
+        alarm_levels=tuple(
+            (name, float(getattr(runtime.safety.alarms_cfg, f"{name.lower()}_pct")))
+            for name in ("HH", "H", "L", "LL")
+        ),
     )
 
 
 def gains_of(gains: GainSet, law: str) -> dict[str, Any]:
+    if law not in LAWS:
+        return {}  # a user's law (MODULE:CLASS) carries its parameters itself
     params = gains.for_law(law)
     if dataclasses.is_dataclass(params) and not isinstance(params, type):
         return dataclasses.asdict(params)
@@ -140,6 +153,7 @@ def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
     pub = runtime.publisher
     sample: Sequence[Any] | None = st.sample
     events = _recent(pub.recent_events)
+    history = _alarm_history(pub.recent_events)
     log = pub.log
     law = st.controller
     if sample is None:
@@ -173,6 +187,7 @@ def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
         status=status,
         manual_u_v=st.manual_u_v,
         alarms=st.alarms,
+        alarm_history=history,
         events=events,
         stats=st.stats,
         misses=st.misses,
@@ -194,6 +209,25 @@ def _recent(events: Any) -> tuple[Event, ...]:
     else:
         return ()
     return tuple(reversed(items[-EVENTS_SHOWN:]))
+
+
+def _alarm_history(events: Any) -> tuple[tuple[str, bool], ...]:
+    latest: dict[str, bool] = {}
+    for ev in _recent_all(events):
+        if ev.kind == "alarm" and isinstance(ev.details, dict):
+            name = ev.details.get("alarm")
+            if isinstance(name, str):
+                latest[name] = bool(ev.details.get("active"))
+    return tuple(latest.items())
+
+
+def _recent_all(events: Any) -> list[Event]:
+    for _ in range(3):  # as _recent: the loop may append while we copy
+        try:
+            return list(events)
+        except RuntimeError:
+            continue
+    return []
 
 
 def trend_point(sample: Sequence[Any]) -> tuple[float, float, float, float]:

@@ -17,7 +17,8 @@ FAULT_HELP = {
     "write_error": "the write call fails",
     "slow_read": "each read takes value seconds (default 0.25): overruns",
     "pump_failure": "the pump ignores the output (plant sees 0 V): no-response trip",
-    "disturbance": "tank level raised by value percent (default 1.2)",
+    "disturbance": "measurement offset: the level read is raised by value percent (default 1.2)",
+    "load": "load at the pump: value volts added to the plant's input (default -0.5)",
     "law_error": "the control law raises an exception",
     "hang": "the read never returns (a hung driver): the supervisor's watchdog stops it",
 }
@@ -26,9 +27,10 @@ FAULT_HELP = {
 FAULT_KINDS = tuple(FAULT_HELP)
 
 FAULT_VALUES = {
-    "spike": (2.0, float("-inf"), "volts added to the AI"),
-    "slow_read": (0.25, 0.0, "seconds per read"),
-    "disturbance": (1.2, float("-inf"), "level percent"),
-    "over_range": (22.0, 0.0, "loop current in mA"),
+    "spike": (2.0, -20.0, "volts added to the AI", 20.0),
+    "slow_read": (0.25, 0.0, "seconds per read", 60.0),
+    "disturbance": (1.2, -100.0, "level percent", 100.0),
+    "over_range": (22.0, 0.0, "loop current in mA", 100.0),
+    "load": (-0.5, -5.0, "pump volts added at the plant's input", 5.0),
 }
-"""Fault kinds that take a value: (default, lowest allowed, what it means)."""
+"""Fault kinds that take a value: (default, lowest allowed, what it means, highest allowed)."""

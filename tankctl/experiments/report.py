@@ -7,11 +7,10 @@ import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
+from tankctl.analysis.figure import FigureRun
 from tankctl.analysis.render import markdown_table
 from tankctl.analysis.steps import to_json
-from tankctl.analysis.tables import GAIN_SETS, LAW_NAMES, PLANTS
+from tankctl.analysis.tables import PLANTS
 
 if TYPE_CHECKING:
     from tankctl.experiments.reproduce import Reproduction
@@ -31,13 +30,13 @@ DIFFERENCES = """\
   regulate; the paper's own Fig 4–12 traces cannot be reproduced with its gains on its
   model.
 - **Sample period and derivative.** We sample at 0.1 s and take θ̇ from a first-order
-  filtered difference (τ = 1 s, SPEC §3). The paper gives neither its Simulink step nor
+  filtered difference (τ = 1 s, docs/laws.md). The paper gives neither its Simulink step nor
   how θ̇ was obtained; both change the laws' behaviour near the switching surface.
 - **Law model.** The paper's gains run with its Eq 30 (A, B, C), which is not the
-  reduction of Eq 29 (SPEC §3.1); the tuned sets use the consistent reduction. On the
+  reduction of Eq 29 (docs/laws.md); the tuned sets use the consistent reduction. On the
   Eq 31 plant the laws keep their nominal model: that is what a robustness test is.
 - **Units of the error indices.** The paper gives none; volts (0–5 V span) and seconds
-  fit (SPEC §3.1). Its ISE for NTSMC (49.93) and TSMC (52.12) are below the ~53.8 V²·s
+  fit (docs/laws.md). Its ISE for NTSMC (49.93) and TSMC (52.12) are below the ~53.8 V²·s
   that any 0–5 V input can reach on Eq 29, and its MSE is not ISE over a fixed time.
 - **Disturbance.** The virtual tank adds the +1.2 % to the measured level for 10 s; the
   paper does not say how its disturbance entered the process.
@@ -47,29 +46,34 @@ DIFFERENCES = """\
 """
 
 
-def _figure(job: tuple[Path, str, list[tuple[str, dict[str, np.ndarray]]]]) -> Path:
+def _figure(job: tuple[Path, FigureRun]) -> Path:
     from tankctl.analysis.plot import plot_runs
 
-    path, title, runs = job
-    return plot_runs(runs, path, title=title)
+    path, run = job
+    return plot_runs([run], path)
 
 
 def write_figures(repro: Reproduction, out_dir: Path, *, jobs: int = 1) -> list[Path]:
-    """One figure per plant and gain kind, the laws overlaid (the paper's Figs 4–13)."""
+    """One figure per law, gain set and plant, in the paper's per-law layout (its Figs
+    4–12): overlaid laws with rail-to-rail outputs would hide each other."""
     from tankctl.batch.parallel import map_jobs
 
-    figures = []
-    for plant in PLANTS.values():
-        for gains in GAIN_SETS:
-            runs = [
-                (f"{LAW_NAMES.get(r.case.law, r.case.law)} ({gains})", r.samples)
-                for r in repro.runs
-                if r.case.plant == plant.key and r.case.gains == gains
-            ]
-            if runs:
-                title = f"paper protocol, {plant.label} plant, {gains} gains"
-                figures.append((out_dir / f"{plant.key}-{gains}.png", title, runs))
-    return map_jobs(_figure, figures, jobs)
+    jobs_: list[tuple[Path, FigureRun]] = []
+    order = {key: i for i, key in enumerate(PLANTS)}
+    for r in sorted(repro.runs, key=lambda r: (order[r.case.plant], r.case.gains, r.case.law)):
+        plant = PLANTS[r.case.plant]
+        run = FigureRun(
+            samples=r.samples,
+            law=r.case.law,
+            gains=r.case.gains,
+            plant=f"{plant.label} {r.plant}".strip(),
+            source=f"tankctl reproduce, profile {plant.profile}, lock-step",
+            steps=r.steps,
+            disturbances=r.disturbances,
+            limits_v=r.limits_v,
+        )
+        jobs_.append((out_dir / f"{plant.key}-{r.case.gains}-{r.case.law}.png", run))
+    return map_jobs(_figure, jobs_, jobs)
 
 
 def write_report(
@@ -98,7 +102,7 @@ def write_report(
         "Setup: " + "; ".join(f"{k}: {v}" for k, v in repro.setup.items()) + ".",
         "",
         f"Metric definitions: {repro.options.describe()}. The paper's numbers are in "
-        "italics; they are references, not targets (SPEC §7).",
+        "italics; they are references, not targets (docs/experiments.md).",
         "",
     ]
     for table in repro.tables:

@@ -20,8 +20,16 @@ from tankctl.analysis.steps import (
     limits_from_config,
     plant_name,
 )
-from tankctl.analysis.tables import PLANTS, TABLES, Case, Table, TableSpec, all_cases
-from tankctl.config import SimHardware
+from tankctl.analysis.tables import (
+    PLANTS,
+    REFERENCE_PI,
+    TABLES,
+    Case,
+    Table,
+    TableSpec,
+    all_cases,
+)
+from tankctl.config import GainSet, SimHardware
 
 
 @dataclass
@@ -31,6 +39,13 @@ class CaseRun:
     samples: dict[str, np.ndarray]
     seconds: float
     """Wall time of the simulation and its metrics."""
+    steps: list[tuple[float, float]] = field(default_factory=list)
+    """(t_s, setpoint %) the run had."""
+    disturbances: list[tuple[float, float, float]] = field(default_factory=list)
+    """(t_s, duration_s, level %) of its level disturbances."""
+    plant: str = ""
+    """The sim plant in words (from the resolved config)."""
+    limits_v: tuple[float, float] = (0.0, 5.0)
 
 
 @dataclass
@@ -50,7 +65,8 @@ def run_case(case: Case, options: Options, *, seed: int | None = None) -> CaseRu
 
     start = time.perf_counter()
     plant = PLANTS[case.plant]
-    plan = sim_plan(controller=case.law, gains=case.gains, profile=plant.profile, seed=seed)
+    gains = reference_pi(case.gains) if case.gains in REFERENCE_PI else case.gains
+    plan = sim_plan(controller=case.law, gains=gains, profile=plant.profile, seed=seed)
     sim = simulate(plan)
     # From the resolved config, as `tankctl analyze` reads it from a run's log.
     config = plan.resolved()
@@ -72,7 +88,31 @@ def run_case(case: Case, options: Options, *, seed: int | None = None) -> CaseRu
         info=info,
         dropped=sim.result.dropped,
     )
-    return CaseRun(case, metrics, sim.samples, time.perf_counter() - start)
+    from tankctl.analysis.figure import disturbances_of
+
+    return CaseRun(
+        case,
+        metrics,
+        sim.samples,
+        time.perf_counter() - start,
+        steps=list(plan.setpoints),
+        disturbances=disturbances_of(config),
+        plant=plant_name(config),
+        limits_v=limits_from_config(config),
+    )
+
+
+def reference_pi(name: str) -> GainSet:
+    """The SIMC or λ PI computed from the nominal model file (config/models/eq29.yaml)."""
+    from tankctl.analysis.identify import Fopdt
+    from tankctl.analysis.model_file import load_model
+    from tankctl.analysis.model_gains import lambda_pi, simc_pi
+
+    model, _ = load_model("eq29")
+    p = model.plant
+    fopdt = Fopdt(p.gain, p.tau_s, p.dead_time_s)
+    pid = simc_pi(fopdt) if name == "simc-pi" else lambda_pi(fopdt)
+    return GainSet(name=name, description=f"{REFERENCE_PI[name]} from {model.name}", pid=pid)
 
 
 def reproduce(

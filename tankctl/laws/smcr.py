@@ -10,12 +10,12 @@ approximation) the paper gives
 
 with the tuning  λ1 = (t0 + τ)/(t0·τ),  λ0 <= λ1²/4 (critically damped surface),
 K_D = (0.51/|K|)(τ/t0)^0.76,  δ = 0.68 + 0.12·|K|·K_D·λ1.
-The formulas here are the ones the issue and SPEC §3 quote; the paper text itself
+The formulas here are the ones the issue and docs/laws.md quote; the paper text itself
 was not available in this workplace (its tuning is also restated in Camacho,
 Rojas and García-Gabín, ISA Transactions 46 (2007) 95–101).
 
 Units are the paper's percent of span (level %, controller output %), not volts:
-δ is an empirical constant and does not scale (SPEC §3). The law converts at its
+δ is an empirical constant and does not scale (docs/laws.md). The law converts at its
 edges: θ, r and θ̇ come in as volts, u goes out as volts.
 
 ∫e integrates after the output is computed and freezes while the output is
@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from tankctl.core.bounds import NONNEGATIVE, POSITIVE
+from tankctl.core.bounds import MAX_DEAD_TIME_S, MAX_PLANT_GAIN, NONNEGATIVE, POSITIVE, TAU
 from tankctl.core.units import SPAN_V, clamp
 from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or
 
@@ -45,9 +45,9 @@ class SmcrGains:
     K_D = (0.51/|K|)(τ/t0)^0.76, δ = 0.68 + 0.12·|K|·K_D·λ1.
     """
 
-    gain: float = 0.64
-    tau_s: float = field(default=35.0, metadata=POSITIVE)
-    dead_time_s: float = field(default=4.0, metadata=POSITIVE)
+    gain: float = field(default=0.64, metadata={"ge": -MAX_PLANT_GAIN, "le": MAX_PLANT_GAIN})
+    tau_s: float = field(default=35.0, metadata=TAU)
+    dead_time_s: float = field(default=4.0, metadata={"gt": 0.0, "le": MAX_DEAD_TIME_S})
     lambda1: float | None = field(default=None, metadata=POSITIVE)
     """Surface weight on e (1/s)."""
     lambda0: float | None = field(default=None, metadata=POSITIVE)
@@ -83,6 +83,14 @@ class SmcrTuning:
 
 
 class Smcr:
+    """SMCr (Camacho & Smith 2000) for an FOPDT model, computed in percent of span
+    (docs/laws.md); its integral state gives a bumpless start.
+
+    :param gains: this law's parameters (``SmcrGains``).
+    :param model: the law model θ̈ = −Aθ̇ − Bθ + Cu the equations use.
+    :param limits: the output clamp.
+    """
+
     name = "smcr"
 
     def __init__(self, gains: SmcrGains, model: LawModel, limits: OutputLimits):
@@ -135,8 +143,12 @@ class Smcr:
                 target = 0.0  # every ∫e gives the clamped output
             else:
                 edge = self._integral_for(z_edge, s_part)
-                # The set is the side of `edge` where `target` lies; 0 if it is in it.
-                inside = (0.0 - edge) * (target - edge) >= 0.0
+                # u rises with ∫e when sign(K) > 0 (falls when < 0), so the clamped set is
+                # the half-line beyond `edge` in the direction that pushes u into the limit.
+                # Decided from that direction, not from `target`'s side: the last output
+                # exactly at the limit puts `target` on `edge`, where its side says nothing.
+                into_limit = t.sign_k if limit == self.u_max_v else -t.sign_k
+                inside = (0.0 - edge) * into_limit >= 0.0
                 target = 0.0 if inside else edge
         self.integral = finite_or(target, 0.0)
 

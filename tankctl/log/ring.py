@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import mmap
 import struct
+import sys
 import types
 import typing
 from collections.abc import Callable, Sequence
@@ -216,10 +217,13 @@ class Rings:
 
     @classmethod
     def anonymous(cls, capacity: int, event_capacity: int = 1024) -> Rings:
-        # Populated now: a page first touched by the loop would cost it a page fault.
-        flags = mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0)
-        buf = mmap.mmap(-1, cls.nbytes(capacity, event_capacity), flags=flags)
-        return cls.init(buf, capacity, event_capacity)
+        size = cls.nbytes(capacity, event_capacity)
+        if sys.platform == "win32":  # no fork to share it with there: a private mapping
+            return cls.init(mmap.mmap(-1, size), capacity, event_capacity)
+        else:
+            # Populated now: a page first touched by the loop would cost a page fault.
+            flags = mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0)
+            return cls.init(mmap.mmap(-1, size, flags=flags), capacity, event_capacity)
 
     # --- header ---------------------------------------------------------------------------
 
@@ -408,9 +412,11 @@ class Rings:
         w: int = _unpack_i64(self.buf, _COMMAND_W_AT)[0]
         return w != self._command_r
 
-    def drain_commands(self) -> list[bytes]:
-        """Every command stored and not yet taken (consumer: the loop)."""
+    def drain_commands(self, limit: int | None = None) -> list[bytes]:
+        """The commands stored and not yet taken, at most ``limit`` (consumer: the loop)."""
         r, w = self._command_r, self.get("command_w")
+        if limit is not None:
+            w = min(w, r + limit)
         out = []
         for n in range(r + 1, w + 1):
             offset = _COMMANDS_AT + ((n - 1) % COMMAND_SLOTS) * COMMAND_BYTES

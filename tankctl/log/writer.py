@@ -1,10 +1,10 @@
-"""Writing the run log without stalling the loop (SPEC §2 "Publish", §6).
+"""Writing the run log without stalling the loop (docs/architecture.md, docs/log-format.md).
 
 The loop hands each sample (a plain tuple) to ``Publisher.sample``: an append to
 a deque, ~0.1 µs, no lock, no wake-up. In real time a writer thread drains the
 deque in batches every ``interval_s`` (it never wakes per sample), encodes with
 msgspec and writes MCAP; if the deque is full the sample is dropped and counted.
-In lock-step there is no thread: the loop drains inline every few thousand
+In lock-step there is no thread: the loop drains inline every INLINE_BATCH
 samples, so nothing is ever dropped and the run stays deterministic. A real-time
 ``tankctl run`` normally gets ``log.writerprocess.RingPublisher`` instead: this
 module's writer side, run in a process of its own (docs/performance-process-model.md).
@@ -28,8 +28,6 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import IO, Any, Protocol
 
-import msgspec
-
 from tankctl.core.errors import LogError, LogPathError
 from tankctl.core.phase import LoopPhase
 from tankctl.core.units import s_to_ns
@@ -39,13 +37,16 @@ from tankctl.log.schema import (
     SAMPLE_TOPIC,
     STATS_TOPIC,
     Event,
+    MessageEncoder,
     Percentiles,
     Sample,
     Stats,
     schema_bytes,
 )
 
-INLINE_BATCH = 4096
+INLINE_BATCH = 1000
+"""Lock-step: samples per inline drain, each one chunk. A damaged chunk, or a full
+disk, costs at most this many samples (100 s at 10 Hz)."""
 
 
 def _percentiles(values: list[float]) -> Percentiles:
@@ -79,7 +80,7 @@ class RunLog:
                 raise LogPathError(f"cannot write the log at {path}: {exc.strerror}") from None
         self._writer = McapWriter(self._file)
         self._writer.start(profile="", library=library)
-        self._enc = msgspec.json.Encoder()
+        self._enc = MessageEncoder()
         ids = {}
         for topic, cls in ((SAMPLE_TOPIC, Sample), (EVENT_TOPIC, Event), (STATS_TOPIC, Stats)):
             schema_id = self._writer.register_schema(
@@ -251,7 +252,7 @@ class Publisher:
                 self.dropped += 1
                 if not self._dropping:
                     self._dropping = True
-                    self.event(item[0], "dropped", "log queue full: samples are being dropped")
+                    self.event(item[_T_S], "dropped", "log queue full: samples are being dropped")
                 return
             if self._dropping:
                 self._dropping = False
@@ -303,7 +304,7 @@ class Publisher:
                 if self.kept is not None:
                     self.kept.append(item)
                 if log is not None:
-                    log.sample(self.wall0_ns + item[1] * self.period_ns, Sample(*item))
+                    log.sample(self.wall0_ns + item[_K] * self.period_ns, Sample(*item))
                 self.samples_written += 1
             since = self._unflushed_since
             if since is not None and (

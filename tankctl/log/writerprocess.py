@@ -56,27 +56,36 @@ EVENT_CAPACITY = 1024
 
 
 class CommandSink:
-    """Where the command file puts its commands in the writer process: the command ring,
-    which the loop polls every cycle (``runtime.commandring.RingCommands``)."""
+    """Where the writer process puts operator commands (the command file, the console's
+    keys): the command ring, which the loop polls every cycle
+    (``runtime.commandring.RingCommands``). The ring holds ``COMMAND_SLOTS``: a source
+    that finds it full keeps its commands and offers them again at its next poll (never
+    waiting: the writer process must not stall its drains)."""
 
     def __init__(self, rings: Rings) -> None:
         self._rings = rings
         self.refused = 0
+        """Commands the ring refused (each is offered again by its source)."""
 
-    def put(self, command: Any) -> None:
-        """``command``: a ``runtime.loop.Command`` (kind, value, source)."""
-        self._store([command.kind, command.value, command.source])
+    def put(self, command: Any, timeout: float | None = None) -> bool:
+        """``command``: a ``runtime.loop.Command`` (kind, value, source). False when the
+        ring is full (the loop has not taken 32 commands: a flood, or it is not cycling);
+        ``timeout`` is not waited for (see the class)."""
+        return self._store([command.kind, command.value, command.source])
 
     def invalid(self, why: str) -> None:
         self._store(["invalid", why, "file"])
 
-    def _store(self, fields: list[Any]) -> None:
-        if not self._rings.push_command(msgspec.json.encode(fields)):
-            self.refused += 1  # 32 commands not yet taken: the loop is not cycling
+    def _store(self, fields: list[Any]) -> bool:
+        if self._rings.push_command(msgspec.json.encode(fields)):
+            return True
+        self.refused += 1
+        return False
 
 
 class CommandFeed(Protocol):
-    """A command file as the writer process polls it (``console.commandfile.CommandFile``)."""
+    """A command file as the writer process polls it (``console.commandfile.CommandFile``
+    made with ``wait_for_room=False``)."""
 
     path: Path
 
@@ -109,40 +118,42 @@ class _SharedPhase(LoopPhase):
 def lock_log(log: RunLog) -> None:
     """Hold an exclusive flock on the log file for as long as the file is open in this
     process or a fork of it (a killed writer releases it with its last descriptor)."""
-    import fcntl
+    if sys.platform != "win32":  # no writer process there (no fork): nothing to wait for
+        import fcntl
 
-    try:
-        fd = log.fileno()
-    except (OSError, ValueError):  # a stream that is not a file (tests' failing streams)
-        return
-    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        try:
+            fd = log.fileno()
+        except (OSError, ValueError):  # a stream that is not a file (tests' failing streams)
+            return
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
 
 
 def wait_for_writer(path: Path, timeout_s: float = CLOSE_TIMEOUT_S) -> bool:
     """Wait until no process holds the log's flock (its writer has drained, flushed and
     exited). False after ``timeout_s``, or when locks are not available."""
-    try:
+    if sys.platform == "win32":
+        return False
+    else:
         import fcntl
-    except ImportError:
-        return False
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return False
-    try:
-        deadline = time.monotonic() + timeout_s
-        while True:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                if time.monotonic() >= deadline:
-                    return False
-                time.sleep(0.01)
-                continue
-            fcntl.flock(fd, fcntl.LOCK_UN)
-            return True
-    finally:
-        os.close(fd)
+
+        try:
+            fd = os.open(path, os.O_RDONLY)
+        except OSError:
+            return False
+        try:
+            deadline = time.monotonic() + timeout_s
+            while True:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    if time.monotonic() >= deadline:
+                        return False
+                    time.sleep(0.01)
+                    continue
+                fcntl.flock(fd, fcntl.LOCK_UN)
+                return True
+        finally:
+            os.close(fd)
 
 
 class RingPublisher:
@@ -184,29 +195,34 @@ class RingPublisher:
         self._stats_seq = 0
         self._stats: Stats | None = None
         self._closed = False
-        lock_log(log)
-        log.flush()  # header, schemas, metadata and attachment on disk before the fork
-        for stream in (sys.stdout, sys.stderr):  # or the writer repeats what is buffered
-            with contextlib.suppress(Exception):
-                stream.flush()
-        read_fd, self._pipe_w = os.pipe()
-        self.pid = os.fork()
-        if self.pid == 0:
-            os.close(self._pipe_w)
-            _writer_main(
-                self.rings,
-                log,
-                read_fd,
-                period_ns=period_ns,
-                interval_s=interval_s,
-                chunk_interval_s=chunk_interval_s,
-                stats_interval_s=stats_interval_s,
-                realtime=realtime,
-                status=status,
-                command_feed=command_feed,
-            )
-        os.close(read_fd)
-        log.close_here()  # the writer's descriptor (and the flock) stay open
+        self._pipe_w = -1
+        self.pid = 0
+        if sys.platform == "win32":  # assembly never builds one there (no fork)
+            raise OSError("the log writer process needs fork (POSIX)")
+        else:
+            lock_log(log)
+            log.flush()  # header, schemas, metadata and attachment on disk before the fork
+            for stream in (sys.stdout, sys.stderr):  # or the writer repeats what is buffered
+                with contextlib.suppress(Exception):
+                    stream.flush()
+            read_fd, self._pipe_w = os.pipe()
+            self.pid = os.fork()
+            if self.pid == 0:
+                os.close(self._pipe_w)
+                _writer_main(
+                    self.rings,
+                    log,
+                    read_fd,
+                    period_ns=period_ns,
+                    interval_s=interval_s,
+                    chunk_interval_s=chunk_interval_s,
+                    stats_interval_s=stats_interval_s,
+                    realtime=realtime,
+                    status=status,
+                    command_feed=command_feed,
+                )
+            os.close(read_fd)
+            log.close_here()  # the writer's descriptor (and the flock) stay open
 
     # --- loop side (hot) --------------------------------------------------------------------
 
@@ -259,16 +275,17 @@ class RingPublisher:
         return self._failed
 
     def _check_alive(self) -> None:
-        try:
-            pid, status = os.waitpid(self.pid, os.WNOHANG)
-        except ChildProcessError:
-            pid, status = self.pid, 0
-        if pid:
-            self.pid_alive = False
-            self._failed = self.rings.failure() or (
-                f"the log writer process (pid {self.pid}) {_how(status)}: "
-                "stopping (a loop must not run without a log)"
-            )
+        if sys.platform != "win32":
+            try:
+                pid, status = os.waitpid(self.pid, os.WNOHANG)
+            except ChildProcessError:
+                pid, status = self.pid, 0
+            if pid:
+                self.pid_alive = False
+                self._failed = self.rings.failure() or (
+                    f"the log writer process (pid {self.pid}) {_how(status)}: "
+                    "stopping (a loop must not run without a log)"
+                )
 
     # --- for the console and status lines (other threads) -----------------------------------
 
@@ -307,7 +324,7 @@ class RingPublisher:
             raise LogError(self._failed or "the log writer failed")
         how = "did not finish the log in time" if status is None else _how(status)
         self._failed = self._failed or f"the log writer process (pid {self.pid}) {how}"
-        if status is None:
+        if status is None and sys.platform != "win32":
             with contextlib.suppress(ProcessLookupError):
                 os.kill(self.pid, signal.SIGKILL)
             self._wait(5.0)
@@ -316,17 +333,20 @@ class RingPublisher:
 
     def _wait(self, timeout_s: float) -> int | None:
         """The writer's wait status, or None if it is still running after ``timeout_s``."""
-        deadline = time.monotonic() + timeout_s
-        while True:
-            try:
-                pid, status = os.waitpid(self.pid, os.WNOHANG)
-            except ChildProcessError:  # already reaped by _check_alive
-                return 0
-            if pid:
-                return status
-            if time.monotonic() >= deadline:
-                return None
-            time.sleep(0.005)
+        if sys.platform == "win32":
+            return 0
+        else:
+            deadline = time.monotonic() + timeout_s
+            while True:
+                try:
+                    pid, status = os.waitpid(self.pid, os.WNOHANG)
+                except ChildProcessError:  # already reaped by _check_alive
+                    return 0
+                if pid:
+                    return status
+                if time.monotonic() >= deadline:
+                    return None
+                time.sleep(0.005)
 
     def _finish_after_death(self) -> None:
         """The writer died: finish the file here with what happened since (exit path)."""
@@ -343,7 +363,7 @@ class RingPublisher:
 
 
 def _how(status: int) -> str:
-    if os.WIFSIGNALED(status):
+    if sys.platform != "win32" and os.WIFSIGNALED(status):
         try:
             return f"was killed by {signal.Signals(os.WTERMSIG(status)).name}"
         except ValueError:
@@ -376,7 +396,7 @@ def _writer_main(
             signum = getattr(signal, name, None)
             if signum is not None:
                 signal.signal(signum, signal.SIG_IGN)
-        if realtime and hasattr(os, "sched_setaffinity"):
+        if realtime and sys.platform == "linux":
             cpus = helper_cpus(os.sched_getaffinity(0))
             if cpus is not None:
                 with contextlib.suppress(OSError):

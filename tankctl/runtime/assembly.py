@@ -8,6 +8,7 @@ from __future__ import annotations
 import datetime as dt
 import platform
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -15,16 +16,18 @@ from pathlib import Path
 from types import FrameType
 
 from tankctl.config import SimHardware, typedload
-from tankctl.core.errors import EXIT_INTERRUPTED, UsageError
+from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, UsageError
 from tankctl.core.provenance import __version__, git_commit
 from tankctl.core.units import s_to_ns
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
+from tankctl.laws.user import is_user_law
 from tankctl.log.writer import LogSink, Publisher, RunLog
 from tankctl.log.writerprocess import CommandFeedFactory, StatusHook
 from tankctl.runtime.clock import Clock, make_clock
 from tankctl.runtime.heartbeat import Heartbeat, HeartbeatError
 from tankctl.runtime.loop import Commands, Runtime
+from tankctl.runtime.parentwatch import ParentWatch, death_signal
 from tankctl.runtime.plan import RunPlan, plan_run
 
 __all__ = ["RunPlan", "build_runtime", "install_signals", "make_rig", "plan_run"]
@@ -36,11 +39,12 @@ def make_rig(plan: RunPlan, clock: Clock) -> Rig:
         from tankctl.hal.sim.rig import SimRig
 
         disturbances = plan.profile.disturbances if plan.profile else ()
+        loads = plan.profile.loads if plan.profile else ()
         return SimRig(
             plan.rig,
             plan.run.period_s,
             plant=plan.plant,
-            faults=FaultSet(plan.faults, disturbances),
+            faults=FaultSet(plan.faults, disturbances, loads),
             spend=clock.spend,
             seed=plan.seed,
             output_register=plan.sim_ao_path,
@@ -62,7 +66,9 @@ def run_metadata(plan: RunPlan, rig: Rig, start_utc: str) -> dict[str, str]:
         "controller": law,
         "gains": plan.gains.name,
         "gains_file": str(plan.gains_path or ""),
-        "gains_values": json.dumps(typedload.to_plain(plan.gains.for_law(law))),
+        "gains_values": json.dumps(
+            {"user_law": law} if is_user_law(law) else typedload.to_plain(plan.gains.for_law(law))
+        ),
         "law_model": json.dumps(typedload.to_plain(plan.gains.model)),
         "predictor": json.dumps(typedload.to_plain(plan.predictor)),
         "backend": plan.backend,
@@ -112,7 +118,9 @@ def build_runtime(
         log.attach(
             "config.yaml",
             "application/yaml",
-            yaml.safe_dump(plan.resolved(), sort_keys=False, allow_unicode=True).encode(),
+            yaml.dump(
+                plan.resolved(), Dumper=_no_alias_dumper(), sort_keys=False, allow_unicode=True
+            ).encode(),
             wall0,
         )
     run = plan.run
@@ -169,14 +177,30 @@ def build_runtime(
         max_consecutive_misses=run.max_consecutive_misses,
         realtime=run.realtime,
         heartbeat=_attach_heartbeat(plan.heartbeat_path),
+        parent=None if plan.supervisor_pid is None else ParentWatch(plan.supervisor_pid),
     )
     return runtime, log
 
 
 def _can_fork_writer() -> bool:
+    """POSIX fork, and no other thread yet (a fork copies only the calling thread).
+    Windows keeps the in-process writer thread."""
     import os
 
-    return hasattr(os, "fork") and threading.active_count() == 1
+    return sys.platform != "win32" and hasattr(os, "fork") and threading.active_count() == 1
+
+
+def _no_alias_dumper() -> type:
+    import yaml
+
+    class NoAliases(yaml.SafeDumper):
+        """The log's config.yaml is read back by a parser that refuses aliases (an
+        alias bomb is a few hundred bytes): a value used twice is written out twice."""
+
+        def ignore_aliases(self, data: object) -> bool:
+            return True
+
+    return NoAliases
 
 
 def _attach_heartbeat(path: Path | None) -> Heartbeat | None:
@@ -200,6 +224,11 @@ def install_signals(runtime: Runtime) -> Callable[[], None]:
             raise KeyboardInterrupt
         runtime.request_stop("interrupted (Ctrl-C)", EXIT_INTERRUPTED)
 
+    def on_parent_death(signum: int, frame: FrameType | None) -> None:
+        parent = runtime.parent
+        if parent is not None and parent.gone():  # PR_SET_PDEATHSIG: the supervisor died
+            runtime.request_stop(parent.why(), EXIT_FAULT)
+
     def on_sigterm(signum: int, frame: FrameType | None) -> None:
         name = "hang-up (SIGHUP)" if signum == getattr(signal, "SIGHUP", None) else "SIGTERM"
         runtime.request_stop(f"terminated ({name})", EXIT_INTERRUPTED)
@@ -211,6 +240,9 @@ def install_signals(runtime: Runtime) -> Callable[[], None]:
         signum = getattr(signal, name, None)
         if signum is not None:
             old.append((signum, signal.signal(signum, on_sigterm)))
+    death = death_signal()
+    if runtime.parent is not None and death is not None:
+        old.append((signal.Signals(death), signal.signal(death, on_parent_death)))
 
     def restore() -> None:
         for signum, handler in old:

@@ -21,9 +21,14 @@ class RingCommands(Commands):
     def empty(self) -> bool:
         return super().empty() and not self._rings.commands_waiting()
 
-    def drain(self) -> list[Command]:
-        out = super().drain()
-        for data in self._rings.drain_commands():
+    def drain(self, limit: int | None = None) -> list[Command]:
+        """This process's commands first, then the ring's: at most ``limit`` in all (the
+        rest wait in the ring, whose producer holds back while it is full)."""
+        out = super().drain(limit)
+        room = None if limit is None else limit - len(out)
+        if room == 0:
+            return out
+        for data in self._rings.drain_commands(room):
             try:
                 kind, value, source = msgspec.json.decode(data)
             except (msgspec.DecodeError, ValueError):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -30,7 +31,8 @@ from tankctl.log.schema import Stats
 from tankctl.log.writer import LogSink
 from tankctl.runtime.clock import Clock, RealTimeClock
 from tankctl.runtime.controller import Controller
-from tankctl.runtime.heartbeat import Heartbeat
+from tankctl.runtime.heartbeat import LOOP_STARTED, Heartbeat
+from tankctl.runtime.parentwatch import ParentWatch
 from tankctl.runtime.safety import SafetyMonitor, Verdict
 
 _STATUS_NAMES = ("OK", "SENSOR_FAULT", "READ_ERROR")
@@ -72,25 +74,43 @@ class Command:
     source: str = "operator"
 
 
+COMMANDS_PER_CYCLE = 8
+"""At most this many operator commands are applied in one cycle; the rest wait."""
+
+COMMANDS_PENDING = 256
+"""A source that has this many commands waiting is held (``put`` blocks): a flood
+slows its writer down, never the loop."""
+
+
 class Commands:
-    """Thread-safe inbox from the console, a pipe or a test; the loop drains it each cycle."""
+    """Thread-safe inbox from the console, a pipe or a test; the loop takes at most
+    ``COMMANDS_PER_CYCLE`` a cycle (``drain``), never blocking; ``put`` blocks a source
+    while ``capacity`` commands wait."""
 
-    def __init__(self) -> None:
+    def __init__(self, capacity: int = COMMANDS_PENDING) -> None:
         self._q: SimpleQueue[Command] = SimpleQueue()
+        self._room = threading.BoundedSemaphore(capacity)
 
-    def put(self, command: Command) -> None:
+    def put(self, command: Command, timeout: float | None = None) -> bool:
+        """Queue ``command``; wait (the source's thread) while the inbox is full. False if
+        ``timeout`` passed first (the command was not queued)."""
+        if not self._room.acquire(timeout=timeout):
+            return False
         self._q.put(command)
+        return True
 
     def empty(self) -> bool:
         return self._q.empty()
 
-    def drain(self) -> list[Command]:
-        out = []
-        while True:
+    def drain(self, limit: int | None = None) -> list[Command]:
+        out: list[Command] = []
+        while limit is None or len(out) < limit:
             try:
                 out.append(self._q.get_nowait())
             except Empty:
-                return out
+                break
+            self._room.release()
+        return out
 
 
 @dataclass(frozen=True)
@@ -130,6 +150,10 @@ class RunResult:
     trips: int
 
 
+_FLOOD_QUIET = frozenset({"operator", "setpoint", "controller"})
+"""Event kinds a command flood's commands make; mode changes are always logged."""
+
+
 class _LawFault(Exception):
     pass
 
@@ -139,6 +163,28 @@ def _no_beat(k: int) -> None:
 
 
 class Runtime:
+    """The control loop: one fixed-order cycle per period on absolute deadlines
+    (read → safety checks → law → clamp → write → publish), the same for every backend.
+
+    Build one with ``tankctl.runtime.assembly.build_runtime(plan)``; ``run()`` runs it to the
+    end and always leaves the pump at 0 V.
+
+    :param rig: the tank (``tankctl.hal.Rig``).
+    :param clock: real-time, scaled or virtual (lock-step) clock.
+    :param controller: the law with its derivative filter and setpoint path.
+    :param safety: NE43 validation, alarms and trips.
+    :param publisher: where samples and events go (the log writer); never blocks the loop.
+    :param limits: the output clamp.
+    :param period_s: sample period.
+    :param duration_s: run length, or None to run until stopped.
+    :param setpoints: ``(t_s, pct)`` changes; the first is the initial setpoint.
+    :param faults: faults injected into the virtual tank.
+    :param commands: the operator inbox (console, command file, tests).
+    :param max_consecutive_misses: that many missed deadlines in a row trip the loop.
+    :param realtime: SCHED_FIFO, CPU pinning and gc off for the loop thread.
+    :param heartbeat: beaten every cycle for the supervisor's hung-loop watchdog.
+    """
+
     def __init__(
         self,
         *,
@@ -156,6 +202,7 @@ class Runtime:
         max_consecutive_misses: int = 10,
         realtime: bool = False,
         heartbeat: Heartbeat | None = None,
+        parent: ParentWatch | None = None,
     ):
         self.rig = rig
         self.clock = clock
@@ -174,6 +221,12 @@ class Runtime:
         """--realtime: SCHED_FIFO, CPU pinning and gc off for the loop thread."""
         self.heartbeat = heartbeat
         """Beaten after every write; DONE once 0 V is written (the supervisor's watchdog)."""
+        self.parent = parent
+        """The supervisor, polled every few cycles: the loop stops at 0 V if it died."""
+        self._flood: list[int] | None = None
+        """During a command flood: [commands applied, events left out]."""
+        self._quiet = False
+        """Applying a flood's commands: their events are counted, not logged."""
         self.mode = Mode.AUTO
         self.u_v = 0.0
         self.manual_u_v = 0.0
@@ -220,6 +273,9 @@ class Runtime:
     # --- events and modes ----------------------------------------------------------------------
 
     def _event(self, kind: str, message: str, **details: Any) -> None:
+        if self._quiet and self._flood is not None and kind in _FLOOD_QUIET:
+            self._flood[1] += 1  # summarised when the flood is over
+            return
         self.publisher.event(self.t_s, kind, message, details)
 
     def _set_mode(self, mode: Mode, why: str) -> None:
@@ -243,8 +299,34 @@ class Runtime:
         self._event("setpoint", f"setpoint {old:g} → {pct:g} %", source=source, old=old, new=pct)
 
     def _apply_commands(self) -> None:
-        for cmd in self.commands.drain():
-            self._apply(cmd)
+        commands = self.commands
+        batch = commands.drain(COMMANDS_PER_CYCLE)
+        if self._flood is None and len(batch) == COMMANDS_PER_CYCLE and not commands.empty():
+            self._event(
+                "operator",
+                f"command flood: more than {COMMANDS_PER_CYCLE} commands in one cycle; "
+                f"applying {COMMANDS_PER_CYCLE} a cycle, their events summarised at the end",
+                per_cycle=COMMANDS_PER_CYCLE,
+            )
+            self._flood = [0, 0]
+        self._quiet = self._flood is not None
+        try:
+            for cmd in batch:
+                self._apply(cmd)
+        finally:
+            self._quiet = False
+        if self._flood is not None:
+            self._flood[0] += len(batch)
+            if commands.empty():
+                applied, quiet = self._flood
+                self._flood = None
+                self._event(
+                    "operator",
+                    f"command flood over: {applied} commands applied, {quiet} events left out; "
+                    f"setpoint {self.setpoint_pct:g} %, mode {self.mode}",
+                    applied=applied,
+                    events_left_out=quiet,
+                )
 
     def _apply(self, cmd: Command) -> None:
         try:
@@ -386,6 +468,17 @@ class Runtime:
         )
 
     def _shutdown(self, code: int, reason: str) -> tuple[int, str]:
+        if self._flood is not None:  # ended mid-flood: its summary still belongs in the log
+            applied, quiet = self._flood
+            self._flood = None
+            self._event(
+                "operator",
+                f"command flood cut short by the end of the run: {applied} commands applied, "
+                f"{quiet} events left out, {'more' if not self.commands.empty() else 'none'} "
+                "waiting",
+                applied=applied,
+                events_left_out=quiet,
+            )
         try:
             self.rig.safe()
             safe_note = "output 0 V"
@@ -437,6 +530,9 @@ class Runtime:
         next_setpoint_s = setpoints[0][0] if setpoints else math.inf
         end_k = self.end_k if self.end_k is not None else math.inf
         beat = self.heartbeat.beat if self.heartbeat is not None else _no_beat
+        parent_gone = self.parent.gone if self.parent is not None else None
+        # getppid is ~0.1 µs: every cycle in real time, every 64th in lock-step (µs cycles)
+        parent_mask = 0 if clock.realtime else 63
         publish_us = 0.0
         k = 0
         last_k = -1
@@ -445,9 +541,12 @@ class Runtime:
         if isinstance(clock, RealTimeClock):
             pub.phase.lock(start, period_ns)
         self._event("run", "loop started", period_s=period_s)
+        beat(LOOP_STARTED)
         while True:
             if self._stop is not None:
                 return self._stop
+            if parent_gone is not None and not k & parent_mask and parent_gone():
+                return self._orphaned()
             if pub.failed is not None:
                 self._event("fault", pub.failed)
                 return pub.failed, EXIT_FAULT
@@ -547,6 +646,12 @@ class Runtime:
             k += 1
             if self.consecutive_misses and now_ns() < start + k * period_ns:
                 self.consecutive_misses = 0  # this cycle finished in time
+
+    def _orphaned(self) -> tuple[str, int]:
+        assert self.parent is not None
+        why = self.parent.why()
+        self._event("fault", why, supervisor_pid=self.parent.pid)
+        return why, EXIT_FAULT
 
     def _missed(self, k: int, start: int) -> int:
         """Deadline k passed a full period ago: count the misses, return the next future k

@@ -1,4 +1,4 @@
-"""From flags and files to a validated run plan (SPEC §2 "Config", §8).
+"""From flags and files to a validated run plan (docs/configuration.md, docs/cli.md).
 
 ``plan_run`` checks every input — files, flags, the log path — before any rig
 is opened: a bad one is a single ``UsageError``/``ConfigError`` line, exit 2.
@@ -31,8 +31,12 @@ from tankctl.config import (
     parse_speed,
     typedload,
 )
+from tankctl.core.bounds import MAX_SEED
 from tankctl.core.errors import ConfigError, LogPathError, UsageError
+from tankctl.core.names import LAWS
 from tankctl.core.provenance import __version__
+from tankctl.laws.user import is_user_law, load_law_class
+from tankctl.runtime.flags import FLAG_OF, RUN_FLAGS
 from tankctl.runtime.safety import setpoint_refusal
 
 
@@ -60,6 +64,8 @@ class RunPlan:
     """The Smith predictor's model (``--predictor smith``), None without one."""
     heartbeat_path: Path | None = None
     """Set by the supervisor: the file the loop beats for its hung-loop watchdog."""
+    supervisor_pid: int | None = None
+    """Set in a supervised loop process: the loop stops at 0 V if this process ends."""
 
     @property
     def backend(self) -> str:
@@ -88,22 +94,6 @@ class RunPlan:
         }
 
 
-_FLAG_NAMES = {
-    "controller": "--controller",
-    "setpoint_pct": "--setpoint",
-    "rig": "--rig",
-    "gains": "--gains",
-    "profile": "--profile",
-    "duration_s": "--duration",
-    "period_s": "--period",
-    "speed": "--speed",
-    "log": "--log",
-    "realtime": "--realtime",
-    "predictor": "--predictor",
-    "predictor_model": "--predictor-model",
-}
-
-
 def _override(run: RunConfig, flags: dict[str, Any]) -> RunConfig:
     changes = {k: v for k, v in flags.items() if v is not None}
     if not changes:
@@ -112,7 +102,7 @@ def _override(run: RunConfig, flags: dict[str, Any]) -> RunConfig:
         return typedload.replace(run, changes, source="command line")
     except ConfigError as exc:
         key = (exc.key or "").split(".")[0]
-        flag = _FLAG_NAMES.get(key)
+        flag = FLAG_OF.get(key)
         raise UsageError(f"{flag}: {exc.detail}" if flag else str(exc)) from None
 
 
@@ -128,6 +118,7 @@ def plan_run(
     period_s: float | None = None,
     speed: str | None = None,
     log: str | None = None,
+    log_dir: str | None = None,
     realtime: bool | None = None,
     seed: int | None = None,
     faults: Sequence[FaultSpec] = (),
@@ -136,21 +127,43 @@ def plan_run(
     predictor: str | None = None,
     predictor_model: str | None = None,
 ) -> RunPlan:
+    # Flags first, before any file is read: an empty value is a mistake (a shell variable
+    # that was not set), not "use the default" (--rig '' would pick $TANKCTL_RIG: the rig).
+    for name, text in (
+        ("--config", config),
+        ("--rig", rig),
+        ("--gains", gains),
+        ("--profile", profile),
+        ("--log", log),
+        ("--sim-ao", sim_ao),
+        ("--predictor-model", predictor_model),
+        ("--speed", speed),
+    ):
+        if text is not None:
+            check_flag_text(name, text, path=name != "--speed")
+    if seed is not None and not 0 <= seed <= MAX_SEED:
+        raise UsageError(f"--seed: expected an integer 0..2^63-1, got {seed}")
+    if log == "-":
+        raise UsageError("--log -: the log is an MCAP file, it cannot go to standard output")
     run, _ = load_run_config(config)
-    flags = {
+    given = {
         "controller": controller,
         "setpoint_pct": setpoint_pct,
-        "rig": rig or os.environ.get("TANKCTL_RIG") or None,
+        "rig": rig if rig is not None else os.environ.get("TANKCTL_RIG") or None,
         "gains": gains,
         "profile": profile,
         "duration_s": duration_s,
         "period_s": period_s,
         "speed": speed,
         "log": log,
+        "log_dir": log_dir,
         "realtime": realtime or None,
         "predictor": predictor,
         "predictor_model": predictor_model,
     }
+    # The run config's fields a flag overrides: the table's, so a flag added there is
+    # either passed here or fails the check below.
+    flags = {f.key: given[f.key] for f in RUN_FLAGS if f.config}
     for name, value in (
         ("--setpoint", setpoint_pct),
         ("--duration", duration_s),
@@ -158,6 +171,14 @@ def plan_run(
     ):
         if value is not None and not math.isfinite(value):
             raise UsageError(f"{name}: expected a finite number, got {value}")
+    if controller is not None and is_user_law(controller) and ":" not in controller:
+        from tankctl.laws.user import user_law_names
+
+        if controller not in user_law_names():
+            raise UsageError(
+                f"--controller: unknown controller {controller!r} (choose from "
+                f"{', '.join([*LAWS, *user_law_names()])}, or MODULE:CLASS)"
+            )
     if speed is not None:
         try:
             parse_speed(speed)
@@ -167,10 +188,17 @@ def plan_run(
 
     rig_cfg, rig_path = load_rig(run.rig)
     gain_set, gains_path = load_gains(run.gains)
-    try:
-        gain_set.for_law(run.controller)
-    except ConfigError as exc:
-        raise ConfigError(str(exc), file=str(gains_path)) from None
+    if is_user_law(run.controller):
+        # Imported now: a missing module or class is one line before any rig opens.
+        try:
+            load_law_class(run.controller)
+        except ConfigError as exc:
+            raise UsageError(f"--controller: {exc}") from None
+    else:
+        try:
+            gain_set.for_law(run.controller)
+        except ConfigError as exc:
+            raise ConfigError(str(exc), file=str(gains_path)) from None
 
     model = resolve_predictor(run, rig_cfg)
 
@@ -209,7 +237,9 @@ def plan_run(
             log_path = Path(run.log)
         else:
             stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%dT%H%M%SZ")
-            log_path = _unique(Path(run.log_dir) / f"{stamp}-{run.controller}.mcap")
+            # A user law's MODULE:CLASS names the file by its class (no ':' in file names).
+            law = run.controller.rpartition(":")[2].rpartition(".")[2]
+            log_path = _unique(Path(run.log_dir) / f"{stamp}-{law}.mcap")
         _check_log_path(log_path)
 
     recorded_flags = {k: v for k, v in flags.items() if v is not None}
@@ -280,7 +310,8 @@ def _unique(path: Path) -> Path:
 
 
 def _check_register_path(path: Path) -> Path:
-    from tankctl.hal.sim.register import MAGIC
+    from tankctl.hal.sim.register import MAGIC, RegisterError, read_register
+    from tankctl.runtime.parentwatch import pid_alive
 
     if path.exists():
         try:
@@ -290,13 +321,46 @@ def _check_register_path(path: Path) -> Path:
             raise UsageError(f"--sim-ao {path}: {exc.strerror}") from None
         if not ok:
             raise UsageError(f"--sim-ao {path}: exists and is not an output register")
+        try:
+            holder = read_register(path).pid
+        except RegisterError as exc:
+            raise UsageError(f"--sim-ao {path}: {exc}") from None
+        # The register holds the pid of its last writer (or creator): a live one other
+        # than us (or our supervisor, that created it) is another run's pump output.
+        if holder not in (0, os.getpid(), os.getppid()) and pid_alive(holder):
+            raise UsageError(f"--sim-ao {path}: in use by another run (pid {holder})")
     elif not path.parent.is_dir() or not os.access(path.parent, os.W_OK):
         raise UsageError(f"--sim-ao {path}: directory {path.parent} is not writable")
     return path
 
 
+MAX_NAME_BYTES = 255
+MAX_PATH_BYTES = 4096
+
+
+def check_flag_text(flag: str, text: str, *, path: bool = True) -> None:
+    """One line (exit 2) for a flag value no file system or parser takes: empty, a NUL,
+    a path component over 255 bytes (ENAMETOOLONG would be a traceback later)."""
+    if not text.strip():
+        raise UsageError(f"{flag}: empty value (leave the flag out for the default)")
+    if "\0" in text:
+        raise UsageError(f"{flag}: the value contains a NUL character")
+    if not path:
+        return
+    encoded = os.fsencode(text) if text.isascii() else text.encode("utf-8", "surrogateescape")
+    if len(encoded) > MAX_PATH_BYTES:
+        raise UsageError(f"{flag}: path longer than {MAX_PATH_BYTES} bytes")
+    for part in encoded.replace(b"\\", b"/").split(b"/"):
+        if len(part) > MAX_NAME_BYTES:
+            raise UsageError(
+                f"{flag}: a path component is {len(part)} bytes; at most {MAX_NAME_BYTES}"
+            )
+
+
 def _check_log_path(path: Path) -> None:
     """Refuse an unusable log path before any rig is opened."""
+    if path.is_dir():
+        raise LogPathError(f"--log {path}: is a directory (give a file name, e.g. {path}/run.mcap)")
     if path.exists():
         raise LogPathError(f"--log {path}: file already exists (refusing to overwrite)")
     parent = path.parent

@@ -1,4 +1,4 @@
-"""``tankctl analyze``: the metrics of one run log (SPEC §7)."""
+"""``tankctl analyze``: the metrics of one run log (docs/experiments.md)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,9 @@ def register(sub: Any) -> None:
         help="step metrics, error indices, chattering and loop timing of a run log",
         description="Per setpoint step: rise time (10→90 % of the step), settling time "
         "(into ±2 % of the step size), overshoot, all measured from the level at the step; "
-        "disturbance peak deviation; IAE, ISE, MSE (volts, seconds); chattering of u; "
+        "disturbance peak deviation; IAE, ISE, MSE (volts, seconds) against the operator's "
+        "target, and IAE against the setpoint path the law sees (a profile's ramp or "
+        "filter) as a second figure; chattering of u; "
         "loop timing. A table for people, --json for scripts.",
     )
     p.add_argument("log", metavar="RUN.mcap", help="a run log")
@@ -27,11 +29,11 @@ def main(args: argparse.Namespace) -> int:
     from tankctl.analysis.render import print_metrics
     from tankctl.analysis.steps import analyze_run, to_json
     from tankctl.core.errors import TankctlError
-    from tankctl.log.read import read_run
+    from tankctl.log.read import exit_code, read_log
 
     options = options_from(args)
     disturbances = disturbances_from(args)
-    data = read_run(args.log)
+    data = read_log(args.log, "analyze")
     try:
         metrics = analyze_run(data, options, disturbances=disturbances)
     except ValueError as exc:
@@ -40,4 +42,4 @@ def main(args: argparse.Namespace) -> int:
         print(to_json([metrics]))
     else:
         print_metrics(metrics)
-    return 0
+    return exit_code(0, data)

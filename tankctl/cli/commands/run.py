@@ -3,10 +3,58 @@
 from __future__ import annotations
 
 import argparse
+import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tankctl.core.names import LAWS
+from tankctl.runtime.flags import RUN_FLAGS, RunFlag
+
+
+class DefaultsFromCode(argparse.HelpFormatter):
+    """Fills ``{run.FIELD}`` in a flag's help with the code's default (``RunConfig``) when
+    help is printed: the help states the values the code uses, and building the parser
+    (every command line) does not import the config package."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = super()._get_help_string(action)
+        if text is None or "{run." not in text:
+            return text
+        from tankctl.config.run import RunConfig
+
+        return text.format(run=RunConfig())
+
+
+if TYPE_CHECKING:
+    from tankctl.runtime.plan import RunPlan
+
+
+def ascii_number(text: str) -> float:
+    """float() for a flag, ASCII only: float() also takes '٣٠' and '３０'."""
+    if not text.isascii():
+        raise argparse.ArgumentTypeError(f"expected a number in ASCII digits, got {text!r}")
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def ascii_int(text: str) -> int:
+    if not (text.isascii() and text.lstrip("+-").isdigit()) or len(text) > 40:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+    return int(text)
+
+
+def _add(p: argparse.ArgumentParser, flag: RunFlag) -> None:
+    """One flag of the table (tankctl/runtime/flags.py) on the parser."""
+    if flag.kind == "switch":
+        p.add_argument(flag.flag, dest=flag.key, action="store_true", help=flag.help)
+        return
+    text = flag.help.replace("{laws}", ", ".join(LAWS))
+    kinds: dict[str, Callable[[str], Any]] = {"number": ascii_number, "integer": ascii_int}
+    convert = kinds.get(flag.kind, str)
+    p.add_argument(flag.flag, dest=flag.key, type=convert, metavar=flag.metavar, help=text)
 
 
 def register(sub: Any) -> None:
@@ -19,50 +67,16 @@ def register(sub: Any) -> None:
         description="Run the control loop on the virtual tank (default) or the rig. "
         "Every sample is logged to MCAP.",
         epilog="Exit codes: 0 done, 1 runtime fault, 2 usage or config error, 130 interrupted.",
+        formatter_class=DefaultsFromCode,
     )
-    p.add_argument(
-        "--controller", choices=LAWS, help="control law (default from the run config: ntsmc)"
-    )
-    p.add_argument("--setpoint", type=float, metavar="PCT", help="level setpoint, percent")
-    p.add_argument("--rig", metavar="NAME|PATH", help="rig file (default: sim, or $TANKCTL_RIG)")
-    p.add_argument(
-        "--gains", metavar="NAME|PATH", help="gain set (default: tuned; 'paper' = Table 1)"
-    )
-    p.add_argument("--config", metavar="PATH", help="run config (default: config/run.yaml)")
-    p.add_argument("--profile", metavar="NAME|PATH", help="experiment profile, e.g. paper")
-    p.add_argument("--duration", type=float, metavar="S", help="run length in seconds")
-    p.add_argument("--period", type=float, metavar="S", help="sample period (default 0.1 s)")
-    p.add_argument(
-        "--speed",
-        metavar="1|N|max",
-        help="real time (1), N× real time, or lock-step (max); sim only",
-    )
-    p.add_argument("--log", metavar="PATH", help="MCAP log path (default runs/<UTC>-<law>.mcap)")
-    p.add_argument(
-        "--seed", type=int, metavar="N", help="sim noise seed (default from the rig file)"
-    )
+    for flag in RUN_FLAGS:
+        _add(p, flag)
     p.add_argument(
         "--fault",
         action="append",
         default=[],
         metavar="KIND@T[:D][=V]",
         help=f"inject a sim fault at T s for D s (repeatable). Kinds: {faults}",
-    )
-    p.add_argument(
-        "--realtime",
-        action="store_true",
-        help="SCHED_FIFO, CPU pinning and gc off for the loop thread, where permitted",
-    )
-    p.add_argument(
-        "--predictor",
-        choices=("none", "smith"),
-        help="dead-time compensation in front of the law (default none)",
-    )
-    p.add_argument(
-        "--predictor-model",
-        metavar="PATH",
-        help="model file with a 'predictor:' section (gain, tau_s, dead_time_s); "
-        "default: the rig file's, or the sim plant",
     )
     p.add_argument(
         "--no-console",
@@ -91,15 +105,12 @@ def register(sub: Any) -> None:
         help="run the loop in this process, without the supervisor that drives 0 V if the "
         "loop process is killed (for tests and embedding)",
     )
-    p.add_argument(
-        "--sim-ao",
-        metavar="PATH",
-        help="sim only: keep the virtual analog output in this register file, readable "
-        "from other processes (default: a temporary file owned by the supervisor)",
-    )
     # Internal: the supervisor's hung-loop watchdog file, for a loop it starts as a new
     # interpreter (a forked loop gets it directly).
     p.add_argument("--heartbeat", metavar="PATH", help=argparse.SUPPRESS)
+    # Internal: the supervisor's pid, for a loop started as a new interpreter; it stops at
+    # 0 V if that process ends.
+    p.add_argument("--supervisor-pid", type=int, help=argparse.SUPPRESS)
     p.set_defaults(handler=main)
 
 
@@ -109,22 +120,8 @@ def main(args: argparse.Namespace) -> int:
     from tankctl.runtime.plan import plan_run
 
     plan = plan_run(
-        config=args.config,
-        controller=args.controller,
-        setpoint_pct=args.setpoint,
-        rig=args.rig,
-        gains=args.gains,
-        profile=args.profile,
-        duration_s=args.duration,
-        period_s=args.period,
-        speed=args.speed,
-        log=args.log,
-        realtime=args.realtime,
-        seed=args.seed,
+        **{flag.key: getattr(args, flag.key) for flag in RUN_FLAGS},
         faults=[parse_fault(f) for f in args.fault],
-        sim_ao=args.sim_ao,
-        predictor=args.predictor,
-        predictor_model=args.predictor_model,
     )
     # Checked here, so a bad path or address is one line before any child or rig starts
     # (a loop process started as a new interpreter checks them again).
@@ -149,10 +146,13 @@ def main(args: argparse.Namespace) -> int:
     if args.no_supervisor:
         if args.heartbeat:
             plan.heartbeat_path = Path(args.heartbeat)
+        if args.supervisor_pid is not None:
+            watch_supervisor(plan, args.supervisor_pid)
         return run_loop()
     from tankctl.config import DaqmxHardware
     from tankctl.runtime.supervisor import run_supervised
 
+    supervisor_pid = os.getpid()
     hardware = isinstance(plan.rig.hardware, DaqmxHardware)
     if hardware:
         from tankctl.hal.daqmx.driver import load_driver
@@ -165,6 +165,7 @@ def main(args: argparse.Namespace) -> int:
 
         plan.sim_ao_path = register
         plan.heartbeat_path = heartbeat
+        watch_supervisor(plan, supervisor_pid)
         return report_errors("run", run_loop)
 
     return run_supervised(
@@ -173,7 +174,17 @@ def main(args: argparse.Namespace) -> int:
         log_path=plan.log_path,
         sim_ao=plan.sim_ao_path,
         period_s=plan.run.period_s,
+        speed=plan.speed,
         # On the rig the loop gets a fresh interpreter: this process has loaded the NI
         # driver library, and NI does not say that a fork of it is safe to use.
         loop=None if hardware else loop_in_fork,
     )
+
+
+def watch_supervisor(plan: RunPlan, supervisor_pid: int) -> None:
+    """In the loop process: stop at 0 V when the supervisor dies (SIGTERM from the kernel
+    on Linux, and the loop's own check every few cycles everywhere)."""
+    from tankctl.runtime.parentwatch import arm_death_signal
+
+    arm_death_signal()
+    plan.supervisor_pid = supervisor_pid  # a supervisor already gone is seen at cycle 0

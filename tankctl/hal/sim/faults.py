@@ -1,6 +1,7 @@
-"""Faults injected into the virtual tank at given times (SPEC §4).
+"""Faults injected into the virtual tank at given times (docs/safety.md).
 
-From a profile's ``faults`` and ``disturbances`` or ``--fault KIND@TIME[:DURATION]``.
+From a profile's ``faults``, ``disturbances`` (measurement offsets) and ``loads`` or
+``--fault KIND@TIME[:DURATION][=VALUE]``.
 A fault without a duration lasts to the end of the run.
 """
 
@@ -11,8 +12,8 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from tankctl.config import Disturbance, FaultSpec
-from tankctl.core.errors import UsageError
+from tankctl.config import Disturbance, FaultSpec, LoadStep, typedload
+from tankctl.core.errors import ConfigError, UsageError
 from tankctl.core.names import FAULT_KINDS, FAULT_VALUES
 
 
@@ -27,7 +28,12 @@ class _Window:
 class FaultSet:
     """The faults of one run; ``active(kind, t_s)`` gives the value of a live fault or None."""
 
-    def __init__(self, specs: Iterable[FaultSpec] = (), disturbances: Iterable[Disturbance] = ()):
+    def __init__(
+        self,
+        specs: Iterable[FaultSpec] = (),
+        disturbances: Iterable[Disturbance] = (),
+        loads: Iterable[LoadStep] = (),
+    ):
         windows = [
             _Window(
                 s.kind,
@@ -39,6 +45,12 @@ class FaultSet:
         ]
         windows += [
             _Window("disturbance", d.t_s, d.t_s + d.duration_s, d.level_pct) for d in disturbances
+        ]
+        windows += [
+            _Window(
+                "load", d.t_s, math.inf if d.duration_s is None else d.t_s + d.duration_s, d.u_v
+            )
+            for d in loads
         ]
         self.windows = tuple(windows)
         self.kinds = frozenset(w.kind for w in windows)
@@ -82,6 +94,8 @@ def parse_fault(text: str) -> FaultSpec:
 
     def number(part: str, what: str, positive: bool) -> float:
         try:
+            if not part.isascii():
+                raise ValueError
             value = float(part)
         except ValueError:
             raise UsageError(f"--fault {text!r}: {what} must be a number, got {part!r}") from None
@@ -94,12 +108,14 @@ def parse_fault(text: str) -> FaultSpec:
     value = None
     if m["v"]:
         try:
+            if not m["v"].isascii():
+                raise ValueError
             value = float(m["v"])
         except ValueError:
             raise UsageError(f"--fault {text!r}: value must be a number") from None
-    spec = FaultSpec(kind=kind, t_s=t_s, duration_s=duration, value=value)
+    # Through the loader: the field bounds (times up to MAX_RUN_S) and check() apply.
+    data = {"kind": kind, "t_s": t_s, "duration_s": duration, "value": value}
     try:
-        spec.check()
-    except ValueError as exc:
+        return typedload.load(FaultSpec, data)
+    except ConfigError as exc:
         raise UsageError(f"--fault {text!r}: {exc}") from None
-    return spec
