@@ -48,8 +48,9 @@ def same(a: tuple[Any, ...], b: tuple[Any, ...]) -> bool:
 
 def test_the_record_layout_is_generated_from_the_sample_schema() -> None:
     assert SAMPLE_LAYOUT.fields == SAMPLE_FIELDS
-    # q seq + one code per field + q seq; str fields are the only byte strings
+    # q seq + one number per field + q seq: str fields are codes, no bytes at all
     assert len(SAMPLE_LAYOUT.struct.unpack(bytes(SAMPLE_LAYOUT.size))) == len(SAMPLE_FIELDS) + 2
+    assert "s" not in SAMPLE_LAYOUT.struct.format
     assert {SAMPLE_FIELDS[i] for i in SAMPLE_LAYOUT.str_index} == {"mode", "controller", "status"}
 
     class Wider(msgspec.Struct):  # a schema change: a validity flag, another nullable number
@@ -85,10 +86,27 @@ def test_a_sample_round_trips_with_nan_and_enum_text() -> None:
     assert r.latest() == got or same(r.latest() or (), got)
 
 
-def test_text_longer_than_its_field_is_refused_not_cut() -> None:
-    r = rings(2)
+def test_text_goes_through_the_table_once_and_long_text_is_refused_not_cut() -> None:
+    from tankctl.log.ring import TEXT_BYTES, TEXT_SLOTS
+
+    r = rings(4)
+    law = "my_lab.laws.adaptive:SuperTwistingWithObserver"  # a user law, 46 bytes
+    assert r.push((*sample(1)[: SAMPLE_INDEX["controller"]], law, *sample(1)[12:]))
+    assert r.push(sample(1))
+    texts = r.get("texts")
+    assert r.push(sample(1))  # the same texts again: nothing added to the table
+    assert r.get("texts") == texts
+    got = r.drain()
+    assert got[0][SAMPLE_INDEX["controller"]] == law and same(got[1], sample(1))
+    # a reader in another process has its own cache: it reads the table
+    assert same(Rings(r.buf).latest() or (), sample(1))
     with pytest.raises(ValueError, match="longer than"):
-        r.push(sample(1, mode="X" * 40))
+        r.push(sample(1, mode="X" * (TEXT_BYTES + 1)))
+    for i in range(TEXT_SLOTS - r.get("texts")):
+        r.drain()
+        assert r.push(sample(1, mode=f"M{i}"))
+    with pytest.raises(ValueError, match="distinct sample texts"):
+        r.push(sample(1, mode="one too many"))
 
 
 # One step: push n samples, or drain at most m (None: all).
@@ -140,9 +158,7 @@ def test_a_record_being_rewritten_is_never_returned() -> None:
     assert r.push(sample(1))
     assert r.drain()[0][SAMPLE_INDEX["k"]] == 1
     new = bytearray(SAMPLE_LAYOUT.size)
-    SAMPLE_LAYOUT.struct.pack_into(
-        new, 0, 2, *[v.encode() if isinstance(v, str) else v for v in sample(2)], 2
-    )
+    SAMPLE_LAYOUT.pack(new, 0, 2, sample(2), r._enc)  # its texts into the table first
     slot = slice(r._samples_at, r._samples_at + SAMPLE_LAYOUT.size)
     old = bytes(r.buf[slot])
     tail_at = SAMPLE_LAYOUT.size - 8

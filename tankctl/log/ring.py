@@ -10,9 +10,13 @@ then stores how far it read. A full ring refuses the record (the caller drops
 and counts it), so the producer never overwrites a record not yet read.
 
 The sample record's layout is generated from ``log.schema.Sample`` (field order,
-types): a schema change flows through. float and ``float | None`` are float64
-(None is stored as NaN, which the JSON encoder writes as null, as it does for
-NaN today), int int64, bool one byte, str ``STR_BYTES`` of UTF-8.
+types): a schema change flows through. The record holds numbers only, so the
+loop's store is one precompiled ``struct.pack_into``: float and ``float | None``
+are float64 (None is stored as NaN, which the message encoder leaves out, as it
+does NaN), int int64, bool one byte, and a str is an int64 code into a text
+table in the header (modes, law names, reading status: a handful of distinct
+values a run, each written to the table once, the first time the loop uses it,
+before the record that refers to it).
 
 Every record starts and ends with its sequence number (1-based). A reader
 accepts a copy only when both equal the number it expects, so a record being
@@ -37,9 +41,11 @@ import msgspec
 
 from tankctl.log.schema import SAMPLE_FIELDS, Event, Sample
 
-MAGIC = b"TKRING01"
-STR_BYTES = 24
-"""Room for a str field of a sample (modes, law names, reading status: ≤ 12 today)."""
+MAGIC = b"TKRING02"
+TEXT_SLOTS = 64
+"""Distinct str values the samples of one run may use (modes, laws, statuses: ~15)."""
+TEXT_BYTES = 248
+"""Longest str value of a sample, UTF-8 (a user law's MODULE:CLASS name)."""
 EVENT_BYTES = 2048
 """One event record (its JSON text, truncated details beyond that)."""
 
@@ -67,11 +73,12 @@ _FIELDS = (
     "failure_len",
     "command_w",  # operator commands stored (writer process: the command file)
     "command_r",  # commands taken (loop)
+    "texts",  # entries in the text table (loop)
 )
 _AT = {name: _HEADER.size + 8 * i for i, name in enumerate(_FIELDS)}
 _FAILURE_AT = _HEADER.size + 8 * len(_FIELDS)
 _W_AT, _STATE_AT, _COMMAND_W_AT = _AT["sample_w"], _AT["state"], _AT["command_w"]
-_pack_i64, _unpack_i64 = _I64.pack_into, _I64.unpack_from
+_unpack_i64 = _I64.unpack_from
 FAILURE_BYTES = 512
 _STATS_AT = _FAILURE_AT + FAILURE_BYTES
 STATS_BYTES = 2048
@@ -80,7 +87,9 @@ COMMAND_SLOTS = 32
 COMMAND_BYTES = 256
 """One operator command (JSON of kind, value, source): the command ring, writer → loop."""
 _COMMAND_HEAD = struct.Struct("<qI")  # seq, payload length
-_HEADER_BYTES = _COMMANDS_AT + COMMAND_SLOTS * COMMAND_BYTES
+_TEXTS_AT = _COMMANDS_AT + COMMAND_SLOTS * COMMAND_BYTES
+_TEXT_SLOT = 8 + TEXT_BYTES  # int64 length, then the UTF-8 bytes
+_HEADER_BYTES = _TEXTS_AT + TEXT_SLOTS * _TEXT_SLOT
 
 
 class WriterState:
@@ -108,7 +117,7 @@ def _code(tp: Any) -> tuple[str, bool]:
     if tp is int:
         return "q", False
     if tp is str:
-        return f"{STR_BYTES}s", True
+        return "q", True  # a code into the text table
     raise TypeError(f"no ring layout for {tp}")
 
 
@@ -122,7 +131,7 @@ class SampleLayout:
         self.fields = tuple(fields)
         self.str_index = tuple(i for i, (_, is_str) in enumerate(codes) if is_str)
         self.optional_index = tuple(
-            i for i, name in enumerate(fields) if _code(hints[name])[0] == "d"
+            i for i, (code, is_str) in enumerate(codes) if code == "d" and not is_str
         )
         self.struct = struct.Struct("<q" + "".join(c for c, _ in codes) + "q")
         self.size = self.struct.size
@@ -130,28 +139,51 @@ class SampleLayout:
         """``pack(buf, offset, seq, item, enc)``: one record into ``buf``."""
 
 
-class _Encoded(dict[str, bytes]):
-    """str → its bytes in a record, computed once per distinct value (a handful per run)."""
+class _TextCodes(dict[str, int]):
+    """str → its code, the producer's side of the text table: a value seen for the first
+    time is written to the table (then the count), before any record refers to it."""
 
-    def __missing__(self, key: str) -> bytes:
-        data = str(key).encode()
-        if len(data) > STR_BYTES:
-            raise ValueError(f"sample text {key!r} is longer than {STR_BYTES} bytes")
-        self[key] = data
-        return data
+    def __init__(self, buf: mmap.mmap | bytearray) -> None:
+        super().__init__()
+        self._buf = buf
+
+    def __missing__(self, key: str) -> int:
+        data = str.encode(key)  # a StrEnum's value, not its repr
+        if len(data) > TEXT_BYTES:
+            raise ValueError(f"sample text {key!r} is longer than {TEXT_BYTES} bytes")
+        code: int = _I64.unpack_from(self._buf, _AT["texts"])[0]
+        if code >= TEXT_SLOTS:
+            raise ValueError(f"more than {TEXT_SLOTS} distinct sample texts in one run")
+        at = _TEXTS_AT + code * _TEXT_SLOT
+        self._buf[at + 8 : at + 8 + len(data)] = data
+        _I64.pack_into(self._buf, at, len(data))
+        _I64.pack_into(self._buf, _AT["texts"], code + 1)  # after the text: its cue
+        self[key] = code
+        return code
 
 
-class _Decoded(dict[bytes, str]):
-    def __missing__(self, key: bytes) -> str:
-        text = key.rstrip(b"\0").decode()
-        self[key] = text
+class _TextValues(dict[int, str]):
+    """code → str, any reader's side of the text table (entries never change)."""
+
+    def __init__(self, buf: mmap.mmap | bytearray) -> None:
+        super().__init__()
+        self._buf = buf
+
+    def __missing__(self, code: int) -> str:
+        count: int = _I64.unpack_from(self._buf, _AT["texts"])[0]
+        if not 0 <= code < count:
+            raise ValueError(f"sample text code {code} not in the table ({count} entries)")
+        at = _TEXTS_AT + code * _TEXT_SLOT
+        (n,) = _I64.unpack_from(self._buf, at)
+        text = bytes(self._buf[at + 8 : at + 8 + n]).decode()
+        self[code] = text
         return text
 
 
 def _make_packer(layout: SampleLayout) -> Callable[..., None]:
     """``pack(buf, offset, seq, item, enc)``: one ``pack_into`` with the str fields
-    swapped for their cached bytes, generated from the layout (a loop over the fields
-    in Python would cost a few µs per sample on the loop thread)."""
+    swapped for their codes (one dict lookup each), generated from the layout (a loop
+    over the fields in Python would cost a few µs per sample on the loop thread)."""
     args = [f"item[{i}]" for i in range(len(layout.fields))]
     for i in layout.str_index:
         args[i] = f"enc[item[{i}]]"
@@ -163,6 +195,71 @@ def _make_packer(layout: SampleLayout) -> Callable[..., None]:
     exec(compile(src, "<tankctl.log.ring sample packer>", "exec"), scope)
     pack: Callable[..., None] = scope["pack"]
     return pack
+
+
+_PUSHER = """
+def make(buf, pack_into, pack_i64, unpack_i64, struct_error, enc, without_none,
+         capacity, samples_at, size, w_at, r_at, w):
+    end = samples_at + capacity * size
+    nxt = samples_at + (w % capacity) * size
+    room = 0
+
+    def push(item):
+        nonlocal w, nxt, room
+        if room <= 0:
+            # Only when the room seen last time is used up: one header read per lap.
+            room = capacity - (w - unpack_i64(buf, r_at)[0])
+            if room <= 0:
+                return False
+        n = w + 1
+        try:
+            pack_into(buf, nxt, n, {args}, n)
+        except struct_error:  # None for a nullable number (the loop passes NaN)
+            item = without_none(item)
+            pack_into(buf, nxt, n, {args}, n)
+        pack_i64(buf, w_at, n)  # after the record: the consumer's cue
+        w = n
+        room -= 1
+        nxt += size
+        if nxt >= end:
+            nxt = samples_at
+        return True
+
+    def pushed():
+        return w
+
+    return push, pushed
+"""
+
+
+def _make_pusher(rings: Rings) -> tuple[Callable[[Sequence[Any]], bool], Callable[[], int]]:
+    """The producer's ``push`` as one generated closure: its state in closure cells and
+    the record packed by one ``pack_into`` with the fields unrolled (no attribute look-up,
+    no helper call, no per-field Python loop on the loop thread); and ``pushed``, the
+    count of records it stored."""
+    layout = rings.layout
+    args = [f"item[{i}]" for i in range(len(layout.fields))]
+    for i in layout.str_index:
+        args[i] = f"enc[item[{i}]]"
+    scope: dict[str, Any] = {}
+    src = _PUSHER.replace("{args}", ", ".join(args))
+    exec(compile(src, "<tankctl.log.ring sample push>", "exec"), scope)
+    made: tuple[Callable[[Sequence[Any]], bool], Callable[[], int]] = scope["make"](
+        rings.buf,
+        layout.struct.pack_into,
+        _I64.pack_into,
+        _I64.unpack_from,
+        struct.error,
+        rings._enc,
+        rings._without_none,
+        rings.capacity,
+        rings._samples_at,
+        layout.size,
+        _W_AT,
+        _AT["sample_r"],
+        _I64.unpack_from(rings.buf, _W_AT)[0],
+    )
+    return made
 
 
 SAMPLE_LAYOUT = SampleLayout()
@@ -187,14 +284,11 @@ class Rings:
         self._events_at = _HEADER_BYTES + cap * layout.size
         self._pack = layout.pack
         self._unpack = layout.struct.unpack_from
-        self._enc = _Encoded()
-        self._dec = _Decoded()
-        # Producer-side copies: the producer alone writes sample_w, so it need not read it.
-        self._w = self.get("sample_w")
-        self._room = 0
-        self._size = layout.size
-        self._samples_end = self._samples_at + cap * layout.size
-        self._next = self._samples_at + (self._w % cap) * layout.size
+        self._enc = _TextCodes(buf)
+        self._dec = _TextValues(buf)
+        self.push, self._pushed = _make_pusher(self)
+        """``push(item)``: store one sample tuple; False (nothing stored) when the ring is
+        full. The producer alone writes sample_w, so it keeps its own count."""
         self._ew = self.get("event_w")
         self._command_r = self.get("command_r")
 
@@ -269,26 +363,6 @@ class Rings:
         return None
 
     # --- samples: producer ------------------------------------------------------------------
-
-    def push(self, item: Sequence[Any]) -> bool:
-        """Store one sample tuple; False (nothing stored) when the ring is full."""
-        if self._room <= 0:
-            # Only when the room seen last time is used up: one header read per lap.
-            self._room = self.capacity - (self._w - self.get("sample_r"))
-            if self._room <= 0:
-                return False
-        n = self._w + 1
-        offset = self._next
-        try:
-            self._pack(self.buf, offset, n, item, self._enc)
-        except struct.error:
-            self._pack(self.buf, offset, n, self._without_none(item), self._enc)
-        _pack_i64(self.buf, _W_AT, n)  # after the record: the consumer's cue
-        self._w = n
-        self._room -= 1
-        offset += self._size
-        self._next = offset if offset < self._samples_end else self._samples_at
-        return True
 
     def writer_failed(self) -> bool:
         """The writer stored FAILED (the loop asks every cycle: one 8-byte read)."""
@@ -365,7 +439,7 @@ class Rings:
             payload = encoder.encode(short)[:room]
         n = w + 1
         offset = self._events_at + (w % self.event_capacity) * EVENT_BYTES
-        _EVENT_HEAD.pack_into(self.buf, offset, n, self._w, len(payload))
+        _EVENT_HEAD.pack_into(self.buf, offset, n, self._pushed(), len(payload))
         start = offset + _EVENT_HEAD.size
         self.buf[start : start + len(payload)] = payload
         _SEQ.pack_into(self.buf, offset + EVENT_BYTES - _SEQ.size, n)
