@@ -171,3 +171,37 @@ def test_bad_commands_path_is_one_line_exit_2(
         f"tankctl run: --commands {tmp_path}: not a regular file or a FIFO"
     ]
     assert not (tmp_path / "x.mcap").exists()
+
+
+def test_a_full_command_ring_holds_the_rest_back_without_blocking(tmp_path: Path) -> None:
+    """In the log writer process the file feeds the command ring (32 slots) and must
+    never wait for room: what the ring refuses is offered again at the next poll, in
+    order, and the loop takes at most its per-cycle limit."""
+    from tankctl.log.ring import COMMAND_SLOTS, Rings
+    from tankctl.log.writerprocess import CommandSink
+    from tankctl.runtime.commandring import RingCommands
+    from tankctl.runtime.loop import COMMANDS_PER_CYCLE
+
+    rings = Rings.init(bytearray(Rings.nbytes(2, 2)), 2, 2)
+    loop_side = RingCommands(rings)
+    path = tmp_path / "ctl.txt"
+    path.write_text("")
+    feed = CommandFile(path, CommandSink(rings), wait_for_room=False)
+    feed.open()
+    try:
+        n = COMMAND_SLOTS + 20
+        with path.open("a") as f:
+            f.write("".join(f"setpoint {i}\n" for i in range(n)))
+        assert feed.poll() == COMMAND_SLOTS  # the ring is full: returns at once
+        assert feed.poll() == 0
+        taken: list[float] = []
+        for _ in range(n):  # more cycles than needed: a stall fails, never hangs
+            if len(taken) == n:
+                break
+            batch = loop_side.drain(COMMANDS_PER_CYCLE)  # one cycle of the loop
+            assert 0 < len(batch) <= COMMANDS_PER_CYCLE
+            taken += [cmd.value for cmd in batch if isinstance(cmd.value, float)]
+            feed.poll()
+        assert taken == [float(i) for i in range(n)] and loop_side.empty()
+    finally:
+        feed.stop()
