@@ -196,3 +196,66 @@ def test_tankctl_run_killed_with_sigkill_loses_at_most_one_cycle(
     assert note["details"]["source"] == "supervisor" and "SIGKILL" in note["message"]
     assert last["details"]["new"] == "STOPPED"
     assert json.loads(json.dumps(topics["/tank/stats"][-1]))["dropped"] == 0
+
+
+class Recorder:
+    """A WriterView (it runs in the writer process): input bytes become setpoint commands,
+    each drain's newest sample and operator state go to a file the test reads back."""
+
+    def __init__(self, fd: int, out: Path) -> None:
+        self.fd, self.out = fd, out
+
+    def begin(self, commands: Any) -> int | None:
+        self.commands = commands
+        return self.fd
+
+    def on_input(self) -> bool:
+        from tankctl.runtime.loop import Command
+
+        data = os.read(self.fd, 64)
+        if not data:
+            return False
+        return bool(self.commands.put(Command("setpoint", float(data), "console")))
+
+    def drained(self, d: Any) -> None:
+        with self.out.open("a") as f:
+            k = d.samples[-1][SAMPLE_INDEX["k"]] if d.samples else None
+            f.write(f"{k} {d.setpoint_pct} {d.manual_u_v} {','.join(d.alarms)} {len(d.events)}\n")
+
+    def end(self) -> None:
+        with self.out.open("a") as f:
+            f.write("end\n")
+
+
+def test_what_runs_beside_the_writer_gets_input_the_drains_and_the_operator_state(
+    tmp_path: Path,
+) -> None:
+    from tankctl.runtime.commandring import RingCommands
+    from tankctl.runtime.loop import Command
+
+    path, out = tmp_path / "run.mcap", tmp_path / "beside.txt"
+    pub = RingPublisher(
+        RunLog(path, library="test"),
+        wall0_ns=1_000_000_000,
+        period_ns=PERIOD_NS,
+        capacity=64,
+        interval_s=0.005,
+        start_writer=False,
+    )
+    pub.share(42.0, 1.5, ["L", "LL"])  # before the fork: the first drain already has it
+    keys_r, keys_w = os.pipe()
+    pub.spawn(Recorder(keys_r, out))
+    os.close(keys_r)
+    pub.event(0.0, "run", "loop started")
+    for k in range(20):
+        pub.sample(sample(k))
+    os.write(keys_w, b"45")  # read before the writer ends: it is readable at the end
+    pub.close()
+    os.close(keys_w)
+    lines = out.read_text().splitlines()
+    assert lines[-1] == "end"  # after the file was finished
+    with_samples = [line.split() for line in lines[:-1] if not line.startswith("None")]
+    assert with_samples[-1][:4] == ["19", "42.0", "1.5", "L,LL"]
+    assert sum(int(line.split()[-1]) for line in lines[:-1]) == 1  # the one event, once
+    assert RingCommands(pub.rings).drain() == [Command("setpoint", 45.0, "console")]
+    assert [s["k"] for s in read_validated(path)["/tank/sample"]] == list(range(20))

@@ -32,7 +32,7 @@ TARGETS = {
     "rt100_misses": "0",
     "rt100_p99_ratio": "≤ 1.25×",
     "rt100_p999_ratio": "≤ 1.25×",
-    "rt1k_missed_ratio": "≤ 2× and < 1 %",
+    "rt1k_missed_ratio": "≤ 1.5× (issue 17; issue 7: ≤ 2× and < 1 %)",
     "lockstep_10hz_s": "≤ 0.1 s",
     "lockstep_100hz_s": "≤ 0.5 s",
     "law_update_us": "≤ 2 µs",

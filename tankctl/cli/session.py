@@ -14,13 +14,14 @@ from typing import TYPE_CHECKING, Any
 
 from tankctl.core.provenance import __version__
 from tankctl.log.schema import SAMPLE_FIELDS, Stats
-from tankctl.log.writerprocess import RingPublisher
+from tankctl.log.writerprocess import CommandSink, Drained, RingPublisher, WriterView
 from tankctl.runtime.assembly import build_runtime, install_signals
 from tankctl.runtime.loop import RunResult, Runtime
 from tankctl.runtime.plan import RunPlan
 
 if TYPE_CHECKING:
     from tankctl.console.live import ConsoleDriver
+    from tankctl.console.writerconsole import LoopSide
 
 __all__ = ["execute", "status_line", "summary"]
 
@@ -106,23 +107,36 @@ def format_status(
 
 
 class StatusLines:
-    """The status lines printed by the log writer process (``log.writerprocess``), from
-    what it drains: about once every ``interval_s``, nothing of it in the loop's process."""
+    """The status lines printed by the log writer process (a ``log.writerprocess.
+    WriterView``), from what it drains: about once every ``interval_s``, nothing of it
+    in the loop's process."""
 
     def __init__(self, interval_s: float, speed: float = 1.0) -> None:
         self.interval_s = interval_s
         self.speed = speed
         self._next_s: float | None = None
 
-    def __call__(
-        self, sample: tuple[Any, ...], stats: Stats | None, misses: int, dropped: int
-    ) -> None:
+    def begin(self, commands: CommandSink) -> int | None:
+        return None
+
+    def on_input(self) -> bool:
+        return False
+
+    def drained(self, drained: Drained) -> None:
+        if not drained.samples:
+            return
         now = time.monotonic()
         if self._next_s is None:
             self._next_s = now + self.interval_s
         if now >= self._next_s:
             self._next_s = max(self._next_s + self.interval_s, now)
-            print(format_status(sample, stats, misses, dropped, self.speed), flush=True)
+            line = format_status(
+                drained.samples[-1], drained.stats, drained.misses, drained.dropped, self.speed
+            )
+            print(line, flush=True)
+
+    def end(self) -> None:
+        """Nothing to undo."""
 
     def start(self) -> None:
         """The writer process prints from the start."""
@@ -176,18 +190,28 @@ def execute(
 
         stream = FoxgloveStream(host=foxglove[0], port=foxglove[1], gains_name=plan.gains.name)
         stream.open()  # a bad address fails here, before the log and the rig
+    keys = False
+    if console:
+        from tankctl.console.terminal import keys_possible
+
+        keys = keys_possible()
+    lines = StatusLines(plan.run.status_interval_s, plan.speed)
     try:
         # The log is written by its own process, off the loop's GIL (not beside the
         # Foxglove server, whose native threads a fork would not carry along); the
-        # status lines come from there too.
-        lines = None if console else StatusLines(plan.run.status_interval_s, plan.speed)
+        # status lines, or the console's keys and snapshots, come from there too.
+        beside: Callable[[Runtime], WriterView]
+        if console:
+            beside = functools.partial(_writer_console, plan, keys)
+        else:
+            beside = functools.partial(_same, lines)
         file_feed = None
         if commands_path is not None:
             from tankctl.console.commandfile import CommandFile
 
             file_feed = functools.partial(CommandFile, commands_path, wait_for_room=False)
         runtime, _ = build_runtime(
-            plan, log_process=stream is None, status=lines, command_feed=file_feed
+            plan, log_process=stream is None, beside=beside, command_feed=file_feed
         )
     except BaseException:
         if stream is not None:
@@ -197,12 +221,17 @@ def execute(
         stream.runtime = runtime
     restore = install_signals(runtime)
     notes = (f"foxglove ws://{stream.host}:{stream.bound_port}",) if stream else ()
-    view: ConsoleDriver | StatusPrinter | StatusLines
-    if console:
-        view = _console_view(plan, runtime, notes)
+    in_writer = isinstance(runtime.publisher, RingPublisher)
+    view: ConsoleDriver | StatusPrinter | StatusLines | LoopSide
+    if console and in_writer:
+        from tankctl.console.writerconsole import LoopSide
+
+        view = LoopSide(runtime, keys)
+    elif console:
+        view = _console_view(plan, runtime, notes, keys)
     else:
         view = _status_view(plan, runtime)
-        if lines is not None and isinstance(runtime.publisher, RingPublisher):
+        if in_writer:
             view = lines
     feed = None
     if commands_path is not None and not isinstance(runtime.publisher, RingPublisher):
@@ -264,14 +293,29 @@ def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
     )
 
 
-def _console_view(plan: RunPlan, runtime: Runtime, notes: tuple[str, ...]) -> ConsoleDriver:
+def _same(view: WriterView, runtime: Runtime) -> WriterView:
+    return view
+
+
+def _writer_console(plan: RunPlan, keys: bool, runtime: Runtime) -> WriterView:
+    """The console's keys and snapshots, run in the log writer process."""
+    from tankctl.console.snapshot import static_from
+    from tankctl.console.writerconsole import WriterConsole
+
+    static = static_from(runtime, plan.gains.name, str(plan.log_path or ""), plan.speed)
+    keys_fd = sys.stdin.fileno() if keys else None
+    return WriterConsole(static, runtime.controller.gains, keys_fd=keys_fd)
+
+
+def _console_view(
+    plan: RunPlan, runtime: Runtime, notes: tuple[str, ...], keys: bool
+) -> ConsoleDriver:
     from tankctl.console import live
     from tankctl.console.snapshot import static_from
-    from tankctl.console.terminal import keys_possible
 
     static = static_from(runtime, plan.gains.name, str(plan.log_path or ""), plan.speed, notes)
     from tankctl.console.view import ViewProcess
 
     # Frames are drawn by a separate process: rendering in this interpreter measurably
     # delayed the loop (docs/performance.md, "Loop lateness with the console on and off").
-    return live.ConsoleDriver(runtime, static, keys=keys_possible(), view=ViewProcess())
+    return live.ConsoleDriver(runtime, static, keys=keys, view=ViewProcess())

@@ -151,11 +151,47 @@ def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
     """Copy what is shown. Runs on the render thread; reads, never writes, the runtime."""
     st = runtime.status()
     pub = runtime.publisher
-    sample: Sequence[Any] | None = st.sample
-    events = _recent(pub.recent_events)
-    history = _alarm_history(pub.recent_events)
     log = pub.log
-    law = st.controller
+    return compose(
+        static,
+        trend,
+        sample=st.sample,
+        mode=st.mode,
+        gains=st.gains,
+        setpoint_pct=st.setpoint_pct,
+        manual_u_v=st.manual_u_v,
+        alarms=st.alarms,
+        recent_events=pub.recent_events,
+        stats=st.stats,
+        misses=st.misses,
+        dropped=st.dropped,
+        log_bytes=log.size_bytes() if log is not None else 0,
+        controller=st.controller,
+    )
+
+
+def compose(
+    static: Static,
+    trend: TrendBuffer,
+    *,
+    sample: Sequence[Any] | None,
+    mode: str,
+    controller: str,
+    gains: GainSet,
+    setpoint_pct: float,
+    manual_u_v: float,
+    alarms: tuple[str, ...],
+    recent_events: Any,
+    stats: Stats | None,
+    misses: int,
+    dropped: int,
+    log_bytes: int,
+) -> Snapshot:
+    """A snapshot from its parts: the runtime's (``take``), or what the log writer process
+    drained (``console.writerconsole``). ``recent_events``: oldest first."""
+    events = _recent(recent_events)
+    history = _alarm_history(recent_events)
+    law = controller
     if sample is None:
         values = dict.fromkeys(("t", "sp", "lvl", "u", "raw", "s", "e"), math.nan)
         status = "—"
@@ -174,10 +210,10 @@ def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
         static=static,
         t_s=values["t"] if sample is not None else 0.0,
         started=sample is not None,
-        mode=st.mode,
+        mode=mode,
         controller=law,
-        gains=gains_of(st.gains, law),
-        setpoint_pct=st.setpoint_pct,
+        gains=gains_of(gains, law),
+        setpoint_pct=setpoint_pct,
         path_pct=values["sp"],
         level_pct=values["lvl"],
         u_v=values["u"],
@@ -185,14 +221,14 @@ def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
         e_v=values["e"],
         s=values["s"],
         status=status,
-        manual_u_v=st.manual_u_v,
-        alarms=st.alarms,
+        manual_u_v=manual_u_v,
+        alarms=alarms,
         alarm_history=history,
         events=events,
-        stats=st.stats,
-        misses=st.misses,
-        dropped=st.dropped,
-        log_bytes=log.size_bytes() if log is not None else 0,
+        stats=stats,
+        misses=misses,
+        dropped=dropped,
+        log_bytes=log_bytes,
         trend=trend,
     )
 

@@ -103,11 +103,17 @@ class KeyReader:
         if sys.platform == "win32":
             target = self._run_windows
         else:
-            self._fd = self.stdin.fileno()
-            self._enter_cbreak()
+            self.enter()
             target = self._run_posix
         self._thread = threading.Thread(target=target, name="tankctl-keys", daemon=True)
         self._thread.start()
+
+    def enter(self) -> None:
+        """The terminal in cbreak mode without a thread: another process reads the keys
+        (``console.writerconsole``); ``restore`` puts it back. Nothing to do on Windows."""
+        if sys.platform != "win32":
+            self._fd = self.stdin.fileno()
+            self._enter_cbreak()
 
     def stop(self) -> None:
         self._stop.set()

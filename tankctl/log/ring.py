@@ -74,6 +74,9 @@ _FIELDS = (
     "command_w",  # operator commands stored (writer process: the command file)
     "command_r",  # commands taken (loop)
     "texts",  # entries in the text table (loop)
+    "op_setpoint_pct",  # the operator state, float bits (loop: RingPublisher.share)
+    "op_manual_u_v",
+    "op_alarms",  # active level alarms, one bit each (writerprocess.ALARM_NAMES)
 )
 _AT = {name: _HEADER.size + 8 * i for i, name in enumerate(_FIELDS)}
 _FAILURE_AT = _HEADER.size + 8 * len(_FIELDS)

@@ -24,7 +24,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import IO, Any, Protocol
 
@@ -190,6 +190,8 @@ class LogSink(Protocol):
         self, t_s: float, kind: str, message: str, details: dict[str, Any] | None = None
     ) -> None: ...
 
+    def share(self, setpoint_pct: float, manual_u_v: float, alarms: Sequence[str]) -> None: ...
+
     def start(self) -> None: ...
 
     def close(self) -> None: ...
@@ -268,6 +270,10 @@ class Publisher:
         ev = Event(t_s, kind, message, details or {})
         self.recent_events.append(ev)
         self._buf.append(ev)
+
+    def share(self, setpoint_pct: float, manual_u_v: float, alarms: Sequence[str]) -> None:
+        """The operator state a console in another process shows (``RingPublisher``); here
+        the console reads the runtime itself."""
 
     # --- writer side --------------------------------------------------------------------------
 

@@ -31,10 +31,12 @@ import contextlib
 import os
 import select
 import signal
+import struct
 import sys
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn, Protocol
 
@@ -97,9 +99,47 @@ class CommandFeed(Protocol):
 CommandFeedFactory = Callable[[CommandSink], CommandFeed]
 """Makes the command feed in the writer process, given where its commands go."""
 
-StatusHook = Callable[[tuple[Any, ...], Stats | None, int, int], None]
-"""Called in the writer process after each drain with (newest sample, latest stats,
-missed deadlines, dropped samples): the plain status lines, off the loop's process."""
+ALARM_NAMES = ("HH", "H", "L", "LL")
+"""The level alarms, in the order of their bits in the header's ``op_alarms``."""
+
+
+@dataclass(frozen=True)
+class Drained:
+    """What one drain of the writer process gives what runs beside it (the status lines
+    or the operator console): the new records and the state of the run."""
+
+    samples: list[tuple[Any, ...]]
+    """The samples of this drain, oldest first (may be empty)."""
+    events: list[Event]
+    stats: Stats | None
+    misses: int
+    dropped: int
+    log_bytes: int
+    setpoint_pct: float
+    """The operator's target (the loop's ``share``), not the ramped path in a sample."""
+    manual_u_v: float
+    alarms: tuple[str, ...]
+
+
+class WriterView(Protocol):
+    """What the writer process runs beside the log, off the loop's process: the plain
+    status lines (``cli.session.StatusLines``) or the operator console
+    (``console.writerconsole.WriterConsole``). Never a thread: called between drains."""
+
+    def begin(self, commands: CommandSink) -> int | None:
+        """In the writer process before its first drain; a descriptor to watch for input
+        (the keyboard), or None."""
+        ...
+
+    def on_input(self) -> bool:
+        """The descriptor is readable. False: stop watching it (end of input)."""
+        ...
+
+    def drained(self, drained: Drained) -> None: ...
+
+    def end(self) -> None:
+        """The log is finished or left (the loop ended or died)."""
+        ...
 
 
 class _SharedPhase(LoopPhase):
@@ -173,9 +213,10 @@ class RingPublisher:
         chunk_interval_s: float = 1.0,
         stats_interval_s: float = 1.0,
         realtime: bool = False,
-        status: StatusHook | None = None,
-        command_feed: CommandFeedFactory | None = None,
+        start_writer: bool = True,
     ):
+        """``start_writer``: fork the writer now; False: the caller calls ``spawn`` once
+        it has what runs beside the log (before the rig opens, before any thread)."""
         self.log = log
         """The file (for its path and size); only the writer process writes to it."""
         self.period_ns = period_ns
@@ -197,6 +238,16 @@ class RingPublisher:
         self._closed = False
         self._pipe_w = -1
         self.pid = 0
+        self._timing = (interval_s, chunk_interval_s, stats_interval_s)
+        self._realtime = realtime
+        if start_writer:
+            self.spawn()
+
+    def spawn(
+        self, view: WriterView | None = None, command_feed: CommandFeedFactory | None = None
+    ) -> None:
+        """Fork the writer process; ``view`` and ``command_feed`` run there, beside it."""
+        log = self.log
         if sys.platform == "win32":  # assembly never builds one there (no fork)
             raise OSError("the log writer process needs fork (POSIX)")
         else:
@@ -213,12 +264,12 @@ class RingPublisher:
                     self.rings,
                     log,
                     read_fd,
-                    period_ns=period_ns,
-                    interval_s=interval_s,
-                    chunk_interval_s=chunk_interval_s,
-                    stats_interval_s=stats_interval_s,
-                    realtime=realtime,
-                    status=status,
+                    period_ns=self.period_ns,
+                    interval_s=self._timing[0],
+                    chunk_interval_s=self._timing[1],
+                    stats_interval_s=self._timing[2],
+                    realtime=self._realtime,
+                    view=view,
                     command_feed=command_feed,
                 )
             os.close(read_fd)
@@ -256,6 +307,15 @@ class RingPublisher:
             return
         if not self.rings.push_event(ev, self._enc):
             self.rings.set("event_dropped", self.rings.get("event_dropped") + 1)
+
+    def share(self, setpoint_pct: float, manual_u_v: float, alarms: Sequence[str]) -> None:
+        """The operator state, for a console in the writer process (the loop calls this
+        when it changes, never per cycle). Three stores, no lock: a reader between them
+        shows a mix for one frame at most."""
+        rings = self.rings
+        rings.set("op_setpoint_pct", _float_bits(setpoint_pct))
+        rings.set("op_manual_u_v", _float_bits(manual_u_v))
+        rings.set("op_alarms", sum(1 << i for i, a in enumerate(ALARM_NAMES) if a in alarms))
 
     pid_alive: bool | None = None
     """False once the writer process is known dead."""
@@ -362,6 +422,21 @@ class RingPublisher:
             recover_in_place(self.log.path, notes)
 
 
+_F64 = struct.Struct("<d")
+_I64 = struct.Struct("<q")
+
+
+def _float_bits(value: float) -> int:
+    """A float in an int64 header field (its bits)."""
+    bits: int = _I64.unpack(_F64.pack(value))[0]
+    return bits
+
+
+def _bits_float(bits: int) -> float:
+    value: float = _F64.unpack(_I64.pack(bits))[0]
+    return value
+
+
 def _how(status: int) -> str:
     if sys.platform != "win32" and os.WIFSIGNALED(status):
         try:
@@ -384,7 +459,7 @@ def _writer_main(
     chunk_interval_s: float,
     stats_interval_s: float,
     realtime: bool,
-    status: StatusHook | None,
+    view: WriterView | None,
     command_feed: CommandFeedFactory | None,
 ) -> NoReturn:
     """The body of the writer process (never returns into the loop's code)."""
@@ -409,7 +484,7 @@ def _writer_main(
             interval_s=interval_s,
             chunk_interval_s=chunk_interval_s,
             stats_interval_s=stats_interval_s,
-            status=status,
+            view=view,
             command_feed=command_feed,
         )
     except BaseException as exc:
@@ -429,7 +504,7 @@ def _drain_until_closed(
     interval_s: float,
     chunk_interval_s: float,
     stats_interval_s: float,
-    status: StatusHook | None,
+    view: WriterView | None,
     command_feed: CommandFeedFactory | None,
 ) -> None:
     feed = _Commands(rings, command_feed)
@@ -443,13 +518,38 @@ def _drain_until_closed(
         chunk_interval_s=chunk_interval_s,
         stats_interval_s=stats_interval_s,
     )
-    move = _Mover(rings, pub, status)
+    beside = _Beside(view, feed.sink)
+    move = _Mover(rings, pub, beside)
     rings.set("state", WriterState.RUNNING)
+    try:
+        _drain_loop(rings, pub, move, feed, beside, loop_fd, interval_s)
+        _finish(rings, log, pub, move)
+    finally:
+        beside.end()  # after the file: the console leaves the screen once all is written
+
+
+def _drain_loop(
+    rings: Rings,
+    pub: Publisher,
+    move: _Mover,
+    feed: _Commands,
+    beside: _Beside,
+    loop_fd: int,
+    interval_s: float,
+) -> None:
+    """Drain every ``interval_s`` (in the quiet part of the loop's period) until the loop
+    closes or dies; keys are handled as they come, between drains."""
+    due = time.monotonic() + pub.phase.delay_s(interval_s)
     while True:
         if pub.phase.origin_ns is None and rings.get("phase_origin_ns"):
             pub.phase.lock(rings.get("phase_origin_ns"), rings.get("phase_period_ns"))
-        ready, _, _ = select.select([loop_fd], [], [], pub.phase.delay_s(interval_s))
-        ended = bool(ready)  # the loop never writes: readable means it closed or died
+        watch = [loop_fd] if beside.input_fd is None else [loop_fd, beside.input_fd]
+        ready, _, _ = select.select(watch, [], [], max(0.0, due - time.monotonic()))
+        ended = loop_fd in ready  # the loop never writes: readable means it closed or died
+        if beside.input_fd is not None and beside.input_fd in ready:
+            beside.on_input()
+            if not ended and time.monotonic() < due:
+                continue
         failure = move()
         feed.poll()
         rings.set("writer_beat", rings.get("writer_beat") + 1)
@@ -457,7 +557,13 @@ def _drain_until_closed(
             rings.fail(failure)
             return
         if ended:
-            break
+            return
+        due = time.monotonic() + pub.phase.delay_s(interval_s)
+
+
+def _finish(rings: Rings, log: RunLog, pub: Publisher, move: _Mover) -> None:
+    if rings.get("state") == WriterState.FAILED:
+        return
     failure = move()  # what came between the last drain and the end
     if failure is not None:
         rings.fail(failure)
@@ -481,6 +587,41 @@ def _drain_until_closed(
         rings.fail(f"cannot write the log: {exc.strerror or exc}")
         return
     rings.set("state", WriterState.LEFT)
+
+
+class _Beside:
+    """The ``WriterView`` with its failures contained: the log matters, a status line or
+    a console frame does not (a failing view is dropped, the writer goes on)."""
+
+    def __init__(self, view: WriterView | None, commands: CommandSink) -> None:
+        self.view = view
+        self.input_fd: int | None = None
+        if view is not None:
+            try:
+                self.input_fd = view.begin(commands)
+            except Exception:
+                self.view = None
+
+    def on_input(self) -> None:
+        if self.view is not None:
+            try:
+                if self.view.on_input():
+                    return
+            except Exception:
+                self.view = None
+        self.input_fd = None
+
+    def drained(self, drained: Drained) -> None:
+        if self.view is not None:
+            try:
+                self.view.drained(drained)
+            except Exception:  # e.g. the terminal went away
+                self.view, self.input_fd = None, None
+
+    def end(self) -> None:
+        if self.view is not None:
+            with contextlib.suppress(Exception):
+                self.view.end()
 
 
 class _Commands:
@@ -511,10 +652,10 @@ class _Commands:
 class _Mover:
     """Rings → the writer-side Publisher, events in their place among the samples."""
 
-    def __init__(self, rings: Rings, pub: Publisher, status: StatusHook | None) -> None:
+    def __init__(self, rings: Rings, pub: Publisher, beside: _Beside) -> None:
         self.rings = rings
         self.pub = pub
-        self.status = status
+        self.beside = beside
         self._pending: deque[tuple[int, Event]] = deque()
         self._stats: Stats | None = None
 
@@ -529,14 +670,17 @@ class _Mover:
         before = rings.get("sample_r")
         samples = rings.drain()
         items: list[Any] = []
+        events: list[Event] = []
         pending = self._pending
         n = before
         for sample in samples:
             while pending and pending[0][0] <= n:
+                events.append(pending[0][1])
                 items.append(pending.popleft()[1])
             items.append(sample)
             n += 1
         while pending and pending[0][0] <= n:
+            events.append(pending[0][1])
             items.append(pending.popleft()[1])
         pub.wall0_ns = rings.get("wall0_ns")
         pub.dropped = rings.get("sample_dropped")
@@ -546,9 +690,19 @@ class _Mover:
         if stats is not None and stats is not self._stats:
             self._stats = stats
             rings.put_stats(msgspec.json.encode(stats))
-        if self.status is not None and samples:
-            try:
-                self.status(samples[-1], stats, pub.misses, pub.dropped)
-            except OSError:  # the terminal went away: the log matters, the lines do not
-                self.status = None
+        if self.beside.view is not None:
+            alarms = rings.get("op_alarms")
+            self.beside.drained(
+                Drained(
+                    samples=samples,
+                    events=events,
+                    stats=stats,
+                    misses=pub.misses,
+                    dropped=pub.dropped,
+                    log_bytes=pub.log.size_bytes() if pub.log is not None else 0,
+                    setpoint_pct=_bits_float(rings.get("op_setpoint_pct")),
+                    manual_u_v=_bits_float(rings.get("op_manual_u_v")),
+                    alarms=tuple(a for i, a in enumerate(ALARM_NAMES) if alarms >> i & 1),
+                )
+            )
         return pub.failed

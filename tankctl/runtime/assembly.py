@@ -23,7 +23,7 @@ from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.laws.user import is_user_law
 from tankctl.log.writer import LogSink, Publisher, RunLog
-from tankctl.log.writerprocess import CommandFeedFactory, StatusHook
+from tankctl.log.writerprocess import CommandFeedFactory, RingPublisher, WriterView
 from tankctl.runtime.clock import Clock, make_clock
 from tankctl.runtime.heartbeat import Heartbeat, HeartbeatError
 from tankctl.runtime.loop import Commands, Runtime
@@ -90,7 +90,7 @@ def build_runtime(
     commands: Commands | None = None,
     rig: Rig | None = None,
     log_process: bool = False,
-    status: StatusHook | None = None,
+    beside: Callable[[Runtime], WriterView] | None = None,
     command_feed: CommandFeedFactory | None = None,
 ) -> tuple[Runtime, RunLog | None]:
     """Everything but opening the rig. The log file is created here (before the rig).
@@ -98,9 +98,11 @@ def build_runtime(
     ``log_process``: in a real-time run, write the log from a separate process fed by
     shared-memory rings (``log.writerprocess``) where that is possible: POSIX ``fork``
     and no other thread in this process yet (a fork copies only the calling thread).
-    ``status``: with a writer process, it prints the status lines (``runtime.publisher``
-    is then a ``RingPublisher``). ``command_feed``: likewise, the command file is polled
-    there and its commands reach the loop through the command ring."""
+    ``beside``: with a writer process, makes what runs there beside the log from the
+    runtime (the status lines or the operator console; ``runtime.publisher`` is then a
+    ``RingPublisher``). ``command_feed``: likewise, the command file is polled there.
+    Their commands reach the loop through the command ring. The writer is forked once
+    the runtime is built, before the rig is opened and before any thread exists."""
     import yaml
 
     from tankctl.core.units import pct_to_v
@@ -134,10 +136,9 @@ def build_runtime(
         period_s=run.period_s,
     )
     publisher: LogSink
+    ring: RingPublisher | None = None
     if log is not None and log_process and clock.realtime and _can_fork_writer():
-        from tankctl.log.writerprocess import RingPublisher
-
-        publisher = RingPublisher(
+        publisher = ring = RingPublisher(
             log,
             wall0_ns=wall0,
             period_ns=s_to_ns(run.period_s),
@@ -145,13 +146,12 @@ def build_runtime(
             interval_s=run.writer_interval_s,
             chunk_interval_s=run.chunk_interval_s,
             realtime=run.realtime,
-            status=status,
-            command_feed=command_feed,
+            start_writer=False,
         )
-        if command_feed is not None and commands is None:
+        if (command_feed is not None or beside is not None) and commands is None:
             from tankctl.runtime.commandring import RingCommands
 
-            commands = RingCommands(publisher.rings)
+            commands = RingCommands(ring.rings)
     else:
         publisher = Publisher(
             log,
@@ -179,6 +179,9 @@ def build_runtime(
         heartbeat=_attach_heartbeat(plan.heartbeat_path),
         parent=None if plan.supervisor_pid is None else ParentWatch(plan.supervisor_pid),
     )
+    if ring is not None:
+        ring.share(runtime.setpoint_pct, runtime.manual_u_v, ())  # before the first change
+        ring.spawn(beside(runtime) if beside is not None else None, command_feed)
     return runtime, log
 
 

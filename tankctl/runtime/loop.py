@@ -277,6 +277,12 @@ class Runtime:
             self._flood[1] += 1  # summarised when the flood is over
             return
         self.publisher.event(self.t_s, kind, message, details)
+        self._share()
+
+    def _share(self) -> None:
+        """The operator state for a console outside this process (every state change
+        makes an event or is a command: called from those paths, never per cycle)."""
+        self.publisher.share(self.setpoint_pct, self.manual_u_v, self.safety.active_alarms())
 
     def _set_mode(self, mode: Mode, why: str) -> None:
         if mode != self.mode:
@@ -327,6 +333,7 @@ class Runtime:
                     applied=applied,
                     events_left_out=quiet,
                 )
+        self._share()  # a flood's commands log no events
 
     def _apply(self, cmd: Command) -> None:
         try:
