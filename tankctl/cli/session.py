@@ -3,21 +3,25 @@ plain status lines), the Foxglove stream and the command file; print the summary
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from tankctl.core.provenance import __version__
-from tankctl.log.schema import SAMPLE_FIELDS
+from tankctl.log.schema import SAMPLE_FIELDS, Stats
+from tankctl.log.writerprocess import CommandSink, Drained, RingPublisher, WriterView
 from tankctl.runtime.assembly import build_runtime, install_signals
 from tankctl.runtime.loop import RunResult, Runtime
 from tankctl.runtime.plan import RunPlan
 
 if TYPE_CHECKING:
     from tankctl.console.live import ConsoleDriver
+    from tankctl.console.writerconsole import LoopSide
 
 __all__ = ["execute", "status_line", "summary"]
 
@@ -83,8 +87,13 @@ def status_line(runtime: Runtime, speed: float = 1.0) -> str:
     st = runtime.status()
     if st.sample is None:
         return ""
-    row = dict(zip(SAMPLE_FIELDS, st.sample, strict=True))
-    stats = st.stats
+    return format_status(st.sample, st.stats, st.misses, st.dropped, speed)
+
+
+def format_status(
+    sample: tuple[Any, ...], stats: Stats | None, misses: int, dropped: int, speed: float = 1.0
+) -> str:
+    row = dict(zip(SAMPLE_FIELDS, sample, strict=True))
     if stats is not None and stats.lateness_us.max is not None:
         late = lateness_text(stats, speed)
     else:
@@ -92,9 +101,48 @@ def status_line(runtime: Runtime, speed: float = 1.0) -> str:
     return (
         f"t={row['t_s']:8.1f} s  level {row['level_pct']:6.2f} %  "
         f"sp {row['setpoint_pct']:6.2f} %  u {row['u_v']:5.3f} V  "
-        f"{row['mode']:<7} {row['controller']:<5} {late}  misses {st.misses}  "
-        f"dropped {st.dropped}"
+        f"{row['mode']:<7} {row['controller']:<5} {late}  misses {misses}  "
+        f"dropped {dropped}"
     )
+
+
+class StatusLines:
+    """The status lines printed by the log writer process (a ``log.writerprocess.
+    WriterView``), from what it drains: about once every ``interval_s``, nothing of it
+    in the loop's process."""
+
+    def __init__(self, interval_s: float, speed: float = 1.0) -> None:
+        self.interval_s = interval_s
+        self.speed = speed
+        self._next_s: float | None = None
+
+    def begin(self, commands: CommandSink) -> int | None:
+        return None
+
+    def on_input(self) -> bool:
+        return False
+
+    def drained(self, drained: Drained) -> None:
+        if not drained.samples:
+            return
+        now = time.monotonic()
+        if self._next_s is None:
+            self._next_s = now + self.interval_s
+        if now >= self._next_s:
+            self._next_s = max(self._next_s + self.interval_s, now)
+            line = format_status(
+                drained.samples[-1], drained.stats, drained.misses, drained.dropped, self.speed
+            )
+            print(line, flush=True)
+
+    def end(self) -> None:
+        """Nothing to undo."""
+
+    def start(self) -> None:
+        """The writer process prints from the start."""
+
+    def stop(self) -> None:
+        """It stops when the loop has closed the log."""
 
 
 def summary(plan: RunPlan, runtime: Runtime, result: RunResult) -> str:
@@ -142,8 +190,29 @@ def execute(
 
         stream = FoxgloveStream(host=foxglove[0], port=foxglove[1], gains_name=plan.gains.name)
         stream.open()  # a bad address fails here, before the log and the rig
+    keys = False
+    if console:
+        from tankctl.console.terminal import keys_possible
+
+        keys = keys_possible()
+    lines = StatusLines(plan.run.status_interval_s, plan.speed)
     try:
-        runtime, _ = build_runtime(plan)
+        # The log is written by its own process, off the loop's GIL (not beside the
+        # Foxglove server, whose native threads a fork would not carry along); the
+        # status lines, or the console's keys and snapshots, come from there too.
+        beside: Callable[[Runtime], WriterView]
+        if console:
+            beside = functools.partial(_writer_console, plan, keys)
+        else:
+            beside = functools.partial(_same, lines)
+        file_feed = None
+        if commands_path is not None:
+            from tankctl.console.commandfile import CommandFile
+
+            file_feed = functools.partial(CommandFile, commands_path, wait_for_room=False)
+        runtime, _ = build_runtime(
+            plan, log_process=stream is None, beside=beside, command_feed=file_feed
+        )
     except BaseException:
         if stream is not None:
             stream.stop()
@@ -152,12 +221,23 @@ def execute(
         stream.runtime = runtime
     restore = install_signals(runtime)
     notes = (f"foxglove ws://{stream.host}:{stream.bound_port}",) if stream else ()
-    view = _console_view(plan, runtime, notes) if console else _status_view(plan, runtime)
+    in_writer = isinstance(runtime.publisher, RingPublisher)
+    view: ConsoleDriver | StatusPrinter | StatusLines | LoopSide
+    if console and in_writer:
+        from tankctl.console.writerconsole import LoopSide
+
+        view = LoopSide(runtime, keys)
+    elif console:
+        view = _console_view(plan, runtime, notes, keys)
+    else:
+        view = _status_view(plan, runtime)
+        if in_writer:
+            view = lines
     feed = None
-    if commands_path is not None:
+    if commands_path is not None and not isinstance(runtime.publisher, RingPublisher):
         from tankctl.console.commandfile import CommandFile
 
-        feed = CommandFile(commands_path, runtime.commands)
+        feed = CommandFile(commands_path, runtime.commands)  # a thread here, as before
     try:
         if feed is not None:
             feed.start()
@@ -213,14 +293,29 @@ def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
     )
 
 
-def _console_view(plan: RunPlan, runtime: Runtime, notes: tuple[str, ...]) -> ConsoleDriver:
+def _same(view: WriterView, runtime: Runtime) -> WriterView:
+    return view
+
+
+def _writer_console(plan: RunPlan, keys: bool, runtime: Runtime) -> WriterView:
+    """The console's keys and snapshots, run in the log writer process."""
+    from tankctl.console.snapshot import static_from
+    from tankctl.console.writerconsole import WriterConsole
+
+    static = static_from(runtime, plan.gains.name, str(plan.log_path or ""), plan.speed)
+    keys_fd = sys.stdin.fileno() if keys else None
+    return WriterConsole(static, runtime.controller.gains, keys_fd=keys_fd)
+
+
+def _console_view(
+    plan: RunPlan, runtime: Runtime, notes: tuple[str, ...], keys: bool
+) -> ConsoleDriver:
     from tankctl.console import live
     from tankctl.console.snapshot import static_from
-    from tankctl.console.terminal import keys_possible
 
     static = static_from(runtime, plan.gains.name, str(plan.log_path or ""), plan.speed, notes)
     from tankctl.console.view import ViewProcess
 
     # Frames are drawn by a separate process: rendering in this interpreter measurably
     # delayed the loop (docs/performance.md, "Loop lateness with the console on and off").
-    return live.ConsoleDriver(runtime, static, keys=keys_possible(), view=ViewProcess())
+    return live.ConsoleDriver(runtime, static, keys=keys, view=ViewProcess())

@@ -19,10 +19,12 @@ import math
 import os
 import stat
 import threading
+from collections import deque
 from pathlib import Path
+from typing import Protocol
 
 from tankctl.core.errors import UsageError
-from tankctl.runtime.loop import Command, Commands
+from tankctl.runtime.loop import Command
 
 SOURCE = "file"
 MAX_LINE = 200
@@ -90,13 +92,35 @@ def prepare(path: str) -> Path:
     return p
 
 
+class Inbox(Protocol):
+    """Where commands go: the loop's ``Commands``, or the command ring when the log
+    writer process polls the file (``log.writerprocess.CommandSink``). ``put`` is False
+    when the command was not taken within ``timeout`` (the inbox is full)."""
+
+    def put(self, command: Command, timeout: float | None = None) -> bool: ...
+
+
 class CommandFile:
     """Reads new lines from ``path`` and puts their commands into ``commands``."""
 
-    def __init__(self, path: Path, commands: Commands, *, interval_s: float = 0.1):
+    def __init__(
+        self,
+        path: Path,
+        commands: Inbox,
+        *,
+        interval_s: float = 0.1,
+        wait_for_room: bool = True,
+    ):
+        """``wait_for_room``: ``poll`` waits while the inbox is full (its own thread);
+        False: it keeps what the inbox refused for the next poll and returns at once (the
+        log writer process, which must not stall its drains)."""
         self.path = path
         self.commands = commands
         self.interval_s = interval_s
+        self.wait_for_room = wait_for_room
+        self._backlog: deque[Command] = deque()
+        """Commands read but not yet taken by a full inbox: nothing more is read until
+        they are (so a flood waits in the FIFO, which then blocks its writer)."""
         self.lines = 0
         self._fd: int | None = None
         self._fifo = False
@@ -120,27 +144,38 @@ class CommandFile:
         """Read what is there now; returns how many commands were put."""
         if self._fd is None:
             return 0
+        n = self._hand_over()
+        if self._backlog:
+            return n
         data = self._read()
         if not data:
-            return 0
+            return n
         data = self._partial + data
         *lines, self._partial = data.split(b"\n")
         if len(self._partial) > 4 * MAX_LINE:  # no newline in sight: refuse, resync
             lines.append(self._partial)
             self._partial = b""
-        n = 0
         for raw in lines:
             self.lines += 1
             cmd = parse_line(
                 raw.decode("utf-8", errors="replace"), where=f"{self.path.name}:{self.lines}"
             )
             if cmd is not None:
-                # Blocks while the loop's inbox is full: a flood waits here (and in the
-                # FIFO behind us, which then blocks its writer), never in the loop.
-                while not self.commands.put(cmd, timeout=self.interval_s):
-                    if self._stop.is_set():
-                        return n
+                self._backlog.append(cmd)
+        return n + self._hand_over()
+
+    def _hand_over(self) -> int:
+        """Put the backlog into the inbox, oldest first, while it takes them. With
+        ``wait_for_room`` a full inbox is waited for: a flood waits here (and in the FIFO
+        behind us), never in the loop."""
+        n = 0
+        backlog = self._backlog
+        while backlog:
+            if self.commands.put(backlog[0], timeout=self.interval_s if self.wait_for_room else 0):
+                backlog.popleft()
                 n += 1
+            elif not self.wait_for_room or self._stop.is_set():
+                break
         return n
 
     def _read(self) -> bytes:

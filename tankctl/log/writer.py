@@ -5,7 +5,9 @@ a deque, ~0.1 µs, no lock, no wake-up. In real time a writer thread drains the
 deque in batches every ``interval_s`` (it never wakes per sample), encodes with
 msgspec and writes MCAP; if the deque is full the sample is dropped and counted.
 In lock-step there is no thread: the loop drains inline every INLINE_BATCH
-samples, so nothing is ever dropped and the run stays deterministic.
+samples, so nothing is ever dropped and the run stays deterministic. A real-time
+``tankctl run`` normally gets ``log.writerprocess.RingPublisher`` instead: this
+module's writer side, run in a process of its own (docs/performance-process-model.md).
 
 Crash safety: in real time the writer closes and flushes a chunk as soon as
 its oldest message entered it ``0.9·chunk_interval_s − 2·interval_s`` ago
@@ -22,8 +24,9 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Protocol
 
 from tankctl.core.errors import LogError, LogPathError
 from tankctl.core.phase import LoopPhase
@@ -91,6 +94,7 @@ class RunLog:
         self._stats_ch = ids[STATS_TOPIC]
         self._seq = 0
         self.finished = False
+        self._handed_over = False
 
     def metadata(self, name: str, data: dict[str, str]) -> None:
         self._writer.add_metadata(name, data)
@@ -131,8 +135,18 @@ class RunLog:
         except OSError:
             return 0
 
+    def fileno(self) -> int:
+        return self._file.fileno()
+
+    def close_here(self) -> None:
+        """After the file was handed to the writer process (a fork holding the same
+        descriptor): close this process's copy. Nothing is buffered (flushed before the
+        fork), so nothing is written; ``finish`` is then the writer's alone."""
+        self._handed_over = True
+        self._file.close()
+
     def finish(self) -> None:
-        if self.finished:
+        if self.finished or self._handed_over:
             return
         self.finished = True
         try:
@@ -147,6 +161,40 @@ _TIMING = tuple(
     for name in ("lateness_us", "cycle_us", "read_us", "law_us", "write_us", "publish_us")
 )
 """The per-cycle timings summarised in /tank/stats, with their place in a sample tuple."""
+
+
+class LogSink(Protocol):
+    """What the loop, the console and the summary use of a publisher: ``Publisher``
+    (lock-step inline, or a writer thread) or ``log.writerprocess.RingPublisher``."""
+
+    phase: LoopPhase
+    wall0_ns: int
+    period_ns: int
+    dropped: int
+    latest: tuple[Any, ...] | None
+    recent_events: deque[Event]
+    kept: list[tuple[Any, ...]] | None
+
+    @property
+    def failed(self) -> str | None: ...
+
+    @property
+    def latest_stats(self) -> Stats | None: ...
+
+    @property
+    def log(self) -> RunLog | None: ...
+
+    def sample(self, item: tuple[Any, ...]) -> None: ...
+
+    def event(
+        self, t_s: float, kind: str, message: str, details: dict[str, Any] | None = None
+    ) -> None: ...
+
+    def share(self, setpoint_pct: float, manual_u_v: float, alarms: Sequence[str]) -> None: ...
+
+    def start(self) -> None: ...
+
+    def close(self) -> None: ...
 
 
 class Publisher:
@@ -223,7 +271,15 @@ class Publisher:
         self.recent_events.append(ev)
         self._buf.append(ev)
 
+    def share(self, setpoint_pct: float, manual_u_v: float, alarms: Sequence[str]) -> None:
+        """The operator state a console in another process shows (``RingPublisher``); here
+        the console reads the runtime itself."""
+
     # --- writer side --------------------------------------------------------------------------
+
+    def feed(self, items: Iterable[Any]) -> None:
+        """Queue samples and events read from elsewhere (the log writer process's rings)."""
+        self._buf.extend(items)
 
     def start(self) -> None:
         if self.threaded and self._thread is None:
@@ -306,6 +362,11 @@ class Publisher:
         self._win_samples = 0
 
     latest_stats: Stats | None = None
+
+    @property
+    def misses(self) -> int:
+        """Deadlines missed so far, from the gaps in k (writer side)."""
+        return self._misses
 
     def close(self) -> None:
         """Drain everything, write the last stats and finish the file."""
