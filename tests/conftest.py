@@ -55,4 +55,8 @@ def subprocess_env() -> dict[str, str]:
     env = dict(os.environ)
     env["TANKCTL_HOME"] = str(ROOT)
     env.pop("TANKCTL_RIG", None)
+    # pytest-xdist workers export the controller's terminal size (COLUMNS=80, LINES=24);
+    # a console in a tmux pane must size itself from the pane, as it does for a user.
+    env.pop("COLUMNS", None)
+    env.pop("LINES", None)
     return env

@@ -78,7 +78,8 @@ def test_console_in_tmux(pane: Pane, tmp_path: Path, tankctl_cmd: list[str]) -> 
 
     # all in one wait: a capture can fall between two halves of a redraw
     pane.wait_for("SIMULATED TANK (fopdt)", " AUTO ", " NTSMC ", "gains default")
-    pane.wait_for(str(log), "LEVEL %", " loop: missed ")
+    # The header shortens a long path from the left ("…"): its tail must be there.
+    pane.wait_for(f"{log.parent.name}/{log.name}", "LEVEL %", " loop: missed ")
     pane.keys("d")
     pane.wait_for("details (d: back to the summary)", "ntsmc gains (default):")
     pane.keys("d")
