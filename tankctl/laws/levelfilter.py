@@ -22,6 +22,7 @@ class LevelFilter:
 
     def __init__(self, tau_s: float):
         self.tau_s = tau_s
+        self._dt_s, self._a = 0.0, 0.0
         self.reset()
 
     def reset(self) -> None:
@@ -37,7 +38,9 @@ class LevelFilter:
         if old is None:
             self._next = raw
             return raw
-        a = 1.0 - math.exp(-dt_s / self.tau_s)
+        if dt_s != self._dt_s:  # one exp per period, not per cycle
+            self._dt_s, self._a = dt_s, 1.0 - math.exp(-dt_s / self.tau_s)
+        a = self._a
         new = (
             old[0] + a * (raw[0] - old[0]),
             old[1] + a * (raw[1] - old[1]),

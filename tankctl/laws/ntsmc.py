@@ -150,31 +150,31 @@ class Ntsmc:
     def _terms(self, x: LawInput) -> tuple[float, float, float]:
         """(g of e for I, ė, the part of C·u that does not depend on I)."""
         g, m = self.gains, self.model
+        # Locals, not LawInput._replace: this runs every cycle (a _replace is ~1 µs).
+        r, r_dot, r_ddot, theta, theta_dot = x.r_v, x.r_dot, x.r_ddot, x.theta_v, x.theta_dot
         u_ff = 0.0
         if self.reference is not None:
-            ref = self.reference.now(x.r_v, x.theta_v, x.dt_s)
-            x = x._replace(r_v=ref.r_v, r_dot=ref.r_dot, r_ddot=0.0)
+            ref = self.reference.now(r, theta, x.dt_s)
+            r, r_dot, r_ddot = ref.r_v, ref.r_dot, 0.0
             u_ff = g.reference_weight * ref.u_ff_v
         if self.level_filter is not None:
-            theta, theta_dot, r, r_dot = self.level_filter.peek(
-                x.theta_v, x.theta_dot, x.r_v, x.r_dot, x.dt_s
+            theta, theta_dot, r_f, r_dot_f = self.level_filter.peek(
+                theta, theta_dot, r, r_dot, x.dt_s
             )
             if self.reference is not None:
-                x = x._replace(theta_v=theta, theta_dot=theta_dot, r_v=r, r_dot=r_dot)
-            else:
-                x = x._replace(theta_v=theta, theta_dot=theta_dot)
-        e = x.r_v - x.theta_v
-        e_dot = x.r_dot - x.theta_dot
+                r, r_dot = r_f, r_dot_f
+        e = r - theta
+        e_dot = r_dot - theta_dot
         d_term = g.h4 * sig(e_dot, g.beta)
         g_int = g.h1 * sig(e, g.alpha) + g.h2 * e + g.h3 * e * e * e + d_term
         if g.setpoint_weight == 1.0:
             g_out = g_int
         else:
-            e_w = g.setpoint_weight * x.r_v - x.theta_v
+            e_w = g.setpoint_weight * r - theta
             g_out = g.h1 * sig(e_w, g.alpha) + g.h2 * e_w + g.h3 * e_w * e_w * e_w + d_term
         # B acts on λb·θ + φ·r: φ is a feedforward of r (the model's steady-state input).
-        b_level = g.model_weight_b * x.theta_v + g.feedforward_weight * x.r_v
-        base = (x.r_ddot + m.a * g.model_weight_a * x.theta_dot + m.b * b_level) + g_out
+        b_level = g.model_weight_b * theta + g.feedforward_weight * r
+        base = (r_ddot + m.a * g.model_weight_a * theta_dot + m.b * b_level) + g_out
         if u_ff != 0.0:
             base += m.c * u_ff
         return g_int, e_dot, base

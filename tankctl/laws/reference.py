@@ -78,6 +78,7 @@ class ReferenceModel:
 
     def _start(self, level_v: float, dt_s: float) -> None:
         self._dt0 = dt_s
+        self._decay = math.exp(-dt_s / self.tau_s)
         n_delay = max(0, round(self.dead_time_s / dt_s))
         # y_m(k − n_delay) … y_m(k): the oldest is this cycle's y_ref.
         self._line = deque([level_v] * (n_delay + 1), maxlen=n_delay + 1)
@@ -110,8 +111,8 @@ class ReferenceModel:
         if now is None or line is None:
             return
         self._now = None
-        steps = max(1, round(dt_s / self._dt0))
-        decay = math.exp(-self._dt0 / self.tau_s)
+        steps = 1 if dt_s == self._dt0 else max(1, round(dt_s / self._dt0))
+        decay = self._decay
         y_ss = self.gain * now.u_ff_v
         y_m = line[-1]
         for _ in range(steps):
