@@ -1,22 +1,22 @@
 """The search that produced the shipped default NTSMC gains (config/gains/default.yaml).
 
-The objective of ``tankctl.batch.tune`` (what ``tankctl tune`` minimises) on the
-``paper-load`` profile, over a nominal plant and the hardest corners of the 44-plant
-grid (docs/control.md), plus hinge penalties at the specification:
+The specification as the cost, on the ``paper-load`` profile (docs/control.md): plant 0
+is the nominal one (Eq 29), judged by the ``tankctl.batch.tune`` objective plus
+10·max(0, x/limit − 1) for IAE vs target (52 V·s on paper-load ≈ 50 on paper), each
+overshoot (4.5 %), each settling (55 s), the load recovery (55 s) and TV (0.095 V/s);
+every other plant (the grid's hard corners) only by its bounds: 10·max(0,
+overshoot/22 % − 1) per step and 10·max(0, cycle/0.4 % − 1).
 
-- on the nominal plant (Eq 29): 2·max(0, x/limit − 1) for IAE vs target (49 V·s),
-  each overshoot (4.5 %), each settling (55 s), the load recovery (55 s), TV (0.095 V/s);
-- on every other plant: 10·max(0, overshoot/22 % − 1) per step (the grid's 25 % bound).
+The shipped set (the reference-model default):
 
-    python scripts/tune_default.py --start GAINS.yaml --budget 400 --popsize 16 -o OUT.yaml
+    python scripts/tune_default.py --start reference --plants fopdt-0.64-35-4,\
+fopdt-0.85-25-8,tank-0.64-35-8,tank-0.85-35-4,fopdt-0.64-50-8,fopdt-0.85-35-2,\
+fopdt-0.85-50-8 --budget 400 --popsize 16 --sigma 0.03 --seed 1 -o OUT.yaml
 
-The shipped set came from stage 1 alone (``--plain``: the tankctl tune objective, no
-hinges) from the PI-derived start (``--start pi``: Kc 4 V/V, Ti 20 s, Td 2 s on
-tuned-robust's other laws); stage 2 (the hinges) did not improve on it:
-
-    python scripts/tune_default.py --start pi --plain --plants \
-        fopdt-0.64-35-4:4,fopdt-0.85-25-8,fopdt-0.64-50-8,fopdt-0.85-35-2,\
-tank-0.64-35-8,tank-0.85-35-4 --budget 480 --popsize 16 --sigma 0.12 -o OUT.yaml
+``--start reference``: NTSMC as a PI with derivative (Kc 3.5 V/V, Ti 16 s) behind the
+Eq 29 reference model (λ 20 s, κ 1) with a 0.3 s level filter; ``--start pi``: the
+previous default's start (no reference); ``--plain``: the tune objective alone, as the
+previous default was searched.
 """
 
 from __future__ import annotations
