@@ -247,6 +247,7 @@ def _with_ntsmc(**changes: float) -> GainSet:
         REFERENCE,
         {**REFERENCE, "reference_headroom_v": 0.7, "reference_lag_s": 0.5},
         {**REFERENCE, "reference_weight": 0.4, "level_tau_s": 1.5},
+        {**REFERENCE, "reference_gain_range": 1.5, "level_tau_s": 0.3},
         {"level_tau_s": 0.8},
         {**REFERENCE, "reference_dead_time_s": 0.0, "tracking_s": 2.0},
         {**REFERENCE, "derivative_tau_s": 3.0, "setpoint_tau_s": 4.0},

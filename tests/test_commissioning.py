@@ -93,6 +93,9 @@ def test_identify_tune_run_end_to_end(
     metrics = analyze(run_log.samples, steps=[(0.0, 40.0), (600.0, 50.0)],
                       disturbances=[(800.0, 10.0)])  # fmt: skip
     assert [st.overshoot_pct <= 5.0 for st in metrics.steps] == [True, True]
+    # Settling within T + 6·t_d of the rig's plant (25 s + 36 s), the spec scaled to it.
+    settle = [st.settling_time_s for st in metrics.steps]
+    assert all(ts is not None and ts <= 25.0 + 6 * 6.0 for ts in settle), settle
     # The log says which plant the gains ran on.
     config = run_log.config or {}
     assert config["rig"]["hardware"]["plant"]["gain"] == 0.85

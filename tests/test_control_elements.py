@@ -386,3 +386,62 @@ def test_the_formula_path_puts_the_model_into_the_reference() -> None:
     sigma = 8.0 / 4.0  # L / L_base of the 'tuned' set's law model (4 s)
     assert g.level_tau_s == pytest.approx(1.0 * sigma, rel=0.02)
     assert g.reference_lag_s == pytest.approx(4.0 * sigma, rel=0.02)
+
+
+def test_the_reference_gain_adapts_to_a_stronger_plant_at_the_next_step() -> None:
+    from tankctl.config import FopdtPlant
+    from tankctl.laws.ntsmc import Ntsmc
+
+    default = load_gains("default")[0]
+    assert default.ntsmc is not None
+    plant = FopdtPlant(gain=0.85, tau_s=25.0, dead_time_s=8.0)  # model: 0.64, 35 s, 4 s
+    prof = Profile(
+        name="two steps",
+        duration_s=500.0,
+        setpoints=(SetpointChange(0.0, 40.0), SetpointChange(250.0, 50.0)),
+    )
+    overshoot = {}
+    for gain_range in (1.0, 1.5):
+        gains = dataclasses.replace(
+            default,
+            ntsmc=dataclasses.replace(
+                default.ntsmc, reference_gain_range=gain_range, reference_lag_s=12.0
+            ),
+        )
+        plan = sim_plan(controller="ntsmc", gains=gains, profile=prof, plant=plant)
+        run = simulate(plan)
+        s = run.samples
+        second = s["t_s"] >= 250.0
+        overshoot[gain_range] = float(s["level_pct"][second].max()) - 50.0
+        law = make_law("ntsmc", gains, LIMITS)
+        assert isinstance(law, Ntsmc) and law.reference is not None
+    # Without adaptation the model's K stays 0.64; with it the step at 250 s is fed
+    # forward for a plant of K ≈ 0.85, and overshoots far less.
+    assert overshoot[1.5] < 0.5 * overshoot[1.0]
+    assert overshoot[1.0] > 1.0  # the case is a real one
+
+
+def test_the_gain_estimate_is_the_mean_level_over_the_mean_output() -> None:
+    from tankctl.laws.reference import ReferenceModel
+
+    ref = ReferenceModel(
+        gain=0.64, tau_s=35.0, dead_time_s=4.0, lag_s=10.0, u_min_v=0.0, u_max_v=5.0,
+        derivative_tau_s=1.0, gain_range=1.5,
+    )  # fmt: skip
+    for _ in range(600):  # 60 s at a steady setpoint: the plant holds 2 V on 2.35 V
+        ref.now(2.0, 2.0, 0.1)
+        ref.observe(2.35, 2.0)
+        ref.advance(0.1)
+    assert ref.k == 0.64  # no step yet: the model's own K
+    ref.now(2.5, 2.0, 0.1)
+    assert ref.k == pytest.approx(2.0 / 2.35, rel=1e-3)
+    far = ReferenceModel(
+        gain=0.64, tau_s=35.0, dead_time_s=4.0, lag_s=10.0, u_min_v=0.0, u_max_v=5.0,
+        derivative_tau_s=1.0, gain_range=1.5,
+    )  # fmt: skip
+    for _ in range(600):
+        far.now(2.0, 2.0, 0.1)
+        far.observe(0.5, 2.0)  # an apparent gain of 4: clipped to 0.64 · 1.5
+        far.advance(0.1)
+    far.now(2.5, 2.0, 0.1)
+    assert far.k == pytest.approx(0.96)

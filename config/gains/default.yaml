@@ -1,4 +1,4 @@
-# Gain set 'default': the run default: NTSMC behind a reference model of Eq 29, tuned to the specification, robust over the 44-plant grid (docs/control.md); 'paper' reproduces Table 1
+# Gain set 'default': the run default: NTSMC behind a reference model of Eq 29 (gain adapted at each step), tuned to the specification, robust over the 44-plant grid (docs/control.md); 'paper' reproduces Table 1
 #
 # ntsmc: see provenance
 # tsmc: tankctl tune 2026-12-17T11:04:38Z, CMA-ES, plants eq29, eq31, torricelli, seeds [1], budget 96, seed 1, profile paper-load
@@ -9,7 +9,7 @@
 # Per-law provenance (command, objective and weights, start values, metrics per plant)
 # is under provenance.<law>. Use: tankctl run --controller LAW --gains NAME|PATH
 name: default
-description: "the run default: NTSMC behind a reference model of Eq 29, tuned to the specification, robust over the 44-plant grid (docs/control.md); 'paper' reproduces Table 1"
+description: "the run default: NTSMC behind a reference model of Eq 29 (gain adapted at each step), tuned to the specification, robust over the 44-plant grid (docs/control.md); 'paper' reproduces Table 1"
 provenance:
   ntsmc:
     tool: 'scripts/tune_default.py (the specification as the cost: tankctl.batch.tune objective on the
@@ -19,6 +19,11 @@ provenance:
     date_utc: '2026-12-17T13:43:32Z'
     command: python scripts/tune_default.py --start reference --plants fopdt-0.64-35-4,fopdt-0.85-25-8,tank-0.64-35-8,tank-0.85-35-4,fopdt-0.64-50-8,fopdt-0.85-35-2,fopdt-0.85-50-8
       --budget 400 --popsize 16 --sigma 0.03 --seed 1 -o /work/scratch/default2.yaml
+    hand_edit: after the search, the reference model's gain adaptation switched on (reference_gain_range
+      1 -> 1.5, added after the search), then reference_lag_s 18.05 -> 12 s and reference_weight 0.9226
+      -> 1 (the adaptation removes the high-gain corners' overshoot the search had bought with them);
+      Eq 29 paper protocol IAE 52.2 -> 48.8 V s, grid max overshoot 21.7 -> 20.0 %, 0 limit cycles
+      (docs/control.md); the metrics below are the search's, before this edit
     controller: ntsmc
     profile: paper-load
     plants:
@@ -629,10 +634,11 @@ ntsmc:
   reference_gain: 0.64
   reference_tau_s: 35.0
   reference_dead_time_s: 4.0
-  reference_lag_s: 18.05
+  reference_lag_s: 12.0
   reference_headroom_v: 0.001054
   level_tau_s: 0.4524
-  reference_weight: 0.9226
+  reference_weight: 1.0
+  reference_gain_range: 1.5
 tsmc:
   p: 3
   q: 1

@@ -110,6 +110,9 @@ class BatchReference:
         self.dead = _col(gains, "reference_dead_time_s")
         self.lag = _col(gains, "reference_lag_s")
         self.weight = _col(gains, "reference_weight")
+        self.gain_range = _col(gains, "reference_gain_range")
+        self.adapt = self.on & (self.gain_range > 1.0)
+        self.k = self.gain.copy()
         self.lo = limits.u_min_v
         self.hi = np.maximum(limits.u_min_v, limits.u_max_v - _col(gains, "reference_headroom_v"))
         self.tau_d = derivative_tau_s
@@ -127,20 +130,53 @@ class BatchReference:
             self.d = np.zeros(n)
             self.y_ref_last = theta.copy()
             self.decay = np.exp(-dt / self.tau)
+            self.u_avg = np.full(n, np.nan)
+            self.level_avg = np.zeros(n)
+            self.r_last = np.full(n, np.nan)
+            self.steady_s = np.zeros(n)
             y_ref = theta.copy()
         else:
             y_ref = self.buf[self.rows, (self.pos - self.delay) % self.size]
             self.d = (self.tau_d * self.d + y_ref - self.y_ref_last) / (self.tau_d + dt)
         self.y_ref_last = y_ref
+        if self.adapt.any():
+            self._adapt(r, dt)
         y_m = self.buf[:, self.pos]
-        u_m = (r + (self.tau / self.lag) * (r - y_m)) / self.gain
+        u_m = (r + (self.tau / self.lag) * (r - y_m)) / self.k
         u_m = np.minimum(np.maximum(u_m, self.lo), self.hi)
         self.u_m = u_m
         return np.where(self.on, self.weight * u_m, 0.0), y_ref, self.d
 
+    def _adapt(self, r: Array, dt: float) -> None:
+        """``ReferenceModel._adapt``: K := mean level / mean output at a step."""
+        first = np.isnan(self.r_last)
+        changed = ~first & (r != self.r_last)
+        self.r_last = r.copy()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.clip(
+                self.level_avg / self.u_avg,
+                self.gain / self.gain_range,
+                self.gain * self.gain_range,
+            )
+        use = (
+            self.adapt & changed & (self.steady_s >= self.tau) & ~np.isnan(self.u_avg)
+            & (self.u_avg > 0.1)
+        )  # fmt: skip
+        self.k = np.where(use, k, self.k)
+        self.steady_s = np.where(changed, 0.0, self.steady_s + dt)
+
+    def observe(self, u: Array, theta: Array) -> None:
+        """``ReferenceModel.observe``: the averages, low-passed with T."""
+        if not self.adapt.any():
+            return
+        a = 1.0 - self.decay
+        start = np.isnan(self.u_avg)
+        self.u_avg = np.where(start, u, self.u_avg + a * (u - self.u_avg))
+        self.level_avg = np.where(start, theta, self.level_avg + a * (theta - self.level_avg))
+
     def advance(self) -> None:
         assert self.buf is not None
-        y_ss = self.gain * self.u_m
+        y_ss = self.k * self.u_m
         y_m = y_ss + (self.buf[:, self.pos] - y_ss) * self.decay
         self.pos = (self.pos + 1) % self.size
         self.buf[:, self.pos] = y_m
@@ -193,6 +229,7 @@ class BatchNtsmc(_Model):
         self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
     ) -> tuple[Array, Array, Array]:
         ref = self.reference
+        theta_raw = theta
         if ref is not None:
             u_ff, y_ref, y_ref_dot = ref.now(r, theta, dt)
             r = np.where(ref.on, y_ref, r)
@@ -229,7 +266,10 @@ class BatchNtsmc(_Model):
                 moved = self.integral + dt * g + frac * (edge - self.integral)
             plain = np.where(track, keep_finite(moved, self.integral), plain)
         self.integral = plain
-        return clamp(u_raw, self.lo, self.hi), u_raw, s
+        u = clamp(u_raw, self.lo, self.hi)
+        if ref is not None:
+            ref.observe(u, theta_raw)
+        return u, u_raw, s
 
 
 class BatchPid:

@@ -85,6 +85,10 @@ class NtsmcGains:
     level_tau_s: float = field(default=0.0, metadata=NONNEGATIVE)
     """τ of a first-order filter on the level and its derivative the law sees, and on
     the reference with a reference model (s; added, laws/levelfilter.py); 0: off."""
+    reference_gain_range: float = field(default=1.0, metadata={"ge": 1.0, "le": 4.0})
+    """> 1: at each setpoint change (after ≥ T of a steady one) the reference model's K
+    becomes the plant's apparent static gain (mean level / mean output), within
+    [K/range, K·range] (laws/reference.py); 1: the model's K throughout."""
     reference_weight: float = field(default=1.0, metadata={"ge": 0.0, "le": 1.0})
     """κ: share of the reference model's input fed forward (u gains κ·u_ff); below 1
     the integral carries the rest, which tolerates a plant gain above the model's."""
@@ -137,6 +141,7 @@ class Ntsmc:
                 u_min_v=limits.u_min_v,
                 u_max_v=limits.u_max_v - gains.reference_headroom_v,
                 derivative_tau_s=gains.derivative_tau_s or derivative_tau_s,
+                gain_range=gains.reference_gain_range,
             )
         self.level_filter = LevelFilter(gains.level_tau_s) if gains.level_tau_s > 0.0 else None
 
@@ -195,11 +200,13 @@ class Ntsmc:
             self.integral = finite_or(moved, self.integral)
         elif not ((high and g_term > 0.0) or (low and g_term < 0.0)):
             self.integral = finite_or(self.integral + x.dt_s * g_term, self.integral)
+        u_v = clamp(u_raw, self.u_min_v, self.u_max_v)
         if self.reference is not None:
+            self.reference.observe(u_v, x.theta_v)
             self.reference.advance(x.dt_s)
         if self.level_filter is not None:
             self.level_filter.commit()
-        return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
+        return LawOutput(u_v, u_raw, s)
 
     def initialize(self, u_v: float, x: LawInput) -> None:
         # Solve C·u = base + K·tanh((ė + I)/Ω) for I; if u is out of the law's reach
