@@ -138,22 +138,6 @@ def reference_start() -> GainSet:
     return dataclasses.replace(base, ntsmc=section)
 
 
-def with_reference(base: GainSet) -> GainSet:
-    """``base`` with NTSMC's reference model set to Eq 29 (docs/control.md)."""
-    assert base.ntsmc is not None
-    section = dataclasses.replace(
-        base.ntsmc,
-        reference_gain=0.64,
-        reference_tau_s=35.0,
-        reference_dead_time_s=4.0,
-        reference_lag_s=3.0,
-        reference_headroom_v=0.5,
-        setpoint_weight=1.0,
-        feedforward_weight=0.0,
-    )
-    return dataclasses.replace(base, ntsmc=section)
-
-
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--start", required=True, help="gain set to start from (and the other laws)")
@@ -163,17 +147,10 @@ def main() -> int:
     p.add_argument("--sigma", type=float, default=0.15)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--plain", action="store_true", help="the tune objective without hinges")
-    p.add_argument(
-        "--reference",
-        action="store_true",
-        help="start with the Eq 29 reference model on (K 0.64, T 35 s, L 4 s, λ 3 s, 0.5 V)",
-    )
     p.add_argument("-o", "--output", required=True)
     args = p.parse_args()
     starts = {"pi": pi_start, "reference": reference_start}
     base = starts[args.start]() if args.start in starts else load_gains(args.start)[0]
-    if args.reference:
-        base = with_reference(base)
     rig, _ = load_rig("sim")
     profile, _ = load_profile("paper-load")
     weighted = parse_weighted_plants(args.plants)

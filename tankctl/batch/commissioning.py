@@ -23,7 +23,7 @@ MODEL_WEIGHT = 4.0
 rig is most likely where its step test put it, so it counts as much as its four
 corners together (the corners still bound what the search may trade away)."""
 MODEL_SIGMA = 0.05
-"""CMA-ES step around a model (normalised log space; tune's default is 0.15): the
+"""CMA-ES step around a model (normalised log space; tune's default: ``tune.SIGMA0``): the
 formula path's gains are already close, a wide first step throws the search into the
 corners' slow, safe region and it never comes back within the budget."""
 

@@ -152,6 +152,9 @@ class BatchReference:
         first = np.isnan(self.r_last)
         changed = ~first & (r != self.r_last)
         self.r_last = r.copy()
+        if not changed.any():
+            self.steady_s = self.steady_s + dt
+            return
         with np.errstate(divide="ignore", invalid="ignore"):
             k = np.clip(
                 self.level_avg / self.u_avg,
@@ -193,10 +196,9 @@ class BatchNtsmc(_Model):
         super().__init__(models, limits)
         self.reference: BatchReference | None = None
         if any(g.reference_gain > 0.0 for g in gains):
-            own = [g.derivative_tau_s for g in gains]
-            tau_d = np.ones(len(gains)) if derivative_tau_s is None else derivative_tau_s
-            tau_d = np.array([tau_d[i] if t is None else t for i, t in enumerate(own)], float)
-            self.reference = BatchReference(gains, limits, tau_d)
+            if derivative_tau_s is None:  # as the scalar law built without the gain set
+                derivative_tau_s = np.array([g.derivative_tau_s or 1.0 for g in gains])
+            self.reference = BatchReference(gains, limits, derivative_tau_s)
         self.alpha = _col(gains, "alpha")
         self.beta = _col(gains, "beta")
         self.h1 = _col(gains, "h1")
@@ -220,8 +222,9 @@ class BatchNtsmc(_Model):
         """``laws.levelfilter.LevelFilter`` on (θ, θ̇, r, ṙ) for the runs with one."""
         if self.lp is None:
             self.lp = [x.copy() for x in xs]
+            self.lp_a = 1.0 - np.exp(-dt / self.level_tau)  # the batch's dt is fixed
             return xs
-        a = 1.0 - np.exp(-dt / self.level_tau)
+        a = self.lp_a
         self.lp = [old + a * (x - old) for old, x in zip(self.lp, xs, strict=True)]
         return [np.where(self.filtered, f, x) for f, x in zip(self.lp, xs, strict=True)]
 

@@ -222,8 +222,8 @@ def simulate_batch(
     plant_models = BatchPlants([plants[int(i)] for i in p_idx], period_s)
     gain_rows = [gains[int(i)] for i in g_idx]
     batch_law: BatchLaw | ScalarLaws
+    tau_d = np.array([g.derivative_tau_for(law) for g in gain_rows])
     if law in BATCH_LAWS:
-        tau_d = np.array([g.derivative_tau_for(law) for g in gain_rows])
         sections = [g.for_law(law) for g in gain_rows]
         models = [g.model for g in gain_rows]
         if law == "ntsmc":  # its reference model filters y_ref as θ̇ is filtered
@@ -232,7 +232,6 @@ def simulate_batch(
             batch_law = BATCH_LAWS[law](sections, models, rig.output)
     else:  # a user's law: its scalar form in a loop
         batch_law = ScalarLaws(law, gain_rows, rig.output)
-    tau_d = np.array([g.derivative_tau_for(law) for g in gain_rows])
     fast = slow = None
     if predictor is not None:
         fast, slow = (FopdtGroup([m] * n, period_s) for m in predictor_models(predictor))

@@ -218,13 +218,17 @@ def _decode(x: Sequence[float], space: dict[str, tuple[float, float]]) -> dict[s
     return out
 
 
+SIGMA0 = 0.15
+"""CMA-ES's first step, in the normalised log space of each parameter's bounds."""
+
+
 def tune(
     study: Study,
     *,
     budget: int,
     seed: int,
     popsize: int | None = None,
-    sigma0: float = 0.15,
+    sigma0: float = SIGMA0,
     progress: Callable[[int, float], None] | None = None,
 ) -> TuneResult:
     """CMA-ES over the law's space from the base gain set; ``budget`` candidate evaluations."""

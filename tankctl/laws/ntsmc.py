@@ -119,7 +119,7 @@ class Ntsmc:
         model: LawModel,
         limits: OutputLimits,
         *,
-        derivative_tau_s: float = 1.0,
+        derivative_tau_s: float | None = None,
     ):
         self.gains = gains
         self.model = model
@@ -140,7 +140,11 @@ class Ntsmc:
                 lag_s=gains.reference_lag_s,
                 u_min_v=limits.u_min_v,
                 u_max_v=limits.u_max_v - gains.reference_headroom_v,
-                derivative_tau_s=gains.derivative_tau_s or derivative_tau_s,
+                derivative_tau_s=(
+                    derivative_tau_s
+                    if derivative_tau_s is not None
+                    else (gains.derivative_tau_s or 1.0)
+                ),
                 gain_range=gains.reference_gain_range,
             )
         self.level_filter = LevelFilter(gains.level_tau_s) if gains.level_tau_s > 0.0 else None

@@ -115,7 +115,7 @@ def _run_tune(args: argparse.Namespace) -> int:
     from tankctl.batch import gainfile
     from tankctl.batch.commissioning import around_models
     from tankctl.batch.plantset import parse_weighted_plants
-    from tankctl.batch.tune import Study, Weights, space_for, start_values, tune
+    from tankctl.batch.tune import SIGMA0, Study, Weights, space_for, start_values, tune
     from tankctl.config import SimHardware, load_gains, load_profile, load_rig
     from tankctl.core.errors import UsageError
     from tankctl.core.provenance import git_commit
@@ -143,6 +143,7 @@ def _run_tune(args: argparse.Namespace) -> int:
         raise UsageError(f"--profile {args.profile}: needs setpoints and a duration")
     weights = Weights()
     study = Study(law, base, plants, seeds, rig, profile, args.period, weights, plant_weights)
+    sigma0 = around.sigma if around is not None else SIGMA0
 
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -168,7 +169,7 @@ def _run_tune(args: argparse.Namespace) -> int:
             budget=args.budget,
             seed=args.seed,
             popsize=args.popsize,
-            sigma0=around.sigma if around is not None else 0.15,
+            sigma0=sigma0,
             progress=progress,
         )
 
@@ -202,7 +203,7 @@ def _run_tune(args: argparse.Namespace) -> int:
         "budget": args.budget,
         "seed": args.seed,
         "popsize": args.popsize,
-        "sigma0": around.sigma if around is not None else 0.15,
+        "sigma0": sigma0,
         "optimizer": "CMA-ES (cma), log10 space, bounds "
         + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in space_for(law, base).items()),
         "evaluations": result.evaluations,
