@@ -47,13 +47,14 @@ class FopdtGroup:
         self.a = np.array([m._a for m in models])
         self.b_new = np.array([m._b_new for m in models])
         self.b_old = np.array([m._b_old for m in models])
-        self.level_v = np.array([m.level_v for m in models])
+        self.level_v: Array = np.array([m.level_v for m in models])
         self.delay = DelayRing(np.array([m._delay.whole for m in models]))
 
     def step(self, u_v: Array) -> Array:
         older, newer = self.delay.push(u_v)
-        self.level_v = self.a * self.level_v + self.b_new * newer + self.b_old * older
-        return self.level_v
+        level_v: Array = self.a * self.level_v + self.b_new * newer + self.b_old * older
+        self.level_v = level_v
+        return level_v
 
 
 class SecondOrderGroup:
@@ -61,15 +62,16 @@ class SecondOrderGroup:
         models = [SecondOrder(c, dt_s) for c in cfgs]
         self.p = [[np.array([m._p[i][j] for m in models]) for j in range(2)] for i in range(2)]
         self.g = [np.array([m._g[i] for m in models]) for i in range(2)]
-        self.level_v = np.array([m.level_v for m in models])
+        self.level_v: Array = np.array([m.level_v for m in models])
         self.rate_v_s = np.zeros(len(models))
 
     def step(self, u_v: Array) -> Array:
         p, g = self.p, self.g
         x0, x1 = self.level_v, self.rate_v_s
-        self.level_v = p[0][0] * x0 + p[0][1] * x1 + g[0] * u_v
+        level_v: Array = p[0][0] * x0 + p[0][1] * x1 + g[0] * u_v
         self.rate_v_s = p[1][0] * x0 + p[1][1] * x1 + g[1] * u_v
-        return self.level_v
+        self.level_v = level_v
+        return level_v
 
 
 class TorricelliGroup:
