@@ -43,12 +43,21 @@ class DelayRing:
 
 class FopdtGroup:
     def __init__(self, cfgs: Sequence[FopdtPlant], dt_s: float):
-        models = [Fopdt(c, dt_s) for c in cfgs]
+        self.models = models = [Fopdt(c, dt_s) for c in cfgs]
+        self._gather()
+        self.level_v: Array = np.array([m.level_v for m in models])
+        self.delay = DelayRing(np.array([m._delay.whole for m in models]))
+
+    def _gather(self) -> None:
+        models = self.models
         self.a = np.array([m._a for m in models])
         self.b_new = np.array([m._b_new for m in models])
         self.b_old = np.array([m._b_old for m in models])
-        self.level_v: Array = np.array([m.level_v for m in models])
-        self.delay = DelayRing(np.array([m._delay.whole for m in models]))
+
+    def set_outflow_factor(self, factor: float) -> None:
+        for m in self.models:
+            m.set_outflow_factor(factor)
+        self._gather()
 
     def step(self, u_v: Array) -> Array:
         older, newer = self.delay.push(u_v)
@@ -59,11 +68,20 @@ class FopdtGroup:
 
 class SecondOrderGroup:
     def __init__(self, cfgs: Sequence[SecondOrderPlant], dt_s: float):
-        models = [SecondOrder(c, dt_s) for c in cfgs]
-        self.p = [[np.array([m._p[i][j] for m in models]) for j in range(2)] for i in range(2)]
-        self.g = [np.array([m._g[i] for m in models]) for i in range(2)]
+        self.models = models = [SecondOrder(c, dt_s) for c in cfgs]
+        self._gather()
         self.level_v: Array = np.array([m.level_v for m in models])
         self.rate_v_s = np.zeros(len(models))
+
+    def _gather(self) -> None:
+        models = self.models
+        self.p = [[np.array([m._p[i][j] for m in models]) for j in range(2)] for i in range(2)]
+        self.g = [np.array([m._g[i] for m in models]) for i in range(2)]
+
+    def set_outflow_factor(self, factor: float) -> None:
+        for m in self.models:
+            m.set_outflow_factor(factor)
+        self._gather()
 
     def step(self, u_v: Array) -> Array:
         p, g = self.p, self.g
@@ -83,9 +101,13 @@ class TorricelliGroup:
         self.area = np.array([m.area for m in models])
         self.k_pump = np.array([m.k_pump for m in models])
         self.k_valve = np.array([m.k_valve for m in models])
+        self.k_valve_built = self.k_valve
         self.frac = np.array([m._delay.frac for m in models])
         self.level_v = np.array([pct_to_v(c.initial_level_pct) for c in cfgs])
         self.delay = DelayRing(np.array([m._delay.whole for m in models]))
+
+    def set_outflow_factor(self, factor: float) -> None:
+        self.k_valve = self.k_valve_built * factor
 
     def _rate(self, h: Array, u: Array) -> Array:
         rate: Array = (self.k_pump * u - self.k_valve * np.sqrt(np.maximum(h, 0.0))) / self.area
@@ -131,6 +153,11 @@ class BatchPlants:
         for idx, group in self.groups:
             self.level_v[idx] = group.level_v
         self._whole = len(self.groups) == 1 and self.groups[0][0].size == self.n
+
+    def set_outflow_factor(self, factor: float) -> None:
+        """A hand-valve change for every run (``hal.sim.plants``)."""
+        for _, group in self.groups:
+            group.set_outflow_factor(factor)
 
     def step(self, u_v: Array) -> Array:
         if self._whole:

@@ -24,6 +24,7 @@ import numpy as np
 from tankctl.batch.laws import BATCH_LAWS, BatchLaw, BatchNtsmc, ScalarLaws
 from tankctl.batch.plants import BatchPlants, FopdtGroup
 from tankctl.config import (
+    ActuatorSim,
     GainSet,
     Plant,
     PredictorModel,
@@ -39,7 +40,9 @@ from tankctl.core.units import (
     SPAN_V,
     pct_to_v,
 )
+from tankctl.hal.sim.actuator import ActuatorArray
 from tankctl.hal.sim.faults import FaultSet
+from tankctl.hal.sim.plants import outflow_factor_at
 from tankctl.hal.sim.sensor import LT_MAX_MA, LT_MIN_MA
 from tankctl.runtime.predictor import predictor_models
 
@@ -138,6 +141,18 @@ def load_schedule(profile: Profile | None, n_cycles: int, period_s: float) -> Ar
     return load
 
 
+def valve_schedule(profile: Profile | None, n_cycles: int, period_s: float) -> Array:
+    """The outflow factor per cycle of the profile's valve changes, as SimRig applies it
+    on the plant step that ends at cycle k (t = k·period)."""
+    factor = np.ones(n_cycles)
+    if profile is None or not profile.valves:
+        return factor
+    valves = sorted((v.t_s, v.outflow_factor) for v in profile.valves)
+    for k in range(1, n_cycles):
+        factor[k] = outflow_factor_at(valves, k * period_s)
+    return factor
+
+
 def noise_matrix(seeds: Sequence[int], n_cycles: int) -> Array:
     """Standard normal draws per (cycle, seed): the rig's NoiseStream, one per read."""
     out = np.empty((n_cycles, len(seeds)))
@@ -161,6 +176,7 @@ def simulate_batch(
     setpoint_ramp_v_per_s: float | None = None,
     predictor: PredictorModel | None = None,
     record: Sequence[str] = ("u_v", "level_v"),
+    actuators: Sequence[ActuatorSim] | None = None,
 ) -> BatchResult:
     """Run ``law`` for every plant × gain set × seed in lock-step; see the module doc.
 
@@ -169,7 +185,8 @@ def simulate_batch(
     the HH alarm; the profile gives setpoints, disturbances, loads, the duration and
     its setpoint ramp or filter (``setpoint_*`` given here replace the profile's).
     Without either, each gain set's own setpoint filter for the law applies, as in
-    ``Controller``.
+    ``Controller``. ``actuators`` (one per plant) replace the rig's pump drive
+    (``hardware.actuator``) plant by plant.
     """
     if setpoint_tau_s is None and setpoint_ramp_v_per_s is None:
         setpoint_tau_s, setpoint_ramp_v_per_s = profile_setpoint_path(profile)
@@ -207,6 +224,7 @@ def simulate_batch(
     t_s, target = setpoint_schedule(setpoints, n_cycles, period_s)
     bump = disturbance_schedule(profile, n_cycles, period_s)
     load = load_schedule(profile, n_cycles, period_s)
+    valve = valve_schedule(profile, n_cycles, period_s)
 
     # Sensor chain (tankctl.hal.sim.sensor.SensorChain, tankctl.hal.scaling.to_reading).
     sensor = hw.sensor
@@ -220,6 +238,14 @@ def simulate_batch(
     lo, hi = rig.output.u_min_v, rig.output.u_max_v
 
     plant_models = BatchPlants([plants[int(i)] for i in p_idx], period_s)
+    drives = list(actuators) if actuators is not None else [hw.actuator] * n_plants
+    if len(drives) != n_plants:
+        raise ValueError("give one actuator per plant")
+    drive = (
+        None
+        if all(d.is_ideal for d in drives)
+        else ActuatorArray([drives[int(i)] for i in p_idx], period_s)
+    )
     gain_rows = [gains[int(i)] for i in g_idx]
     batch_law: BatchLaw | ScalarLaws
     tau_d = np.array([g.derivative_tau_for(law) for g in gain_rows])
@@ -264,7 +290,10 @@ def simulate_batch(
         if k == 0:
             level = plant_models.level_v
         else:
-            level = plant_models.step(u_prev + load[k] if load[k] != 0.0 else u_prev)
+            if valve[k] != valve[k - 1]:
+                plant_models.set_outflow_factor(float(valve[k]))
+            flow = u_prev if drive is None else drive.step(u_prev)
+            level = plant_models.step(flow + load[k] if load[k] != 0.0 else flow)
         true = np.minimum(level + bump[k], SPAN_V) if bump[k] != 0.0 else level
         ma = LOOP_LOW_MA + true * _MA_PER_V
         ma = np.where(ma < LT_MIN_MA, LT_MIN_MA, np.where(ma > LT_MAX_MA, LT_MAX_MA, ma))

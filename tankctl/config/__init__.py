@@ -25,8 +25,16 @@ from tankctl.config.files import (
     search_roots,
 )
 from tankctl.config.gains import GainSet, PredictorModel
-from tankctl.config.profile import Disturbance, FaultSpec, LoadStep, Profile, SetpointChange
+from tankctl.config.profile import (
+    Disturbance,
+    FaultSpec,
+    LoadStep,
+    Profile,
+    SetpointChange,
+    ValveChange,
+)
 from tankctl.config.rig import (
+    ActuatorSim,
     Alarms,
     DaqmxHardware,
     FopdtPlant,
@@ -51,6 +59,7 @@ from tankctl.laws.tsmc import TsmcGains
 
 __all__ = [
     "LAWS",
+    "ActuatorSim",
     "Alarms",
     "DaqmxHardware",
     "Disturbance",
@@ -78,6 +87,7 @@ __all__ = [
     "TorricelliPlant",
     "TsmcGains",
     "Validation",
+    "ValveChange",
     "available",
     "load_file",
     "load_gains",

@@ -12,7 +12,7 @@ from tankctl.config.run import RunConfig
 from tankctl.core.bounds import PERCENT, RUN_D, RUN_T, TAU
 from tankctl.core.names import FAULT_KINDS, FAULT_VALUES
 
-__all__ = ["Disturbance", "FaultSpec", "LoadStep", "Profile", "SetpointChange"]
+__all__ = ["Disturbance", "FaultSpec", "LoadStep", "Profile", "SetpointChange", "ValveChange"]
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,16 @@ class LoadStep:
     t_s: float = field(default=0.0, metadata=RUN_T)
     duration_s: float | None = field(default=None, metadata=RUN_D)
     u_v: float = field(default=-0.5, metadata={"ge": -5.0, "le": 5.0})
+
+
+@dataclass(frozen=True)
+class ValveChange:
+    """A hand-valve change in the sim: from t_s on, the tank's outflow is outflow_factor
+    times the rig's (1: as built; 1.2: the valve opened 20 % more). It lasts until the
+    next change."""
+
+    t_s: float = field(default=0.0, metadata=RUN_T)
+    outflow_factor: float = field(default=1.0, metadata={"gt": 0.0, "le": 10.0})
 
 
 @dataclass(frozen=True)
@@ -76,6 +86,8 @@ class Profile:
     """Measurement offsets (the paper's "level disturbance")."""
     loads: tuple[LoadStep, ...] = ()
     """Load steps at the pump (volts)."""
+    valves: tuple[ValveChange, ...] = ()
+    """Hand-valve changes (outflow factors) in the sim."""
     faults: tuple[FaultSpec, ...] = ()
     plant: Plant | None = None
     """Replaces the sim rig's plant for this experiment (e.g. the Eq 31 plant)."""
@@ -88,6 +100,9 @@ class Profile:
         times = [s.t_s for s in self.setpoints]
         if times != sorted(times):
             raise ValueError("setpoints must be in time order")
+        valve_times = [v.t_s for v in self.valves]
+        if valve_times != sorted(valve_times):
+            raise ValueError("valves must be in time order")
         if self.setpoint_ramp_pct_per_s is not None and self.setpoint_filter_tau_s is not None:
             raise ValueError("choose either setpoint_ramp_pct_per_s or setpoint_filter_tau_s")
 

@@ -13,6 +13,7 @@ from tankctl.core.bounds import (
     HOLD_S,
     MAX_SEED,
     PERCENT,
+    RATE,
     TAU,
     VOLTS,
 )
@@ -20,6 +21,7 @@ from tankctl.core.units import NE43_HIGH_V, ma_to_v
 from tankctl.laws.base import OutputLimits
 
 __all__ = [
+    "ActuatorSim",
     "Alarms",
     "DaqmxHardware",
     "FopdtPlant",
@@ -96,10 +98,34 @@ class SensorSim:
 
 
 @dataclass(frozen=True)
+class ActuatorSim:
+    """The simulated pump drive between the analog output and the inflow
+    (``tankctl.hal.sim.actuator``): a VFD that slews its applied voltage and a pump with a
+    dead zone. Both 0: the command is the inflow (the paper's plant)."""
+
+    dead_zone_v: float = field(default=0.0, metadata={"ge": 0.0, "lt": 5.0})
+    """No flow below this applied voltage; above it the flow rises linearly to the same
+    full scale: effective = full_scale·(u − dz)/(full_scale − dz)."""
+    ramp_v_per_s: float = field(default=0.0, metadata=RATE)
+    """The drive's applied voltage moves toward the command at most this fast; 0: at once."""
+    full_scale_v: float = field(default=5.0, metadata={"gt": 0.0, "le": 100.0})
+    """The applied voltage at which the flow is the same with and without the dead zone."""
+
+    def check(self) -> None:
+        if self.dead_zone_v >= self.full_scale_v:
+            raise ValueError("actuator.dead_zone_v must be below actuator.full_scale_v")
+
+    @property
+    def is_ideal(self) -> bool:
+        return self.dead_zone_v == 0.0 and self.ramp_v_per_s == 0.0
+
+
+@dataclass(frozen=True)
 class SimHardware:
     backend: Literal["sim"] = "sim"
     plant: Plant = field(default_factory=FopdtPlant)
     sensor: SensorSim = field(default_factory=SensorSim)
+    actuator: ActuatorSim = field(default_factory=ActuatorSim)
     seed: int = field(default=1, metadata={"ge": 0, "le": MAX_SEED})
 
 

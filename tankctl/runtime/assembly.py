@@ -40,6 +40,7 @@ def make_rig(plan: RunPlan, clock: Clock) -> Rig:
 
         disturbances = plan.profile.disturbances if plan.profile else ()
         loads = plan.profile.loads if plan.profile else ()
+        valves = plan.profile.valves if plan.profile else ()
         return SimRig(
             plan.rig,
             plan.run.period_s,
@@ -48,6 +49,7 @@ def make_rig(plan: RunPlan, clock: Clock) -> Rig:
             spend=clock.spend,
             seed=plan.seed,
             output_register=plan.sim_ao_path,
+            valves=[(v.t_s, v.outflow_factor) for v in valves],
         )
     from tankctl.hal.daqmx.driver import load_driver
     from tankctl.hal.daqmx.rig import DaqmxRig

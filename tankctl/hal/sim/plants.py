@@ -7,12 +7,16 @@ one sample with pump command ``u_v`` applied from now on (zero-order hold).
   an integer plus a fractional number of samples (modified z-transform).
 - ``SecondOrder``: Eq 30/32, exact ZOH discretization via the matrix exponential.
 - ``Torricelli``: nonlinear tank with √h outflow, RK4, clipped at empty and full.
+
+``set_outflow_factor(f)`` models a hand-valve change: the outflow term (y/T of the FOPDT,
+b·θ of Eq 30, k_valve·√h of the tank) is multiplied by f from the next sample on.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -40,17 +44,34 @@ class _DelayLine:
         return self._hist[0], self._hist[1]
 
 
+def outflow_factor_at(valves: Sequence[tuple[float, float]], t_s: float) -> float:
+    """The outflow factor of the last valve change (t_s, factor) at or before ``t_s``
+    (1 before the first): what the plant step ending at ``t_s`` runs with."""
+    factor = 1.0
+    for start_s, value in valves:
+        if start_s > t_s:
+            break
+        factor = value
+    return factor
+
+
 class Fopdt:
     def __init__(self, cfg: FopdtPlant, dt_s: float):
         self.cfg = cfg
         self.dt_s = dt_s
         self.level_v = pct_to_v(cfg.initial_level_pct)
         self._delay = _DelayLine(cfg.dead_time_s, dt_s)
-        self._a = math.exp(-dt_s / cfg.tau_s)
+        self.set_outflow_factor(1.0)
+
+    def set_outflow_factor(self, factor: float) -> None:
+        """T·ẏ = K·u − f·y: the gain K/f and the time constant T/f (f = 1: Eq 29)."""
+        cfg, dt_s = self.cfg, self.dt_s
+        gain, tau_s = cfg.gain / factor, cfg.tau_s / factor
+        self._a = math.exp(-dt_s / tau_s)
         # Input changes at fraction `frac` into the sample: exact response to both parts.
-        late = math.exp(-(1.0 - self._delay.frac) * dt_s / cfg.tau_s)
-        self._b_new = cfg.gain * (1.0 - late)
-        self._b_old = cfg.gain * (late - self._a)
+        late = math.exp(-(1.0 - self._delay.frac) * dt_s / tau_s)
+        self._b_new = gain * (1.0 - late)
+        self._b_old = gain * (late - self._a)
 
     def step(self, u_v: float) -> float:
         older, newer = self._delay.push(u_v)
@@ -77,16 +98,21 @@ class SecondOrder:
     def __init__(self, cfg: SecondOrderPlant, dt_s: float):
         self.cfg = cfg
         self.dt_s = dt_s
-        aug = np.zeros((3, 3))
-        aug[0, 1] = 1.0
-        aug[1, 0] = -cfg.b
-        aug[1, 1] = -cfg.a
-        aug[1, 2] = cfg.c
-        phi = expm(aug * dt_s)
-        self._p = [[float(phi[i, j]) for j in range(2)] for i in range(2)]
-        self._g = [float(phi[0, 2]), float(phi[1, 2])]
+        self.set_outflow_factor(1.0)
         self.level_v = pct_to_v(cfg.initial_level_pct)
         self.rate_v_s = 0.0
+
+    def set_outflow_factor(self, factor: float) -> None:
+        """θ'' = −a·θ' − f·b·θ + c·u (the self-regulation is the outflow)."""
+        cfg = self.cfg
+        aug = np.zeros((3, 3))
+        aug[0, 1] = 1.0
+        aug[1, 0] = -cfg.b * factor
+        aug[1, 1] = -cfg.a
+        aug[1, 2] = cfg.c
+        phi = expm(aug * self.dt_s)
+        self._p = [[float(phi[i, j]) for j in range(2)] for i in range(2)]
+        self._g = [float(phi[0, 2]), float(phi[1, 2])]
 
     def step(self, u_v: float) -> float:
         p, g = self._p, self._g
@@ -129,8 +155,12 @@ class Torricelli:
         self.cfg = cfg
         self.dt_s = dt_s
         self.area, self.k_pump, self.k_valve, self.dead_time_s = torricelli_constants(cfg)
+        self.k_valve_built = self.k_valve
         self._delay = _DelayLine(self.dead_time_s, dt_s)
         self.level_v = pct_to_v(cfg.initial_level_pct)
+
+    def set_outflow_factor(self, factor: float) -> None:
+        self.k_valve = self.k_valve_built * factor
 
     def _rate(self, h: float, u: float) -> float:
         return (self.k_pump * u - self.k_valve * math.sqrt(h if h > 0.0 else 0.0)) / self.area

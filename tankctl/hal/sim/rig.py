@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from tankctl.config import Plant, RigConfig, SimHardware
@@ -21,8 +21,9 @@ from tankctl.core.errors import WriteError
 from tankctl.core.units import SPAN_V, pct_to_v, s_to_ns
 from tankctl.hal import Reading, Status
 from tankctl.hal.scaling import to_reading
+from tankctl.hal.sim.actuator import Actuator
 from tankctl.hal.sim.faults import FaultSet
-from tankctl.hal.sim.plants import PlantModel, make_plant
+from tankctl.hal.sim.plants import PlantModel, make_plant, outflow_factor_at
 from tankctl.hal.sim.register import LOOP, OutputRegister
 from tankctl.hal.sim.sensor import SensorChain
 
@@ -52,6 +53,7 @@ class SimRig:
         spend: Callable[[int], None] = _no_spend,
         seed: int | None = None,
         output_register: Path | None = None,
+        valves: Sequence[tuple[float, float]] = (),
     ):
         hw = rig.hardware
         assert isinstance(hw, SimHardware)
@@ -69,6 +71,11 @@ class SimRig:
         self.seed = hw.seed if seed is None else seed
         self.description = f"SIMULATED TANK ({self.plant_cfg.model})"
         self.plant: PlantModel | None = None
+        self.actuator: Actuator | None = None
+        """The pump drive (dead zone, VFD ramp); None when the rig has neither."""
+        self.valves = tuple(sorted(valves))
+        """Hand-valve changes (t_s, outflow factor) of the profile."""
+        self._outflow_factor = 1.0
         self.sensor = SensorChain(hw.sensor, self.seed)
         self.u_v = 0.0
         """The output the pump holds now."""
@@ -87,6 +94,10 @@ class SimRig:
 
     def open(self) -> None:
         self.plant = make_plant(self.plant_cfg, self.period_s)
+        self.actuator = (
+            None if self.hw.actuator.is_ideal else Actuator(self.hw.actuator, self.period_s)
+        )
+        self._outflow_factor = 1.0
         self._n = 0
         self._quiet_until_s = -math.inf if self.faults else math.inf
         if self.register_path is not None:
@@ -111,11 +122,18 @@ class SimRig:
         assert plant is not None, "read before open"
         target = t_ns // self.period_ns
         pump_faults, load_faults = self._pump_faults, self._load_faults
+        actuator, valves = self.actuator, self.valves
         while self._n < target:
             self._n += 1
             t_s = self._n * self.period_s
-            pump_down = pump_faults and self.faults.active("pump_failure", t_s) is not None
-            u_plant_v = 0.0 if pump_down else self.u_v
+            if valves:
+                factor = outflow_factor_at(valves, t_s)
+                if factor != self._outflow_factor:
+                    self._outflow_factor = factor
+                    plant.set_outflow_factor(factor)
+            u_plant_v = self.u_v if actuator is None else actuator.step(self.u_v)
+            if pump_faults and self.faults.active("pump_failure", t_s) is not None:
+                u_plant_v = 0.0
             if load_faults:
                 # A load adds at the plant's input (lost inflow or extra outflow): it is
                 # not clamped to the pump's range.
