@@ -396,9 +396,13 @@ def test_the_reference_gain_adapts_to_a_stronger_plant_at_the_next_step() -> Non
     assert default.ntsmc is not None
     plant = FopdtPlant(gain=0.85, tau_s=25.0, dead_time_s=8.0)  # model: 0.64, 35 s, 4 s
     prof = Profile(
-        name="two steps",
-        duration_s=500.0,
-        setpoints=(SetpointChange(0.0, 40.0), SetpointChange(250.0, 50.0)),
+        name="three steps",
+        duration_s=750.0,
+        setpoints=(
+            SetpointChange(0.0, 30.0),
+            SetpointChange(250.0, 40.0),
+            SetpointChange(500.0, 50.0),
+        ),
     )
     overshoot = {}
     for gain_range in (1.0, 1.5):
@@ -411,37 +415,71 @@ def test_the_reference_gain_adapts_to_a_stronger_plant_at_the_next_step() -> Non
         plan = sim_plan(controller="ntsmc", gains=gains, profile=prof, plant=plant)
         run = simulate(plan)
         s = run.samples
-        second = s["t_s"] >= 250.0
-        overshoot[gain_range] = float(s["level_pct"][second].max()) - 50.0
+        third = s["t_s"] >= 500.0
+        overshoot[gain_range] = float(s["level_pct"][third].max()) - 50.0
         law = make_law("ntsmc", gains, LIMITS)
         assert isinstance(law, Ntsmc) and law.reference is not None
-    # Without adaptation the model's K stays 0.64; with it the step at 250 s is fed
-    # forward for a plant of K ≈ 0.85, and overshoots far less.
-    assert overshoot[1.5] < 0.5 * overshoot[1.0]
+    # Without adaptation the model's K stays 0.64; with it the step at 500 s is fed
+    # forward with the slope of the increment 30 -> 40 % (K ≈ 0.85): less overshoot.
+    assert overshoot[1.5] < 0.8 * overshoot[1.0]  # 3.7 -> 2.7 % (the dead time is 2x too)
     assert overshoot[1.0] > 1.0  # the case is a real one
 
 
-def test_the_gain_estimate_is_the_mean_level_over_the_mean_output() -> None:
+def _settle(ref: object, r_v: float, u_v: float, level_v: float, seconds: float) -> None:
     from tankctl.laws.reference import ReferenceModel
+
+    assert isinstance(ref, ReferenceModel)
+    for _ in range(round(seconds / 0.1)):
+        ref.now(r_v, level_v, 0.1)
+        ref.observe(u_v, level_v, 0.1)
+        ref.advance(0.1)
+
+
+def test_the_schedule_learns_the_offset_then_the_local_slope_from_increments() -> None:
+    from tankctl.laws.reference import ReferenceModel
+
+    # A pump with a 0.8 V dead zone on a linear tank: level = 0.64·5/4.2·(u − 0.8).
+    slope, dz = 0.64 * 5.0 / 4.2, 0.8
+
+    def u_for(level_v: float) -> float:
+        return dz + level_v / slope
 
     ref = ReferenceModel(
         gain=0.64, tau_s=35.0, dead_time_s=4.0, lag_s=10.0, u_min_v=0.0, u_max_v=5.0,
         derivative_tau_s=1.0, gain_range=1.5,
     )  # fmt: skip
-    for _ in range(600):  # 60 s at a steady setpoint: the plant holds 2 V on 2.35 V
-        ref.now(2.0, 2.0, 0.1)
-        ref.observe(2.35, 2.0)
-        ref.advance(0.1)
-    assert ref.k == 0.64  # no step yet: the model's own K
-    ref.now(2.5, 2.0, 0.1)
-    assert ref.k == pytest.approx(2.0 / 2.35, rel=1e-3)
-    far = ReferenceModel(
-        gain=0.64, tau_s=35.0, dead_time_s=4.0, lag_s=10.0, u_min_v=0.0, u_max_v=5.0,
-        derivative_tau_s=1.0, gain_range=1.5,
-    )  # fmt: skip
-    for _ in range(600):
-        far.now(2.0, 2.0, 0.1)
-        far.observe(0.5, 2.0)  # an apparent gain of 4: clipped to 0.64 · 1.5
-        far.advance(0.1)
-    far.now(2.5, 2.0, 0.1)
-    assert far.k == pytest.approx(0.96)
+    _settle(ref, 1.25, u_for(1.25), 1.25, 50.0)  # held 50 s < 1.5·T: not yet a point
+    ref.now(1.75, 1.25, 0.1)
+    assert (ref.k, ref.u0) == (0.64, 0.0)
+    ref.advance(0.1)
+    _settle(ref, 1.75, u_for(1.75), 1.75, 120.0)
+    ref.now(2.75, 1.75, 0.1)  # one point: the line to the model's zero point (u0 = 0)
+    assert ref.k == pytest.approx(1.75 / u_for(1.75), rel=1e-9)
+    assert ref.u0 == pytest.approx(0.0, abs=1e-9)
+    ref.advance(0.1)
+    _settle(ref, 2.75, u_for(2.75), 2.75, 120.0)
+    ref.now(3.0, 2.75, 0.1)  # two points: the slope of the increment, not the secant
+    assert ref.k == pytest.approx(slope, rel=1e-9)
+    assert ref.u0 == pytest.approx(dz, rel=1e-9)
+    secant = 2.75 / u_for(2.75)
+    assert abs(ref.k - secant) > 0.1
+
+
+def test_the_schedule_interpolates_clips_and_replaces_points() -> None:
+    from tankctl.laws.reference import add_point, schedule_line
+
+    points: list[tuple[float, float, int]] = []
+    for order, (u, y) in enumerate([(2.0, 1.0), (3.0, 1.5), (4.0, 2.5)], start=1):
+        add_point(points, u, y, order)
+    line = {"gain": 0.64, "offset_v": 0.0, "gain_range": 2.0}
+    k, u0 = schedule_line(points, 1.2, **line)  # between the first two
+    assert k == pytest.approx(0.5) and u0 + 1.0 / k == pytest.approx(2.0)
+    k, u0 = schedule_line(points, 3.5, **line)  # beyond: the last two, through the last
+    assert k == pytest.approx(1.0) and u0 + 2.5 / k == pytest.approx(4.0)
+    k, _ = schedule_line(points, 2.0, **{**line, "gain_range": 1.25})
+    assert k == pytest.approx(0.8)  # slope 1.0 clipped to 0.64·1.25
+    add_point(points, 3.6, 1.52, 4)  # the valve changed: the new point replaces the old
+    assert sorted(p[:2] for p in points) == [(2.0, 1.0), (3.6, 1.52), (4.0, 2.5)]
+    for order in range(5, 12):
+        add_point(points, 1.0 + order, 0.3 * order, order)
+    assert len(points) == 6 and min(p[2] for p in points) == 6

@@ -15,6 +15,7 @@ import numpy as np
 
 from tankctl.config import LawModel, OutputLimits
 from tankctl.laws.ntsmc import TRACK_Z
+from tankctl.laws.reference import ReferenceArray
 from tankctl.laws.smcr import PCT_PER_V, SmcrTuning
 
 Array = np.ndarray
@@ -100,91 +101,6 @@ class BatchTsmc(_Model):
         return clamp(u_raw, self.lo, self.hi), u_raw, s
 
 
-class BatchReference:
-    """``laws.reference.ReferenceModel`` for the runs whose gains have one (fixed dt)."""
-
-    def __init__(self, gains: Sequence[Any], limits: OutputLimits, derivative_tau_s: Array):
-        self.on = _col(gains, "reference_gain") > 0.0
-        self.gain = np.where(self.on, _col(gains, "reference_gain"), 1.0)
-        self.tau = np.where(self.on, _col(gains, "reference_tau_s"), 1.0)
-        self.dead = _col(gains, "reference_dead_time_s")
-        self.lag = _col(gains, "reference_lag_s")
-        self.weight = _col(gains, "reference_weight")
-        self.gain_range = _col(gains, "reference_gain_range")
-        self.adapt = self.on & (self.gain_range > 1.0)
-        self.k = self.gain.copy()
-        self.lo = limits.u_min_v
-        self.hi = np.maximum(limits.u_min_v, limits.u_max_v - _col(gains, "reference_headroom_v"))
-        self.tau_d = derivative_tau_s
-        self.buf: Array | None = None
-
-    def now(self, r: Array, theta: Array, dt: float) -> tuple[Array, Array, Array]:
-        """(u_ff, y_ref, D(y_ref)); every run not using the model gets (0, r, r_dot)."""
-        n = r.size
-        if self.buf is None:
-            self.delay = np.maximum(0, np.round(self.dead / dt)).astype(int)
-            self.size = int(self.delay.max()) + 1
-            self.buf = np.repeat(theta[:, None], self.size, axis=1)
-            self.pos = 0  # column of y_m(k)
-            self.rows = np.arange(n)
-            self.d = np.zeros(n)
-            self.y_ref_last = theta.copy()
-            self.decay = np.exp(-dt / self.tau)
-            self.u_avg = np.full(n, np.nan)
-            self.level_avg = np.zeros(n)
-            self.r_last = np.full(n, np.nan)
-            self.steady_s = np.zeros(n)
-            y_ref = theta.copy()
-        else:
-            y_ref = self.buf[self.rows, (self.pos - self.delay) % self.size]
-            self.d = (self.tau_d * self.d + y_ref - self.y_ref_last) / (self.tau_d + dt)
-        self.y_ref_last = y_ref
-        if self.adapt.any():
-            self._adapt(r, dt)
-        y_m = self.buf[:, self.pos]
-        u_m = (r + (self.tau / self.lag) * (r - y_m)) / self.k
-        u_m = np.minimum(np.maximum(u_m, self.lo), self.hi)
-        self.u_m = u_m
-        return np.where(self.on, self.weight * u_m, 0.0), y_ref, self.d
-
-    def _adapt(self, r: Array, dt: float) -> None:
-        """``ReferenceModel._adapt``: K := mean level / mean output at a step."""
-        first = np.isnan(self.r_last)
-        changed = ~first & (r != self.r_last)
-        self.r_last = r.copy()
-        if not changed.any():
-            self.steady_s = self.steady_s + dt
-            return
-        with np.errstate(divide="ignore", invalid="ignore"):
-            k = np.clip(
-                self.level_avg / self.u_avg,
-                self.gain / self.gain_range,
-                self.gain * self.gain_range,
-            )
-        use = (
-            self.adapt & changed & (self.steady_s >= self.tau) & ~np.isnan(self.u_avg)
-            & (self.u_avg > 0.1)
-        )  # fmt: skip
-        self.k = np.where(use, k, self.k)
-        self.steady_s = np.where(changed, 0.0, self.steady_s + dt)
-
-    def observe(self, u: Array, theta: Array) -> None:
-        """``ReferenceModel.observe``: the averages, low-passed with T."""
-        if not self.adapt.any():
-            return
-        a = 1.0 - self.decay
-        start = np.isnan(self.u_avg)
-        self.u_avg = np.where(start, u, self.u_avg + a * (u - self.u_avg))
-        self.level_avg = np.where(start, theta, self.level_avg + a * (theta - self.level_avg))
-
-    def advance(self) -> None:
-        assert self.buf is not None
-        y_ss = self.k * self.u_m
-        y_m = y_ss + (self.buf[:, self.pos] - y_ss) * self.decay
-        self.pos = (self.pos + 1) % self.size
-        self.buf[:, self.pos] = y_m
-
-
 class BatchNtsmc(_Model):
     def __init__(
         self,
@@ -194,11 +110,11 @@ class BatchNtsmc(_Model):
         derivative_tau_s: Array | None = None,
     ):
         super().__init__(models, limits)
-        self.reference: BatchReference | None = None
+        self.reference: ReferenceArray | None = None
         if any(g.reference_gain > 0.0 for g in gains):
             if derivative_tau_s is None:  # as the scalar law built without the gain set
                 derivative_tau_s = np.array([g.derivative_tau_s or 1.0 for g in gains])
-            self.reference = BatchReference(gains, limits, derivative_tau_s)
+            self.reference = ReferenceArray(gains, limits.u_min_v, limits.u_max_v, derivative_tau_s)
         self.alpha = _col(gains, "alpha")
         self.beta = _col(gains, "beta")
         self.h1 = _col(gains, "h1")
@@ -254,6 +170,8 @@ class BatchNtsmc(_Model):
         if ref is not None:
             base = np.where(ref.on, base + self.c * u_ff, base)
             ref.advance()
+        if ref is not None and ref.handing:
+            self._hand_over(ref.weight * ref.handover)
         s = e_dot + self.integral
         u_raw = (base + self.k * np.tanh(s / self.omega)) / self.c
         high, low = u_raw > self.hi, u_raw < self.lo
@@ -271,8 +189,17 @@ class BatchNtsmc(_Model):
         self.integral = plain
         u = clamp(u_raw, self.lo, self.hi)
         if ref is not None:
-            ref.observe(u, theta_raw)
+            ref.observe(u, theta_raw, dt)
         return u, u_raw, s
+
+    def _hand_over(self, u_v: Array) -> None:
+        """``Ntsmc._hand_over`` for the runs whose reference line changed."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.clip(
+                np.tanh(self.integral / self.omega) - self.c * u_v / self.k, -0.999999, 0.999999
+            )
+            moved = keep_finite(self.omega * np.arctanh(z), self.integral)
+        self.integral = np.where((u_v != 0.0) & (self.k > 0.0), moved, self.integral)
 
 
 class BatchPid:

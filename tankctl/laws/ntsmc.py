@@ -86,9 +86,13 @@ class NtsmcGains:
     """τ of a first-order filter on the level and its derivative the law sees, and on
     the reference with a reference model (s; added, laws/levelfilter.py); 0: off."""
     reference_gain_range: float = field(default=1.0, metadata={"ge": 1.0, "le": 4.0})
-    """> 1: at each setpoint change (after ≥ T of a steady one) the reference model's K
-    becomes the plant's apparent static gain (mean level / mean output), within
-    [K/range, K·range] (laws/reference.py); 1: the model's K throughout."""
+    """> 1: the reference model is scheduled over the run's settled setpoints: at each
+    setpoint change its line is the one through the two settled points (mean output,
+    mean level) around the new setpoint, the slope within [K/range, K·range]
+    (laws/reference.py); 1: the model's K and u₀ throughout."""
+    reference_offset_v: float = field(default=0.0, metadata={"ge": -5.0, "le": 5.0})
+    """u₀ of the affine reference model y = K·(u − u₀): the input at which the model's
+    level is zero (a pump's dead zone; V); 0: through the origin (Eq 29)."""
     reference_weight: float = field(default=1.0, metadata={"ge": 0.0, "le": 1.0})
     """κ: share of the reference model's input fed forward (u gains κ·u_ff); below 1
     the integral carries the rest, which tolerates a plant gain above the model's."""
@@ -146,6 +150,7 @@ class Ntsmc:
                     else (gains.derivative_tau_s or 1.0)
                 ),
                 gain_range=gains.reference_gain_range,
+                offset_v=gains.reference_offset_v,
             )
         self.level_filter = LevelFilter(gains.level_tau_s) if gains.level_tau_s > 0.0 else None
 
@@ -191,6 +196,9 @@ class Ntsmc:
     def update(self, x: LawInput) -> LawOutput:
         gains = self.gains
         g_term, e_dot, base = self._terms(x)
+        ref = self.reference
+        if ref is not None and ref.handover_v != 0.0 and gains.k > 0.0:
+            self._hand_over(gains.reference_weight * ref.handover_v)
         s = e_dot + self.integral
         u_raw = (base + gains.k * math.tanh(s / gains.omega)) / self.model.c
         high, low = u_raw > self.u_max_v, u_raw < self.u_min_v
@@ -206,11 +214,19 @@ class Ntsmc:
             self.integral = finite_or(self.integral + x.dt_s * g_term, self.integral)
         u_v = clamp(u_raw, self.u_min_v, self.u_max_v)
         if self.reference is not None:
-            self.reference.observe(u_v, x.theta_v)
+            self.reference.observe(u_v, x.theta_v, x.dt_s)
             self.reference.advance(x.dt_s)
         if self.level_filter is not None:
             self.level_filter.commit()
         return LawOutput(u_v, u_raw, s)
+
+    def _hand_over(self, u_v: float) -> None:
+        """The feedforward now carries ``u_v`` more of the steady input: take it off the
+        integral's share K·tanh(I/Ω)/C (the steady part, ė = 0)."""
+        g = self.gains
+        z = math.tanh(self.integral / g.omega) - self.model.c * u_v / g.k
+        z = min(max(z, -0.999999), 0.999999)
+        self.integral = finite_or(g.omega * math.atanh(z), self.integral)
 
     def initialize(self, u_v: float, x: LawInput) -> None:
         # Solve C·u = base + K·tanh((ė + I)/Ω) for I; if u is out of the law's reach
