@@ -56,7 +56,7 @@ NTSMC_EXP: dict[str, float | str] = {
     "h1": -2.0, "h2": -2.0, "h3": -2.0, "h4": "beta-2", "k": -2.0, "omega": -1.0,
     "alpha": 0.0, "beta": 0.0, "derivative_tau_s": 1.0,
     "reference_lag_s": 1.0, "reference_headroom_v": 0.0, "reference_weight": 0.0,
-    "reference_gain_range": 0.0,
+    "reference_gain_range": 0.0, "reference_offset_v": 0.0,
     # The reference model is the model itself (set in from_model, not scaled).
     "reference_gain": 0.0, "reference_tau_s": 0.0, "reference_dead_time_s": 0.0,
 }  # fmt: skip
