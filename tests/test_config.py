@@ -56,7 +56,14 @@ def test_shipped_rigs_load(name: str) -> None:
 
 
 def test_run_config_loads() -> None:
-    load_file(RunConfig, ROOT / "config" / "run.yaml")
+    path = ROOT / "config" / "run.yaml"
+    cfg = load_file(RunConfig, path)
+    raw = read_yaml(path)
+    assert raw, "config/run.yaml is empty"
+    for key, value in raw.items():  # every key written there is the value loaded
+        assert getattr(cfg, key) == value, key
+    assert load_gains(cfg.gains)[0].for_law(cfg.controller) is not None
+    assert load_rig(cfg.rig)[0].name
 
 
 def test_unknown_key_names_its_path_and_file(tmp_path: Path) -> None:

@@ -15,7 +15,7 @@ from tankctl.laws.base import sig
 from tankctl.runtime.controller import DerivativeFilter, SetpointPath
 
 LIMITS = OutputLimits()
-GAIN_SETS = ["tuned", "paper"]
+GAIN_SETS = ["default", "tuned", "paper"]  # default: the shipped run.yaml gains
 
 
 def laws_in(gain_set: str) -> list[str]:
@@ -159,10 +159,10 @@ def test_bumpless_initialisation_reproduces_last_output(
     law.initialize(u_last, x)
     out = law.update(x)
     probe = make_law(law_name, load_gains("tuned")[0], LIMITS)
-    # Where the law has the freedom (its reachable range), the first output equals u_last.
-    reachable = _reachable(probe, x)
-    if reachable[0] + 1e-6 < u_last < reachable[1] - 1e-6:
-        assert out.u_v == pytest.approx(u_last, abs=1e-6)
+    # Where the law has the freedom (its reachable range) the first output equals u_last;
+    # outside it, the nearest output the law can give.
+    lo, hi = _reachable(probe, x)
+    assert out.u_v == pytest.approx(clamp(u_last, lo, hi), abs=1e-6)
 
 
 def _reachable(law: object, x: LawInput) -> tuple[float, float]:

@@ -5,7 +5,8 @@
 - ``daqmx-hw``: the real ``DaqmxRig`` over NI-DAQmx and a real or NI MAX simulated
   device (opt-in: ``pytest --hardware``; rig file from ``$TANKCTL_HW_RIG``, default
   ``lab-tank``). On hardware nothing can be injected and the AO cannot be read back,
-  so the checks that need either are skipped there with that reason.
+  so the checks that need either are skipped there with that reason, and the output checks
+  compare what the rig last handed the driver (``written_v``) instead of a read-back.
 """
 
 from __future__ import annotations
@@ -66,6 +67,9 @@ class SimHarness:
     def pump_v(self) -> float:
         return self.rig.u_v
 
+    def written_v(self) -> float:
+        return self.rig.u_v
+
     def read(self, case: str) -> Reading:
         t_s = {"ok": 1.0, "read_error": 105.0, "open_wire": 205.0, "over_range": 305.0}[case]
         return self.rig.read(round(t_s * 1e9))
@@ -95,6 +99,9 @@ class DaqmxFakeHarness:
 
     def pump_v(self) -> float:
         return self.driver.ao_v
+
+    def written_v(self) -> float:
+        return self.rig.u_v
 
     def read(self, case: str) -> Reading:
         d = self.driver
@@ -128,6 +135,9 @@ class DaqmxHardwareHarness:
     def read(self, case: str) -> Reading:
         assert case == "ok"
         return self.rig.read(0)
+
+    def written_v(self) -> float:
+        return float(self.rig.u_v)
 
     def released(self) -> bool:
         return not self.rig.is_open
@@ -180,6 +190,9 @@ def test_read_returns_a_scaled_reading_with_a_status(h: Harness) -> None:
 def test_write_clamps_to_the_output_limits(h: Harness, u_v: float, expected_v: float) -> None:
     h.rig.open()
     h.rig.write(u_v)
+    # Every backend records what it handed the output; where the AO can be read back the
+    # pump must hold exactly that.
+    assert h.written_v() == expected_v
     if h.injects:
         assert h.pump_v() == expected_v
 
@@ -188,6 +201,7 @@ def test_safe_drives_zero_after_any_output(h: Harness) -> None:
     h.rig.open()
     h.rig.write(1.0 if not h.injects else 4.0)
     h.rig.safe()
+    assert h.written_v() == 0.0
     if h.injects:
         assert h.pump_v() == 0.0
 

@@ -59,9 +59,9 @@ def test_bumpless_start_reproduces_the_last_output(
     out = law.update(x)
     t = law.tuning  # type: ignore[attr-defined]
     free = theta * 20 / t.k + t.p_gain * (2.0 - theta) * 20  # u% without the switching term
-    reach = ((free - t.kd) / 20 + 1e-4, (free + t.kd) / 20 - 1e-4)
-    if reach[0] < u_last < reach[1]:
-        assert out.u_v == pytest.approx(u_last, abs=1e-5)
+    # Inside the reach of the switching term the first output is u_last; outside, its edge.
+    lo, hi = (min(max(u, 0.0), 5.0) for u in ((free - t.kd) / 20, (free + t.kd) / 20))
+    assert out.u_v == pytest.approx(min(max(u_last, lo), hi), abs=1e-5)
 
 
 def test_spec_ceo_check_on_the_paper_protocol() -> None:
