@@ -151,3 +151,49 @@ def test_nothing_cites_a_file_outside_the_repository() -> None:
         if any(f in line for f in forbidden)
     ]
     assert hits == []
+
+
+# A repo path as the docs name it: a top-level folder of the repository, then a file or
+# folder (``tankctl/laws/ntsmc.py``, ``config/gains/``, ``scripts/bench.py``). Placeholders
+# (``<law>``, ``*``, ``{…}``, ``NAME``) name a family, not one path, and are not checked.
+_ROOTS = ("tankctl", "docs", "tests", "scripts", "config", "hardware", "examples", ".ci")
+_PATH = re.compile(
+    r"(?<![\w./-])(?:\.\./)?((?:" + "|".join(re.escape(r) for r in _ROOTS) + r")/[\w./-]*[\w/])"
+)
+_PLACEHOLDER = re.compile(r"[<>*{}]|/[A-Z_]+(?:\.|/|$)")
+# Named in the docs on purpose, but not files of the repository:
+NOT_IN_REPO = {
+    "tankctl/data/": "in the installed package only (setup.py copies config/ and hardware/ there)",
+    "config/gains/x.yaml": "the file name in an example error message",
+}
+
+
+def named_paths(path: Path) -> list[tuple[int, str]]:
+    """(line, repo path) for every repo path named in a doc, code and links included."""
+    found = []
+    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        for m in _PATH.finditer(line):
+            name = m.group(1).rstrip(".")
+            tail = line[m.end(1) : m.end(1) + 1]
+            if (tail and tail in "<*{") or _PLACEHOLDER.search(name):
+                continue
+            found.append((number, name))
+    return found
+
+
+def test_every_repo_path_named_in_the_docs_exists() -> None:
+    missing = []
+    for doc in doc_files():
+        base = doc.parent
+        for number, name in named_paths(doc):
+            if name in NOT_IN_REPO:
+                continue
+            if not ((ROOT / name).exists() or (base / name).exists()):
+                missing.append(f"{doc.relative_to(ROOT)}:{number}: {name}")
+    assert not missing, "paths named in the docs that do not exist:\n  " + "\n  ".join(missing)
+
+
+def test_the_path_check_finds_a_missing_path(tmp_path: Path) -> None:
+    doc = tmp_path / "x.md"
+    doc.write_text("see `tankctl/model_gains.py` and tankctl/laws/<law>.py, docs/a.md.\n")
+    assert named_paths(doc) == [(1, "tankctl/model_gains.py"), (1, "docs/a.md")]

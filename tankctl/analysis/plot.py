@@ -13,6 +13,7 @@ Uses ``matplotlib.figure.Figure`` directly (no pyplot: no global state, no GUI).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -93,6 +94,22 @@ def zoom_window(run: FigureRun) -> tuple[float, float]:
     return (max(last_step, end - ZOOM_S), end)
 
 
+@dataclass(frozen=True)
+class RunAxes:
+    """The axes of the per-law layout: left, on one time axis; right, the zoom."""
+
+    level: Any
+    u: Any
+    s: Any
+    e: Any
+    zoom_level: Any
+    zoom_u: Any
+
+    @property
+    def left(self) -> tuple[Any, ...]:
+        return (self.level, self.u, self.s, self.e)
+
+
 def plot_runs(
     runs: Sequence[FigureRun],
     path: str | Path,
@@ -101,11 +118,22 @@ def plot_runs(
     t_range_s: tuple[float, float] | None = None,
 ) -> Path:
     """One figure of ``runs`` (one run: the paper's per-law layout)."""
-    import matplotlib.ticker as mticker
-
     figure = figure_class()
     out = check_output(path)
     fig = figure(figsize=(12, 9))
+    axes = _layout(fig)
+    normalise = len({r.law for r in runs}) > 1
+    window = zoom_window(runs[0])
+    draw_traces(axes, runs, window, t_range_s, normalise=normalise)
+    draw_marks(axes, runs[0], t_range_s)
+    draw_zoom(axes, runs, window)
+    _label(axes, runs[0], normalise=normalise, overlaid=len(runs) > 1)
+    fig.suptitle(title or title_of(runs))
+    save(fig, out)
+    return out
+
+
+def _layout(fig: Any) -> RunAxes:
     # fixed margins, not the constrained layout: that alone took half the render time
     grid = fig.add_gridspec(
         4,
@@ -118,16 +146,23 @@ def plot_runs(
         hspace=0.1,
         wspace=0.2,
     )
-    left = [fig.add_subplot(grid[0, 0])]
-    left += [fig.add_subplot(grid[i, 0], sharex=left[0]) for i in (1, 2, 3)]
-    ax_level, ax_u, ax_s, ax_e = left
+    first = fig.add_subplot(grid[0, 0])
+    u, s, e = (fig.add_subplot(grid[i, 0], sharex=first) for i in (1, 2, 3))
     zoom_level = fig.add_subplot(grid[0:2, 1])
     zoom_u = fig.add_subplot(grid[2:4, 1], sharex=zoom_level)
-    laws = {r.law for r in runs}
-    normalise = len(laws) > 1
+    return RunAxes(first, u, s, e, zoom_level, zoom_u)
+
+
+def draw_traces(
+    axes: RunAxes,
+    runs: Sequence[FigureRun],
+    window: tuple[float, float],
+    t_range_s: tuple[float, float] | None,
+    *,
+    normalise: bool,
+) -> None:
+    """Level, u, s and e of every run (and its zoomed level and u), with the setpoint."""
     overlaid = len(runs) > 1
-    first = runs[0]
-    window = zoom_window(first)
     for i, run in enumerate(runs):
         s = run.samples
         t = s["t_s"]
@@ -138,10 +173,10 @@ def plot_runs(
         color = f"C{i}"
         lw = 0.9 if not overlaid else 0.7
         e_pct = s["e_v"] * PCT_PER_V
-        ax_level.plot(
+        axes.level.plot(
             t[sel], s["level_pct"][sel], style, color=color, lw=lw, label=f"level, {run.label}"
         )
-        ax_u.plot(
+        axes.u.plot(
             t[sel],
             s["u_v"][sel],
             style,
@@ -156,13 +191,13 @@ def plot_runs(
                 float(np.nanpercentile(np.abs(surface), 99)) if np.isfinite(surface).any() else 1.0
             )
             surface = surface / (ref or 1.0)
-        ax_s.plot(t[sel], surface, style, color=color, lw=lw, label=run.label)
-        ax_e.plot(t[sel], e_pct[sel], style, color=color, lw=lw, label=run.label)
+        axes.s.plot(t[sel], surface, style, color=color, lw=lw, label=run.label)
+        axes.e.plot(t[sel], e_pct[sel], style, color=color, lw=lw, label=run.label)
         z = (t >= window[0]) & (t < window[1])
-        zoom_level.plot(t[z], s["level_pct"][z], style, color=color, lw=1.0, label=run.label)
-        zoom_u.plot(t[z], s["u_v"][z], style, color=color, lw=0.8, label=run.label)
+        axes.zoom_level.plot(t[z], s["level_pct"][z], style, color=color, lw=1.0, label=run.label)
+        axes.zoom_u.plot(t[z], s["u_v"][z], style, color=color, lw=0.8, label=run.label)
         if i == 0 or not np.array_equal(s["setpoint_pct"], runs[0].samples["setpoint_pct"]):
-            for ax, zs in ((ax_level, sel), (zoom_level, z)):
+            for ax, zs in ((axes.level, sel), (axes.zoom_level, z)):
                 ax.plot(
                     t[zs],
                     s["setpoint_pct"][zs],
@@ -172,13 +207,16 @@ def plot_runs(
                     drawstyle="steps-post",
                     label="setpoint r" if i == 0 else None,
                 )
-    # marks: steps (vertical lines, labelled) and disturbances (shaded spans)
+
+
+def draw_marks(axes: RunAxes, first: FigureRun, t_range_s: tuple[float, float] | None) -> None:
+    """Steps (vertical lines, labelled), disturbances (shaded spans), the output limits."""
     lo, hi = t_range_s if t_range_s is not None else (-np.inf, np.inf)
     for t_step, pct in first.steps:
         if lo <= t_step <= hi:
-            for ax in left:
+            for ax in axes.left:
                 ax.axvline(t_step, color="0.35", lw=0.6, ls=":")
-            ax_level.annotate(
+            axes.level.annotate(
                 f"r → {pct:g} %",
                 (t_step, 1.0),
                 xycoords=("data", "axes fraction"),
@@ -189,10 +227,10 @@ def plot_runs(
             )
     for t_d, dur, pct in first.disturbances:
         if lo <= t_d <= hi:
-            for ax in left:
+            for ax in axes.left:
                 ax.axvspan(t_d, t_d + max(dur, 0.5), color="tab:orange", alpha=0.18, lw=0)
             what = f"disturbance {pct:+g} %" if pct else "disturbance"
-            ax_level.annotate(
+            axes.level.annotate(
                 what,
                 (t_d, 1.0),
                 xycoords=("data", "axes fraction"),
@@ -203,25 +241,16 @@ def plot_runs(
                 bbox={"facecolor": "white", "edgecolor": "none", "pad": 1.0, "alpha": 0.85},
             )
     u_lo, u_hi = first.limits_v
-    for ax in (ax_u, zoom_u):
+    for ax in (axes.u, axes.zoom_u):
         for limit in (u_lo, u_hi):
             ax.axhline(limit, color="0.5", lw=0.5, ls="--")
         ax.set_ylim(u_lo - 0.08 * (u_hi - u_lo), u_hi + 0.08 * (u_hi - u_lo))
-    ax_e.axhline(0.0, color="0.5", lw=0.5)
-    ax_level.set_ylabel("level θ and setpoint r (%)")
-    ax_u.set_ylabel("pump output u (V)")
-    if normalise:
-        ax_s.set_ylabel("s / P99|s| of each law\n(normalised, no unit)")
-    else:
-        ax_s.set_ylabel(
-            f"sliding surface s ({S_UNITS.get(first.law, '?')})"
-            + ("\nPID: s = e" if first.law == "pid" else "")
-        )
-    ax_e.set_ylabel("error e = r − θ (%)")
-    ax_e.set_xlabel("time (s)")
-    for ax in left[:-1]:
-        ax.tick_params(labelbottom=False)
-    # steady-state zoom: centred on the final setpoint, at least ±1 %
+    axes.e.axhline(0.0, color="0.5", lw=0.5)
+
+
+def draw_zoom(axes: RunAxes, runs: Sequence[FigureRun], window: tuple[float, float]) -> None:
+    """The steady-state zoom's limits: centred on the final setpoint, at least ±1 %."""
+    first = runs[0]
     z_t = first.samples["t_s"]
     zsel = (z_t >= window[0]) & (z_t < window[1])
     if zsel.any():
@@ -239,23 +268,38 @@ def plot_runs(
             for run in runs
         ]
         half = max(1.0, 1.15 * float(np.nanmax(dev)))
-        zoom_level.set_ylim(r - half, r + half)
+        axes.zoom_level.set_ylim(r - half, r + half)
     if window[1] > window[0]:
-        zoom_level.set_xlim(*window)
-    zoom_level.set_title(f"steady state, t = {window[0]:g}–{window[1]:g} s", fontsize="medium")
-    zoom_level.set_ylabel("level θ and setpoint r (%)")
-    zoom_level.tick_params(labelbottom=False)
-    zoom_u.set_ylabel("pump output u (V)")
-    zoom_u.set_xlabel("time (s)")
-    for ax in (*left, zoom_level, zoom_u):
+        axes.zoom_level.set_xlim(*window)
+    axes.zoom_level.set_title(f"steady state, t = {window[0]:g}–{window[1]:g} s", fontsize="medium")
+
+
+def _label(axes: RunAxes, first: FigureRun, *, normalise: bool, overlaid: bool) -> None:
+    import matplotlib.ticker as mticker
+
+    axes.level.set_ylabel("level θ and setpoint r (%)")
+    axes.u.set_ylabel("pump output u (V)")
+    if normalise:
+        axes.s.set_ylabel("s / P99|s| of each law\n(normalised, no unit)")
+    else:
+        axes.s.set_ylabel(
+            f"sliding surface s ({S_UNITS.get(first.law, '?')})"
+            + ("\nPID: s = e" if first.law == "pid" else "")
+        )
+    axes.e.set_ylabel("error e = r − θ (%)")
+    axes.e.set_xlabel("time (s)")
+    for ax in axes.left[:-1]:
+        ax.tick_params(labelbottom=False)
+    axes.zoom_level.set_ylabel("level θ and setpoint r (%)")
+    axes.zoom_level.tick_params(labelbottom=False)
+    axes.zoom_u.set_ylabel("pump output u (V)")
+    axes.zoom_u.set_xlabel("time (s)")
+    for ax in (*axes.left, axes.zoom_level, axes.zoom_u):
         ax.grid(True, lw=0.3)
         ax.yaxis.set_major_locator(mticker.MaxNLocator(6))
-    ax_level.legend(loc="center right", fontsize="small")
+    axes.level.legend(loc="center right", fontsize="small")
     if overlaid:
-        ax_s.legend(loc="upper right", fontsize="x-small")
-    fig.suptitle(title or title_of(runs))
-    save(fig, out)
-    return out
+        axes.s.legend(loc="upper right", fontsize="x-small")
 
 
 def save(fig: Any, out: Path) -> None:

@@ -279,7 +279,8 @@ def gains_table(results: Results) -> list[Table]:
             columns=["controller", "gains", *(c[0] for c in columns)],
             notes=[
                 "Not in the paper. paper: Table 1 gains; tuned: `tankctl tune` on Eq 29 + Eq 31 "
-                "(the default); tuned-robust: also the nonlinear √h tank; SMCr: Camacho & "
+                "(not the run default: that is `default`); tuned-robust: also the nonlinear "
+                "√h tank; SMCr: Camacho & "
                 "Smith's published tuning from the FOPDT. Ts into ±2 % of the step, Ov in % "
                 "of the step, TV: total variation of u per second over the run.",
                 "SIMC PI (Kc = T/(K(τc+θ)), Ti = min(T, 4(τc+θ)), τc = θ) and λ-PI (Kc = "

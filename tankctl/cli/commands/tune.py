@@ -70,6 +70,11 @@ def register(sub: Any) -> None:
         action="store_true",
         help="print the gains comparison table (Markdown; -o writes it to a file)",
     )
+    p.add_argument(
+        "--write-docs",
+        action="store_true",
+        help="with --report: rewrite the generated tables of docs/tuning.md (in a clone)",
+    )
     p.set_defaults(handler=main)
 
 
