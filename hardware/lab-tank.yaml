@@ -16,6 +16,11 @@ hardware:
   timeout_s: 0.5             # one read or write call
   watchdog: auto             # E Series has none: tankctl check reports "not available"
   watchdog_timeout_s: 1.0
+  heartbeat:                 # the watchdog relay K1 in the VFD enable (wiring.md)
+    line: Dev1/port0/line0   # P0.0: toggled once per cycle by the loop thread
+    mode: required           # refuse to run if the line cannot be opened
+    timeout_s: 0.5           # the relay module's timeout; at least 3 periods
+    # readback_line: Dev1/port0/line1   # P0.1 on K1's aux NO contact: trips on a drop
 # level_v = gain * (ai_raw_v - offset_v). Nominal I/V: 0 V = 0 %, 5 V = 100 %.
 # tankctl check --rig lab-tank --calibrate rewrites only the two values below.
 scaling:

@@ -29,6 +29,7 @@ from tankctl.config.profile import Disturbance, FaultSpec, LoadStep, Profile, Se
 from tankctl.config.rig import (
     Alarms,
     DaqmxHardware,
+    DaqmxHeartbeat,
     FopdtPlant,
     Hardware,
     Plant,
@@ -37,8 +38,10 @@ from tankctl.config.rig import (
     SecondOrderPlant,
     SensorSim,
     SimHardware,
+    SimHeartbeat,
     TorricelliPlant,
     Validation,
+    heartbeat_period_refusal,
 )
 from tankctl.config.run import RunConfig, parse_speed
 from tankctl.core.names import LAWS
@@ -53,6 +56,7 @@ __all__ = [
     "LAWS",
     "Alarms",
     "DaqmxHardware",
+    "DaqmxHeartbeat",
     "Disturbance",
     "FaultSpec",
     "FopdtPlant",
@@ -73,12 +77,14 @@ __all__ = [
     "SensorSim",
     "SetpointChange",
     "SimHardware",
+    "SimHeartbeat",
     "SmcGains",
     "SmcrGains",
     "TorricelliPlant",
     "TsmcGains",
     "Validation",
     "available",
+    "heartbeat_period_refusal",
     "load_file",
     "load_gains",
     "load_named",

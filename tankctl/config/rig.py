@@ -22,8 +22,10 @@ from tankctl.laws.base import OutputLimits
 __all__ = [
     "Alarms",
     "DaqmxHardware",
+    "DaqmxHeartbeat",
     "FopdtPlant",
     "Hardware",
+    "HeartbeatRelay",
     "OutputLimits",
     "Plant",
     "RigConfig",
@@ -31,6 +33,7 @@ __all__ = [
     "SecondOrderPlant",
     "SensorSim",
     "SimHardware",
+    "SimHeartbeat",
     "TorricelliPlant",
     "Validation",
 ]
@@ -95,12 +98,80 @@ class SensorSim:
             raise ValueError("sensor.ai_min_v must be below sensor.ai_max_v")
 
 
+RELAY_TIMEOUT = {"gt": 0.0, "le": 10.0}
+
+HEARTBEAT_PERIODS = 3
+"""The relay's timeout must be at least this many sample periods: one late or missed
+cycle (an edge gap of two periods plus jitter) never drops it (checked by the run plan,
+which knows the period; hardware/wiring.md)."""
+
+
+@dataclass(frozen=True)
+class SimHeartbeat:
+    """The virtual tank's watchdog relay: without a heartbeat edge for ``timeout_s`` of run
+    time it drops, and the pump gets no power whatever the AO says, until re-armed."""
+
+    timeout_s: float = field(default=0.5, metadata=RELAY_TIMEOUT)
+
+
+@dataclass(frozen=True)
+class DaqmxHeartbeat:
+    """The heartbeat line that holds the watchdog relay K1 in the VFD enable
+    (hardware/wiring.md): toggled once per cycle by the loop thread, software-timed."""
+
+    line: str = ""
+    """Digital output line, e.g. ``Dev1/port0/line0`` (P0.0 on the BNC-2120)."""
+    mode: Literal["required", "auto", "off"] = "required"
+    """required: refuse to run without the line; auto: use it if it opens, else say so
+    once; off: do not drive it."""
+    timeout_s: float = field(default=0.5, metadata=RELAY_TIMEOUT)
+    """The relay's timeout as built (the watchdog module's setting), at least
+    ``HEARTBEAT_PERIODS`` sample periods."""
+    readback_line: str = ""
+    """Optional digital input wired to K1's auxiliary NO contact: reads 1 while K1 holds.
+    Without it tankctl toggles the line but cannot see the relay."""
+
+    def check(self) -> None:
+        if self.mode != "off" and not self.line.strip():
+            raise ValueError(
+                "hardware.heartbeat.line must name the digital line that holds the relay "
+                "(e.g. Dev1/port0/line0), or set mode: off"
+            )
+        for key, value in (("line", self.line), ("readback_line", self.readback_line)):
+            if value and "/" not in value:
+                raise ValueError(
+                    f"hardware.heartbeat.{key} {value!r} must be a physical line "
+                    "DEVICE/portP/lineL, e.g. Dev1/port0/line0"
+                )
+        if self.readback_line and self.readback_line == self.line:
+            raise ValueError("hardware.heartbeat.readback_line must not be the heartbeat line")
+
+
+HeartbeatRelay = SimHeartbeat | DaqmxHeartbeat
+
+
+def heartbeat_period_refusal(relay: HeartbeatRelay | None, period_s: float) -> str | None:
+    """Why ``relay``'s timeout does not fit the sample period (None: it fits)."""
+    if relay is None or (isinstance(relay, DaqmxHeartbeat) and relay.mode == "off"):
+        return None
+    least_s = HEARTBEAT_PERIODS * period_s
+    if relay.timeout_s < least_s - 1e-12:
+        return (
+            f"hardware.heartbeat.timeout_s {relay.timeout_s:g} s is shorter than "
+            f"{HEARTBEAT_PERIODS} periods ({least_s:g} s at --period {period_s:g}): one late "
+            "cycle would drop the relay; use a longer relay timeout or a shorter period"
+        )
+    return None
+
+
 @dataclass(frozen=True)
 class SimHardware:
     backend: Literal["sim"] = "sim"
     plant: Plant = field(default_factory=FopdtPlant)
     sensor: SensorSim = field(default_factory=SensorSim)
     seed: int = field(default=1, metadata={"ge": 0, "le": MAX_SEED})
+    heartbeat: SimHeartbeat | None = None
+    """The modelled watchdog relay (None: the pump always has power)."""
 
 
 @dataclass(frozen=True)
@@ -134,6 +205,8 @@ class DaqmxHardware:
     watchdog_timeout_s: float = field(default=1.0, metadata={"gt": 0.0, "le": 60.0})
     watchdog_device: str = ""
     """Device that owns the watchdog timer (a cDAQ chassis, e.g. cDAQ1); empty: ``device``."""
+    heartbeat: DaqmxHeartbeat | None = None
+    """The heartbeat line of the watchdog relay (None: not driven)."""
 
     def check(self) -> None:
         if not self.device.strip():

@@ -26,6 +26,7 @@ from tankctl.config import LAWS, GainSet, OutputLimits
 from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, ConfigError, TankctlError
 from tankctl.core.units import clamp, pct_to_v, s_to_ns, v_to_pct
 from tankctl.hal import Rig
+from tankctl.hal.relay import HeartbeatRelay, RelayState, dropped_at_s, relay_of
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.log.schema import Stats
 from tankctl.log.writer import LogSink
@@ -136,6 +137,8 @@ class RuntimeStatus:
     """The H alarm: setpoints above it are refused."""
     u_min_v: float
     u_max_v: float
+    relay: str = RelayState.OFF
+    """The heartbeat relay: off, held, toggling or dropped (``hal.relay.RelayState``)."""
 
 
 @dataclass
@@ -160,6 +163,10 @@ class _LawFault(Exception):
 
 def _no_beat(k: int) -> None:
     pass
+
+
+def _no_relay() -> bool:
+    return True
 
 
 class Runtime:
@@ -241,6 +248,9 @@ class Runtime:
         self._next_setpoint = 0
         self._stop: tuple[str, int] | None = None
         self._fatal: str | None = None
+        self.relay: HeartbeatRelay | None = None
+        """The rig's heartbeat relay, known once it is open (``hal.relay``)."""
+        self._relay_down = False
 
     # --- control from outside (signals, console) -------------------------------------------
 
@@ -264,6 +274,7 @@ class Runtime:
             setpoint_max_pct=self.safety.alarms_cfg.h_pct,
             u_min_v=self.limits.u_min_v,
             u_max_v=self.limits.u_max_v,
+            relay=str(self.relay.state) if self.relay is not None else RelayState.OFF,
         )
 
     def request_stop(self, reason: str, exit_code: int = EXIT_OK) -> None:
@@ -422,7 +433,7 @@ class Runtime:
         if self.mode != Mode.TRIPPED:
             self._event("operator", "acknowledged (nothing latched)", source=src)
             return
-        cause = self.safety.trip_cause()
+        cause = self.safety.trip_cause() or self._rearm_relay(src)
         if cause:
             self._event("operator", f"acknowledge refused: {cause}", source=src)
             return
@@ -441,6 +452,14 @@ class Runtime:
         try:
             self.rig.open()
             self._event("run", f"rig opened ({self.rig.description}), output 0 V")
+            self.relay = relay = relay_of(self.rig)
+            if relay is not None:
+                self._event(
+                    "run",
+                    f"{relay.name}: one edge per cycle after the write, timeout "
+                    f"{relay.timeout_s:g} s",
+                    relay=str(relay.state),
+                )
             self.publisher.start()
             if self.clock.realtime:
                 # A log/console thread holding the GIL must hand it back within 100 µs
@@ -537,6 +556,7 @@ class Runtime:
         next_setpoint_s = setpoints[0][0] if setpoints else math.inf
         end_k = self.end_k if self.end_k is not None else math.inf
         beat = self.heartbeat.beat if self.heartbeat is not None else _no_beat
+        relay_edge = self.relay.edge if self.relay is not None else _no_relay
         parent_gone = self.parent.gone if self.parent is not None else None
         # getppid is ~0.1 µs: every cycle in real time, every 64th in lock-step (µs cycles)
         parent_mask = 0 if clock.realtime else 63
@@ -621,6 +641,8 @@ class Runtime:
 
             rig.write(u)
             self.u_v = u
+            if not relay_edge():  # the heartbeat: only after a successful write
+                self._relay_dropped()
             beat(k)  # ~0.1 µs, counted in write_us: part of the output path
             t_write = perf()
 
@@ -653,6 +675,33 @@ class Runtime:
             k += 1
             if self.consecutive_misses and now_ns() < start + k * period_ns:
                 self.consecutive_misses = 0  # this cycle finished in time
+
+    def _relay_dropped(self) -> None:
+        """The relay cut the pump: trip (0 V now) so the law does not wind up against a
+        dead pump. Logged once per drop; it stays latched until acknowledged."""
+        relay = self.relay
+        if relay is None or self._relay_down:
+            return
+        self._relay_down = True
+        why = relay.drop_detail()
+        at_s = dropped_at_s(relay)
+        when = {"dropped_at_s": at_s} if math.isfinite(at_s) else {}
+        self._event("fault", why, relay=str(RelayState.DROPPED), relay_name=relay.name, **when)
+        self._trip(why)
+        self.rig.safe()
+        self.u_v = 0.0
+
+    def _rearm_relay(self, src: str) -> str | None:
+        """Acknowledging a relay drop re-arms it; why not, if it does not hold again."""
+        relay = self.relay
+        if relay is None or not self._relay_down:
+            return None
+        refusal = relay.rearm()
+        if refusal is not None:
+            return refusal
+        self._relay_down = False
+        self._event("operator", f"{relay.name} re-armed by {src}", relay=str(relay.state))
+        return None
 
     def _orphaned(self) -> tuple[str, int]:
         assert self.parent is not None

@@ -24,6 +24,7 @@ from tankctl.config import (
     RigConfig,
     RunConfig,
     SimHardware,
+    heartbeat_period_refusal,
     load_gains,
     load_profile,
     load_rig,
@@ -220,6 +221,10 @@ def plan_run(
         if not sim:
             raise UsageError("--sim-ao: only the virtual tank has a file for its output")
         sim_ao_path = _check_register_path(Path(sim_ao))
+
+    relay_refusal = heartbeat_period_refusal(rig_cfg.hardware.heartbeat, run.period_s)
+    if relay_refusal is not None:
+        raise ConfigError(relay_refusal, file=str(rig_path))
 
     setpoints = setpoint_schedule(run.setpoint_pct, prof)
     for _, pct in setpoints:

@@ -20,6 +20,7 @@ from tankctl.config import Plant, RigConfig, SimHardware
 from tankctl.core.errors import WriteError
 from tankctl.core.units import SPAN_V, pct_to_v, s_to_ns
 from tankctl.hal import Reading, Status
+from tankctl.hal.relay import SimRelay
 from tankctl.hal.scaling import to_reading
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.hal.sim.plants import PlantModel, make_plant
@@ -52,6 +53,7 @@ class SimRig:
         spend: Callable[[int], None] = _no_spend,
         seed: int | None = None,
         output_register: Path | None = None,
+        clock: Callable[[], int] | None = None,
     ):
         hw = rig.hardware
         assert isinstance(hw, SimHardware)
@@ -84,10 +86,17 @@ class SimRig:
         self._latency_ns = s_to_ns(hw.sensor.latency_s)
         self.register_path = output_register
         self._register: OutputRegister | None = None
+        self._clock = clock
+        """The run's clock (``now_ns``): it dates the relay's heartbeat edges."""
+        self.relay: SimRelay | None = None
+        """The modelled watchdog relay (``hardware.heartbeat``), made fresh by ``open``."""
 
     def open(self) -> None:
         self.plant = make_plant(self.plant_cfg, self.period_s)
         self._n = 0
+        # A new run re-arms the relay.
+        hb = self.hw.heartbeat
+        self.relay = SimRelay(hb.timeout_s, self._clock) if hb is not None else None
         self._quiet_until_s = -math.inf if self.faults else math.inf
         if self.register_path is not None:
             path = self.register_path
@@ -111,10 +120,13 @@ class SimRig:
         assert plant is not None, "read before open"
         target = t_ns // self.period_ns
         pump_faults, load_faults = self._pump_faults, self._load_faults
+        relay = self.relay
         while self._n < target:
             self._n += 1
             t_s = self._n * self.period_s
             pump_down = pump_faults and self.faults.active("pump_failure", t_s) is not None
+            if relay is not None and not relay.powered((self._n - 1) * self.period_ns):
+                pump_down = True  # the relay cut the pump's enable, whatever the AO holds
             u_plant_v = 0.0 if pump_down else self.u_v
             if load_faults:
                 # A load adds at the plant's input (lost inflow or extra outflow): it is
@@ -122,6 +134,8 @@ class SimRig:
                 u_plant_v += self.faults.active("load", t_s) or 0.0
             plant.step(u_plant_v)
         self._t_s = t_s = target * self.period_s
+        if relay is not None:
+            relay.sync(target * self.period_ns)
         if self._latency_ns:
             self.spend(self._latency_ns)
         if t_s >= self._quiet_until_s:  # never without faults
@@ -186,6 +200,8 @@ class SimRig:
 
     def close(self) -> None:
         self.is_open = False
+        if self.relay is not None:
+            self.relay.stop()
         if self._register is not None:
             self._register.close()
             self._register = None
