@@ -50,6 +50,8 @@ class FakeDevice:
     ao_channels: int = 2
     terminals: tuple[str, ...] = ("RSE", "NRSE", "DIFF")
     has_watchdog: bool = False
+    dio_lines: int = 8
+    """port0/line0..7 (an E Series has 8 static DIO lines)."""
 
 
 class FakeDriver:
@@ -81,6 +83,10 @@ class FakeDriver:
         self.sensor = SensorChain(sensor or SensorSim(noise_rms_v=0.0), seed)
         self.watchdog: FakeWatchdog | None = None
         self._sampled = False
+        self.do_history: list[bool] = []
+        """Every level written to a DO line, in order."""
+        self.readback: bool = True
+        """What a DI line reads (the relay's aux contact: True while K1 holds)."""
 
     # --- helpers for tests -----------------------------------------------------------------
 
@@ -164,6 +170,33 @@ class FakeDriver:
         self.open_tasks.append(self.watchdog)
         return self.watchdog
 
+    def _line(self, line: str) -> None:
+        device, _, chan = line.partition("/")
+        dev = self._find(device)
+        port, _, bit = chan.partition("/")
+        if not (port == "port0" and bit.startswith("line") and bit[4:].isdigit()):
+            raise daq_error(-200170, f"Physical Channel Name: {line}")
+        if int(bit[4:]) >= dev.dio_lines:
+            raise daq_error(-200170, f"Physical Channel Name: {line}")
+        if line in self.reserved:
+            raise daq_error(-50103, f"Device: {device}")
+
+    def open_do(self, line: str, timeout_s: float) -> FakeDo:
+        self.calls.append(("open_do", line, timeout_s))
+        self._check("open_do")
+        self._line(line)
+        task = FakeDo(self, line)
+        self.open_tasks.append(task)
+        return task
+
+    def open_di(self, line: str, timeout_s: float) -> FakeDi:
+        self.calls.append(("open_di", line, timeout_s))
+        self._check("open_di")
+        self._line(line)
+        task = FakeDi(self, line)
+        self.open_tasks.append(task)
+        return task
+
     # --- the "hardware" --------------------------------------------------------------------
 
     def sample_ai(self) -> float:
@@ -242,4 +275,40 @@ class FakeWatchdog:
 
     def close(self) -> None:
         self.driver.calls.append(("wd.close",))
+        self.closed = True
+
+
+@dataclass
+class FakeDo:
+    driver: FakeDriver
+    line: str
+    closed: bool = False
+
+    def write(self, high: bool) -> None:
+        d = self.driver
+        d.calls.append(("do.write", high))
+        assert not self.closed, "write on a closed task"
+        d._check("do.write")
+        d.do_history.append(high)
+
+    def close(self) -> None:
+        self.driver.calls.append(("do.close",))
+        self.closed = True
+
+
+@dataclass
+class FakeDi:
+    driver: FakeDriver
+    line: str
+    closed: bool = False
+
+    def read(self) -> bool:
+        d = self.driver
+        d.calls.append(("di.read",))
+        assert not self.closed, "read on a closed task"
+        d._check("di.read")
+        return d.readback
+
+    def close(self) -> None:
+        self.driver.calls.append(("di.close",))
         self.closed = True

@@ -219,7 +219,10 @@ def test_check_on_hardware_reports_driver_channels_watchdog(
     driver.ai_override_v = 2.0
     assert session(["--reads", "5"], driver) == 0
     out = capsys.readouterr().out
-    assert "HARDWARE Dev1 (PCI-6024E), no watchdog: opened, output 0 V" in out
+    assert (
+        "HARDWARE Dev1 (PCI-6024E), no watchdog, heartbeat on Dev1/port0/line0 (0.5 s): "
+        "opened, output 0 V"
+    ) in out
     assert "NI-DAQmx 19.5.0 · AI Dev1/ai0 DIFF -10..10 V · AO Dev1/ao0 0..5 V" in out
     assert "watchdog: not available on Dev1 (DAQmx -200662" in out
 

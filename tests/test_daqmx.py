@@ -53,9 +53,13 @@ def test_lab_tank_opens_exactly_these_channels_zero_first() -> None:
         ("open_ao", "Dev1/ao0", 0.0, 5.0, 0.5),
         ("ao.write", 0.0),
         ("open_ai", "Dev1/ai0", "DIFF", -10.0, 10.0, 0.5),
+        ("open_do", "Dev1/port0/line0", 0.5),  # the heartbeat last, low
+        ("do.write", False),
     ]
     assert driver.ao_v == 0.0
-    assert rig.description == "HARDWARE Dev1 (PCI-6024E), no watchdog"
+    assert rig.description == (
+        "HARDWARE Dev1 (PCI-6024E), no watchdog, heartbeat on Dev1/port0/line0 (0.5 s)"
+    )
     assert "not available on Dev1" in rig.watchdog_note and "-200662" in rig.watchdog_note
 
 
@@ -99,7 +103,14 @@ def test_close_writes_zero_then_releases_watchdog_ao_ai() -> None:
     rig.write(4.0)
     driver.calls.clear()
     rig.close()
-    assert driver.calls == [("ao.write", 0.0), ("wd.close",), ("ao.close",), ("ai.close",)]
+    assert driver.calls == [
+        ("ao.write", 0.0),
+        ("wd.close",),
+        ("ao.close",),
+        ("ai.close",),
+        ("do.write", False),  # the heartbeat line low and released last, after 0 V
+        ("do.close",),
+    ]
     assert driver.ao_v == 0.0 and not rig.is_open
 
 
@@ -213,13 +224,14 @@ def test_watchdog_on_a_cdaq_chassis_is_armed_and_kicked_every_read() -> None:
         ai_channel="ai0",
         watchdog_device="cDAQ1",
         watchdog_timeout_s=0.5,
+        heartbeat=None,
     )
     # ai on another module: this rig uses one device name, so give the module its AI.
     driver.devices_[0].ai_channels = 1
     rig.open()
     assert ("open_watchdog", "cDAQ1", "cDAQ1Mod1/ao0", 0.5, 0.0) in driver.calls
     assert driver.call_names().index("open_watchdog") < driver.call_names().index("open_ao")
-    assert rig.description.endswith("watchdog 0.5 s")
+    assert rig.description.endswith("watchdog 0.5 s, heartbeat off: the relay is not driven")
     driver.calls.clear()
     rig.read(0)
     rig.read(1)

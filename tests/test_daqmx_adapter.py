@@ -42,6 +42,9 @@ class RecordingInterpreter:
             return object(), True
         if name == "read_analog_scalar_f64":
             return 2.0
+        if name == "read_digital_lines":
+            args[-1][0] = True  # the relay's aux contact is closed
+            return args[-1], 1, 1
         if name == "get_system_info_attribute_uint32":
             return {0x1272: 19, 0x1923: 5, 0x2F22: 0}.get(args[0], 0)
         if name == "get_system_info_attribute_string":
@@ -171,3 +174,30 @@ def test_our_error_codes_are_nidaqmx_codes() -> None:
         "WATCHDOG_TIMER_NOT_SUPPORTED",
     ):
         assert getattr(daqmx, name) == DAQmxErrors[name].value, name
+
+
+def test_heartbeat_line_is_a_started_on_demand_do_task(interp: RecordingInterpreter) -> None:
+    """One line per channel, started once, one software-timed write per edge: no counter
+    output, no sample clock (those would keep toggling when the PC dies)."""
+    do = NidaqmxDriver().open_do("Dev1/port0/line0", 0.5)
+    create = next(args for name, args in interp.calls if name == "create_do_chan")
+    assert create[1] == "Dev1/port0/line0"
+    assert create[3] == nidaqmx.constants.LineGrouping.CHAN_PER_LINE.value
+    assert "start_task" in interp.names()
+    assert not [n for n in interp.names() if "co_" in n or "samp_clk" in n or "pulse" in n]
+    do.write(True)
+    name, args = interp.calls[-1]
+    assert name == "write_digital_lines"
+    _, samples, auto_start, timeout, _, data = args
+    assert (samples, auto_start, timeout, list(data)) == (1, False, 0.5, [True])
+    do.close()
+    assert interp.calls[-1][0] == "clear_task"
+
+
+def test_readback_line_is_an_on_demand_di_task(interp: RecordingInterpreter) -> None:
+    di = NidaqmxDriver().open_di("Dev1/port0/line1", 0.5)
+    create = next(args for name, args in interp.calls if name == "create_di_chan")
+    assert create[1] == "Dev1/port0/line1"
+    assert di.read() is True
+    assert interp.calls[-1][0] == "read_digital_lines"
+    di.close()

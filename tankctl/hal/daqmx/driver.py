@@ -86,6 +86,20 @@ class Watchdog(Protocol):
     def close(self) -> None: ...
 
 
+class DoLine(Protocol):
+    def write(self, high: bool) -> None:
+        """One on-demand sample on one digital line: the line holds it."""
+
+    def close(self) -> None: ...
+
+
+class DiLine(Protocol):
+    def read(self) -> bool:
+        """One on-demand sample of one digital line."""
+
+    def close(self) -> None: ...
+
+
 class Driver(Protocol):
     def version(self) -> str: ...
 
@@ -107,6 +121,13 @@ class Driver(Protocol):
     ) -> Watchdog:
         """A started DAQmx watchdog task on ``device`` that drives ``ao_physical`` to
         ``expire_v`` volts when it expires. Raises DaqmxError where there is none."""
+
+    def open_do(self, line: str, timeout_s: float) -> DoLine:
+        """A DO task on one line (``Dev1/port0/line0``), started, software-timed (on demand):
+        never a counter or a hardware-timed pulse train, which run on when the PC dies."""
+
+    def open_di(self, line: str, timeout_s: float) -> DiLine:
+        """A DI task on one line, started, software-timed (on demand)."""
 
 
 # --- the real driver -------------------------------------------------------------------------
@@ -246,6 +267,66 @@ class NidaqmxDriver:
                     task.close()
                 raise
         return _NiWatchdog(self, task)
+
+    def open_do(self, line: str, timeout_s: float) -> DoLine:
+        nidaqmx = self._nidaqmx
+        with self._translate():
+            task = nidaqmx.Task()
+            try:
+                task.do_channels.add_do_chan(
+                    line, line_grouping=nidaqmx.constants.LineGrouping.CHAN_PER_LINE
+                )
+                task.start()
+                writer = nidaqmx.stream_writers.DigitalSingleChannelWriter(
+                    task.out_stream, auto_start=False
+                )
+            except BaseException:
+                with suppress(Exception):  # keep the first error, not the cleanup's
+                    task.close()
+                raise
+        return _NiDo(self, task, writer, timeout_s)
+
+    def open_di(self, line: str, timeout_s: float) -> DiLine:
+        nidaqmx = self._nidaqmx
+        with self._translate():
+            task = nidaqmx.Task()
+            try:
+                task.di_channels.add_di_chan(
+                    line, line_grouping=nidaqmx.constants.LineGrouping.CHAN_PER_LINE
+                )
+                task.start()
+                reader = nidaqmx.stream_readers.DigitalSingleChannelReader(task.in_stream)
+            except BaseException:
+                with suppress(Exception):  # keep the first error, not the cleanup's
+                    task.close()
+                raise
+        return _NiDi(self, task, reader, timeout_s)
+
+
+class _NiDo:
+    def __init__(self, driver: NidaqmxDriver, task: Any, writer: Any, timeout_s: float):
+        self._driver, self._task, self._writer, self._timeout = driver, task, writer, timeout_s
+
+    def write(self, high: bool) -> None:
+        with self._driver._translate():
+            self._writer.write_one_sample_one_line(high, timeout=self._timeout)
+
+    def close(self) -> None:
+        with self._driver._translate():
+            self._task.close()
+
+
+class _NiDi:
+    def __init__(self, driver: NidaqmxDriver, task: Any, reader: Any, timeout_s: float):
+        self._driver, self._task, self._reader, self._timeout = driver, task, reader, timeout_s
+
+    def read(self) -> bool:
+        with self._driver._translate():
+            return bool(self._reader.read_one_sample_one_line(timeout=self._timeout))
+
+    def close(self) -> None:
+        with self._driver._translate():
+            self._task.close()
 
 
 class _NiAi:

@@ -14,7 +14,10 @@ Safe output (docs/safety.md):
 - ``safe`` and ``close`` write 0 V, then ``close`` releases the tasks;
 - the DAQmx watchdog (cDAQ and some others; E Series has none) is armed where the
   device has one: if the loop stops kicking it, the hardware sets the AO to 0 V;
-- ``force_zero_output`` is for the supervisor, after the loop process died.
+- ``force_zero_output`` is for the supervisor, after the loop process died;
+- the heartbeat line of the watchdog relay (``hardware.heartbeat``,
+  ``tankctl.hal.daqmx.heartbeat``) opens last, low, and is driven low and released
+  last on every way out.
 
 DAQmx errors become one-line tankctl errors that keep the DAQmx code: a device
 that is absent, a channel that does not exist and a resource reserved by another
@@ -42,6 +45,7 @@ from tankctl.hal.daqmx.driver import (
     first_line,
     load_driver,
 )
+from tankctl.hal.daqmx.heartbeat import DaqmxRelay, HeartbeatWriteError
 from tankctl.hal.scaling import to_reading
 
 # DAQmx status codes (names as in nidaqmx.error_codes.DAQmxErrors).
@@ -137,6 +141,9 @@ class DaqmxRig:
         self._ai: AiChannel | None = None
         self._ao: AoChannel | None = None
         self._wd: Watchdog | None = None
+        self.relay: DaqmxRelay | None = None
+        """The heartbeat line of the watchdog relay (``hardware.heartbeat``), once open."""
+        self.heartbeat_note = "not opened"
 
     @property
     def is_open(self) -> bool:
@@ -172,6 +179,7 @@ class DaqmxRig:
             self._ai = driver.open_ai(
                 hw.ai_physical, hw.terminal, hw.ai_min_v, hw.ai_max_v, hw.timeout_s
             )
+            self._open_heartbeat(driver)
         except DaqmxError as exc:
             self._release(quiet=True)
             raise DaqmxUnavailableError(explain(exc, hw, subject), exc.code) from None
@@ -180,7 +188,31 @@ class DaqmxRig:
             raise
         simulated = ", NI MAX simulated" if info.simulated else ""
         wd = f"watchdog {hw.watchdog_timeout_s:g} s" if self._wd else "no watchdog"
-        self.description = f"HARDWARE {info.name} ({info.product_type}{simulated}), {wd}"
+        self.description = (
+            f"HARDWARE {info.name} ({info.product_type}{simulated}), {wd}, "
+            f"heartbeat {self.heartbeat_note}"
+        )
+
+    def _open_heartbeat(self, driver: Driver) -> None:
+        hb = self.hw.heartbeat
+        if hb is None or hb.mode == "off":
+            self.heartbeat_note = "off: the relay is not driven"
+            return
+        try:
+            self.relay = DaqmxRelay.open(driver, hb, self.hw.timeout_s)
+        except DaqmxError as exc:
+            if hb.mode == "required":
+                raise DaqmxUnavailableError(
+                    f"heartbeat line {hb.line}: cannot be opened ({exc}); the rig file "
+                    "requires it (hardware.heartbeat.mode: required): check the line and "
+                    "its wiring (hardware/wiring.md)",
+                    exc.code,
+                ) from None
+            # auto: said once, in the banner and the run's first event
+            self.heartbeat_note = f"NOT AVAILABLE on {hb.line} ({exc}): the relay is not driven"
+            return
+        back = f", readback {hb.readback_line}" if hb.readback_line else ""
+        self.heartbeat_note = f"on {hb.line} ({hb.timeout_s:g} s{back})"
 
     def _arm_watchdog(self, driver: Driver) -> None:
         hw = self.hw
@@ -279,6 +311,11 @@ class DaqmxRig:
                     task.close()
                 except DaqmxError as exc:
                     problems.append(f"closing {name[1:]}: {exc}")
+        if self.relay is not None:  # last, after 0 V: low, then released
+            try:
+                self.relay.stop()
+            except HeartbeatWriteError as exc:
+                problems.append(str(exc))
         if problems and not quiet:
             raise DaqmxWriteError("; ".join(problems), None)
 
