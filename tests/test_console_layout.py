@@ -119,9 +119,29 @@ def test_header_is_complete_at_80_by_24(log_path: str, mode: str) -> None:
         for needle in (f" {mode} ", " NTSMC ", "run 1:02:03"):
             assert needle in first
         assert first.rstrip().endswith("real time")
-        assert "gains tuned · period 0.1 s · log " in second
+        relay = " · relay OFF" if static is hw else ""  # a rig whose relay is not driven
+        assert f"gains tuned · period 0.1 s{relay} · log " in second
         assert second.rstrip().endswith(".mcap (271 KiB)")
         assert (log_path in second) != ("…" in second)
+
+
+@pytest.mark.parametrize(
+    ("backend", "relay", "shown"),
+    [
+        ("sim", "off", None),
+        ("sim", "held", "relay held"),
+        ("sim", "dropped", "relay DROPPED"),
+        ("daqmx", "toggling", "relay toggling"),
+        ("daqmx", "off", "relay OFF"),
+    ],
+)
+def test_the_header_shows_the_heartbeat_relay(backend: str, relay: str, shown: str | None) -> None:
+    static = replace(STATIC, backend=backend)
+    second = screen(snapshot(static=static, heartbeat_relay=relay), 80, 24).splitlines()[1]
+    if shown is None:
+        assert "relay" not in second
+    else:
+        assert f"period 0.1 s · {shown} · log " in second
 
 
 def test_hardware_banner_cannot_look_like_the_sim() -> None:

@@ -60,7 +60,7 @@ def test_the_loop_writes_the_line_once_per_cycle_after_the_ao_and_clears_it_last
     assert names[-2:] == ["do.write", "do.close"]  # low, then released: the last calls
     assert names.index("ao.close") < names.index("do.close")
     assert driver.ao_v == 0.0 and all(t.closed for t in driver.open_tasks)
-    assert runtime.status().relay == RelayState.TOGGLING  # no readback: not seen
+    assert runtime.status().heartbeat_relay == RelayState.TOGGLING  # no readback: not seen
 
 
 def test_no_edge_without_a_successful_ao_write() -> None:
@@ -104,7 +104,7 @@ def test_auto_goes_on_without_the_line_and_says_so_once() -> None:
     said = [e for e in runtime.publisher.recent_events if "NOT AVAILABLE" in e.message]
     assert len(said) == 1
     assert "do.write" not in driver_of(rig).call_names()
-    assert runtime.status().relay == RelayState.OFF
+    assert runtime.status().heartbeat_relay == RelayState.OFF
 
 
 def test_off_opens_no_line() -> None:

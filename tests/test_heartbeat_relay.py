@@ -8,6 +8,7 @@ in tests/test_daqmx_heartbeat.py; a frozen process group in tests/test_relay_fre
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import pytest
@@ -162,14 +163,14 @@ def test_a_dropped_relay_trips_the_loop_at_0_v_exit_1() -> None:
     after = t > 10.05
     assert (u[after] == 0.0).all() and (mode[after] == "TRIPPED").all()
     assert run.runtime.rig.u_v == 0.0  # type: ignore[attr-defined]
-    assert run.runtime.status().relay == "dropped"
+    assert run.runtime.status().heartbeat_relay == "dropped"
 
 
 def test_without_the_relay_the_same_hiccup_rides_through() -> None:
     plan = dataclasses.replace(slow_read_plan(), rig=load_rig("sim")[0])
     run = simulate(plan)
     assert run.result.exit_code == 0 and run.result.trips == 0
-    assert run.runtime.status().relay == "off"
+    assert run.runtime.status().heartbeat_relay == "off"
 
 
 def test_acknowledge_re_arms_the_relay() -> None:
@@ -188,7 +189,7 @@ def test_acknowledge_re_arms_the_relay() -> None:
     kept = runtime.publisher.kept
     u = {row[SAMPLE_INDEX["t_s"]]: row[SAMPLE_INDEX["u_v"]] for row in kept}
     assert u[15.5] == 0.0 and u[20.0] > 0.0  # MANUAL 0 V, then the law drives it again
-    assert runtime.status().relay == "held"
+    assert runtime.status().heartbeat_relay == "held"
 
 
 @pytest.mark.parametrize(("period_s", "duration_s"), [(0.01, 600.0), (0.001, 60.0)])
@@ -198,4 +199,39 @@ def test_no_false_trip_over_a_long_run(period_s: float, duration_s: float) -> No
     run = simulate(plan)
     assert run.result.exit_code == 0 and run.result.trips == 0
     assert run.runtime.rig.relay.edges == run.result.samples  # type: ignore[attr-defined]
-    assert run.runtime.status().relay == "held"
+    assert run.runtime.status().heartbeat_relay == "held"
+
+
+def test_the_live_state_carries_the_relay_and_validates() -> None:
+    import jsonschema
+
+    from tankctl.console.foxglove import FoxgloveStream
+    from tankctl.log.schema import MessageEncoder, State, json_schema
+
+    run = simulate(slow_read_plan(duration_s=12.0))
+    stream = FoxgloveStream(run.runtime, sdk=object(), relay=False, gains_name="x")
+    state = stream.state(12.0)
+    assert state.heartbeat_relay == "dropped"
+    message = json.loads(MessageEncoder().encode(state))
+    jsonschema.validate(message, json_schema(State))
+    assert json_schema(State)["properties"]["heartbeat_relay"]["type"] == "string"
+
+
+def test_the_console_shows_the_relay_in_both_processes() -> None:
+    """In the loop's process the console reads the runtime; in the log writer's process
+    (no runtime there) it takes the state from the events the loop logged."""
+    from tankctl.console.snapshot import compose, static_from, take
+    from tankctl.console.trend import TrendBuffer
+
+    run = simulate(slow_read_plan(duration_s=12.0))
+    rt = run.runtime
+    static = static_from(rt, "x", "", 1.0)
+    assert take(rt, static, TrendBuffer()).heartbeat_relay == "dropped"
+    fields = ("mode", "controller", "gains", "setpoint_pct", "manual_u_v", "alarms")
+    parts = {f: getattr(rt.status(), f) for f in fields}
+    events = list(rt.publisher.recent_events)
+    args = {"sample": None, "stats": None, "misses": 0, "dropped": 0, "log_bytes": 0}
+    at = next(i for i, e in enumerate(events) if e.details.get("relay") == "dropped")
+    before = compose(static, TrendBuffer(), recent_events=events[:at], **parts, **args)
+    after = compose(static, TrendBuffer(), recent_events=events, **parts, **args)
+    assert (before.heartbeat_relay, after.heartbeat_relay) == ("held", "dropped")

@@ -206,6 +206,7 @@ class FoxgloveStream:
             latched=st.mode == "TRIPPED",
             backend=st.backend,
             description=st.description,
+            heartbeat_relay=st.heartbeat_relay,
         )
 
     def _poll_state(self, t_s: float) -> None:

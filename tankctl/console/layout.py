@@ -97,6 +97,10 @@ def render(snap: Snapshot, width: int, height: int, *, ascii_only: bool = False)
 # --- header ---------------------------------------------------------------------------------
 
 
+RELAY_STYLES = {"dropped": "bold white on red", "off": "bold yellow", "held": "bold green"}
+"""The heartbeat relay's state (``hal.relay.RelayState``) in the header."""
+
+
 def banner(snap: Snapshot) -> tuple[str, str]:
     """(text, style) of the backend banner: it must be impossible to mistake sim for rig."""
     desc = snap.static.description
@@ -144,7 +148,13 @@ def _header(snap: Snapshot, width: int) -> list[Text]:
     line2 = Text(no_wrap=True)
     line2.append(" gains ", "dim")
     line2.append(st.gains_name, "bold")
-    line2.append(f" · period {st.period_s:g} s · log ", "dim")
+    line2.append(f" · period {st.period_s:g} s", "dim")
+    relay = snap.heartbeat_relay
+    if relay != "off" or st.backend != "sim":  # a rig whose pump enable tankctl does not hold
+        line2.append(" · relay ", "dim")
+        shown = relay.upper() if relay in ("dropped", "off") else relay
+        line2.append(shown, RELAY_STYLES.get(relay, "bold"))
+    line2.append(" · log ", "dim")
     size = f" ({_size(snap.log_bytes)})"
     room = width - line2.cell_len - len(size) - 1
     line2.append(_short_path(st.log_path or "none (not logged)", room), "bold")

@@ -96,6 +96,8 @@ class Snapshot:
     """Keys are read (False when stdin is not a terminal)."""
     details: bool = False
     """The details view (key d): loop health and the law's gains in full."""
+    heartbeat_relay: str = "off"
+    """The heartbeat watchdog relay: off, held, toggling or dropped (``hal.relay``)."""
     alarm_history: tuple[tuple[str, bool], ...] = ()
     """(alarm, active) of the latest alarm event of each alarm in the recent events (the
     200 the publisher keeps, more than the events shown): cleared ones stay listed."""
@@ -167,6 +169,7 @@ def take(runtime: Runtime, static: Static, trend: TrendBuffer) -> Snapshot:
         dropped=st.dropped,
         log_bytes=log.size_bytes() if log is not None else 0,
         controller=st.controller,
+        heartbeat_relay=st.heartbeat_relay,
     )
 
 
@@ -186,11 +189,15 @@ def compose(
     misses: int,
     dropped: int,
     log_bytes: int,
+    heartbeat_relay: str | None = None,
 ) -> Snapshot:
     """A snapshot from its parts: the runtime's (``take``), or what the log writer process
-    drained (``console.writerconsole``). ``recent_events``: oldest first."""
+    drained (``console.writerconsole``). ``recent_events``: oldest first. Without
+    ``heartbeat_relay`` the relay's state is the newest event that tells it."""
     events = _recent(recent_events)
     history = _alarm_history(recent_events)
+    if heartbeat_relay is None:
+        heartbeat_relay = _relay_state(recent_events)
     law = controller
     if sample is None:
         values = dict.fromkeys(("t", "sp", "lvl", "u", "raw", "s", "e"), math.nan)
@@ -224,6 +231,7 @@ def compose(
         manual_u_v=manual_u_v,
         alarms=alarms,
         alarm_history=history,
+        heartbeat_relay=heartbeat_relay,
         events=events,
         stats=stats,
         misses=misses,
@@ -255,6 +263,17 @@ def _alarm_history(events: Any) -> tuple[tuple[str, bool], ...]:
             if isinstance(name, str):
                 latest[name] = bool(ev.details.get("active"))
     return tuple(latest.items())
+
+
+def _relay_state(events: Any) -> str:
+    """The relay's state from the events (the loop logs it when the rig opens, on a drop
+    and on a re-arm); 'off' if none says."""
+    for ev in reversed(_recent_all(events)):
+        if isinstance(ev.details, dict):
+            state = ev.details.get("relay")
+            if isinstance(state, str):
+                return state
+    return "off"
 
 
 def _recent_all(events: Any) -> list[Event]:

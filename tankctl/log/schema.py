@@ -102,6 +102,9 @@ class State(msgspec.Struct):
     """'sim' or 'daqmx'."""
     description: str
     """The rig's banner, e.g. 'SIMULATED TANK (fopdt)'."""
+    heartbeat_relay: str
+    """The heartbeat watchdog relay in the pump's enable: 'off' (none on this rig), 'held',
+    'toggling' (driven, not read back) or 'dropped' (the pump has no power)."""
 
 
 class Percentiles(msgspec.Struct):

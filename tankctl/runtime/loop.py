@@ -137,7 +137,7 @@ class RuntimeStatus:
     """The H alarm: setpoints above it are refused."""
     u_min_v: float
     u_max_v: float
-    relay: str = RelayState.OFF
+    heartbeat_relay: str = RelayState.OFF
     """The heartbeat relay: off, held, toggling or dropped (``hal.relay.RelayState``)."""
 
 
@@ -274,7 +274,7 @@ class Runtime:
             setpoint_max_pct=self.safety.alarms_cfg.h_pct,
             u_min_v=self.limits.u_min_v,
             u_max_v=self.limits.u_max_v,
-            relay=str(self.relay.state) if self.relay is not None else RelayState.OFF,
+            heartbeat_relay=str(self.relay.state) if self.relay else RelayState.OFF,
         )
 
     def request_stop(self, reason: str, exit_code: int = EXIT_OK) -> None:
