@@ -37,6 +37,7 @@ from tankctl.config.rig import (
     ActuatorSim,
     Alarms,
     DaqmxHardware,
+    DaqmxHeartbeat,
     FopdtPlant,
     Hardware,
     Plant,
@@ -45,8 +46,10 @@ from tankctl.config.rig import (
     SecondOrderPlant,
     SensorSim,
     SimHardware,
+    SimHeartbeat,
     TorricelliPlant,
     Validation,
+    heartbeat_period_refusal,
 )
 from tankctl.config.run import RunConfig, parse_speed
 from tankctl.core.names import LAWS
@@ -62,6 +65,7 @@ __all__ = [
     "ActuatorSim",
     "Alarms",
     "DaqmxHardware",
+    "DaqmxHeartbeat",
     "Disturbance",
     "FaultSpec",
     "FopdtPlant",
@@ -82,6 +86,7 @@ __all__ = [
     "SensorSim",
     "SetpointChange",
     "SimHardware",
+    "SimHeartbeat",
     "SmcGains",
     "SmcrGains",
     "TorricelliPlant",
@@ -89,6 +94,7 @@ __all__ = [
     "Validation",
     "ValveChange",
     "available",
+    "heartbeat_period_refusal",
     "load_file",
     "load_gains",
     "load_named",

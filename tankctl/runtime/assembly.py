@@ -50,6 +50,7 @@ def make_rig(plan: RunPlan, clock: Clock) -> Rig:
             seed=plan.seed,
             output_register=plan.sim_ao_path,
             valves=[(v.t_s, v.outflow_factor) for v in valves],
+            clock=clock.now_ns,
         )
     from tankctl.hal.daqmx.driver import load_driver
     from tankctl.hal.daqmx.rig import DaqmxRig
