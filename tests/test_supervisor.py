@@ -2,7 +2,9 @@
 otherwise; signals forwarded; a child that will not stop is killed after the grace time.
 
 The child here is a small stand-in process that writes the same output register the
-sim rig writes (the real loop process is in tests/test_fault_matrix.py). Every case runs
+sim rig writes and, leaving through its "exit path", marks the heartbeat FINISHED as the
+loop process does (the real loop process is in tests/test_fault_matrix.py and
+tests/test_law_exits.py). Every case runs
 twice: the child as a new interpreter (a command, as on Windows) and as a fork of the
 supervisor running a function (what ``tankctl run`` does on POSIX)."""
 
@@ -22,8 +24,9 @@ from pathlib import Path
 import pytest
 
 from tankctl.config import RigConfig
-from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK
+from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 from tankctl.hal.sim.register import OutputRegister, read_register
+from tankctl.runtime.heartbeat import mark_finished
 from tankctl.runtime.supervisor import (
     ZeroOutputError,
     run_supervised,
@@ -35,32 +38,44 @@ CHILD = textwrap.dedent(
     """
     import os, signal, sys, time
     from tankctl.hal.sim.register import OutputRegister
+    from tankctl.runtime.heartbeat import Heartbeat, mark_finished
     reg = OutputRegister.attach(sys.argv[1])
+    mode, hb = sys.argv[2], sys.argv[3]
+    if mode == "startup-exit0":  # os._exit before the rig is opened: nothing driven
+        os._exit(0)
+    beats = Heartbeat.attach(hb)
+    beats.beat(-4)  # OPENING
     reg.store(5.0)  # the pump runs
-    mode = sys.argv[2]
+    beats.beat(0)
     if mode == "exit0":
         reg.store(0.0)
+        mark_finished(hb)
         sys.exit(0)
     if mode == "exit1":
         reg.store(0.0)
+        mark_finished(hb)
         sys.exit(1)
     if mode == "exit1-live":  # a fault exit whose own 0 V write failed
+        mark_finished(hb)
         sys.exit(1)
     if mode == "code3":
         os._exit(3)  # no exit path, a code tankctl never uses
+    if mode in ("exit0-no-path", "exit2-no-path", "exit130-no-path"):
+        os._exit(int(mode[4:].split("-")[0]))  # a law's os._exit: a code tankctl uses, no path
+    if mode == "sysexit0-no-path":
+        sys.exit(0)  # SystemExit escaped without the exit path
     if mode in ("segv", "kill"):
         os.kill(os.getpid(), signal.SIGSEGV if mode == "segv" else signal.SIGKILL)
     if mode == "polite":
         def stop(signum, frame):
             reg.store(0.0)
             print(f"stopping on {signal.Signals(signum).name}", flush=True)
+            mark_finished(hb)
             sys.exit(130)
         signal.signal(signal.SIGTERM, stop)
     if mode == "stubborn":
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
     if mode in ("hang", "done-then-slow"):
-        from tankctl.runtime.heartbeat import Heartbeat
-        beats = Heartbeat.attach(sys.argv[3])
         for k in range(5):
             beats.beat(k)
             time.sleep(0.01)
@@ -68,6 +83,7 @@ CHILD = textwrap.dedent(
             reg.store(0.0)
             beats.done()
             time.sleep(1.5)
+            mark_finished(hb)
             sys.exit(0)
     print("ready", flush=True)
     time.sleep(60)
@@ -113,21 +129,32 @@ def register(tmp_path: Path) -> Path:
     return path
 
 
+@pytest.fixture
+def heartbeat(tmp_path: Path) -> Path:
+    from tankctl.runtime.heartbeat import Heartbeat
+
+    path = tmp_path / "hb"
+    Heartbeat.create(path).close()
+    return path
+
+
 @pytest.mark.parametrize(("mode", "code"), [("exit0", EXIT_OK), ("exit1", EXIT_FAULT)])
 def test_a_child_that_ran_its_exit_path_is_left_alone(
     start: Callable[..., list[str] | Callable[[], int]],
     child: Path,
     register: Path,
+    heartbeat: Path,
     mode: str,
     code: int,
 ) -> None:
     lines: list[str] = []
     outcome = supervise(
-        start(child, str(register), mode),
+        start(child, str(register), mode, str(heartbeat)),
         rig=RigConfig(),
         log_path=None,
         register=register,
         say=lines.append,
+        heartbeat=heartbeat,
     )
     assert outcome.exit_code == code and not outcome.crashed and not lines
     snap = read_register(register)
@@ -140,23 +167,30 @@ def test_a_child_that_ran_its_exit_path_is_left_alone(
         ("segv", "was killed by SIGSEGV"),
         ("kill", "was killed by SIGKILL"),  # what the OOM killer does
         ("code3", "exited with code 3 without its exit path"),
+        # A code tankctl uses proves nothing without the handshake (a law's os._exit).
+        ("exit0-no-path", "exited with code 0 without its exit path"),
+        ("exit2-no-path", "exited with code 2 without its exit path"),
+        ("exit130-no-path", "exited with code 130 without its exit path"),
+        ("sysexit0-no-path", "exited with code 0 without its exit path"),
     ],
 )
 def test_a_dead_child_gets_0_V_from_the_supervisor(
     start: Callable[..., list[str] | Callable[[], int]],
     child: Path,
     register: Path,
+    heartbeat: Path,
     tmp_path: Path,
     mode: str,
     how: str,
 ) -> None:
     lines: list[str] = []
     outcome = supervise(
-        start(child, str(register), mode),
+        start(child, str(register), mode, str(heartbeat)),
         rig=RigConfig(),
         log_path=tmp_path / "never-written.mcap",
         register=register,
         say=lines.append,
+        heartbeat=heartbeat,
     )
     assert outcome.crashed and outcome.exit_code == EXIT_FAULT
     snap = read_register(register)
@@ -167,15 +201,19 @@ def test_a_dead_child_gets_0_V_from_the_supervisor(
 
 
 def test_a_fault_exit_with_the_output_still_live_is_zeroed(
-    start: Callable[..., list[str] | Callable[[], int]], child: Path, register: Path
+    start: Callable[..., list[str] | Callable[[], int]],
+    child: Path,
+    register: Path,
+    heartbeat: Path,
 ) -> None:
     lines: list[str] = []
     outcome = supervise(
-        start(child, str(register), "exit1-live"),
+        start(child, str(register), "exit1-live", str(heartbeat)),
         rig=RigConfig(),
         log_path=None,
         register=register,
         say=lines.append,
+        heartbeat=heartbeat,
     )
     assert outcome.exit_code == EXIT_FAULT and not outcome.crashed  # the child's code
     snap = read_register(register)
@@ -185,18 +223,48 @@ def test_a_fault_exit_with_the_output_still_live_is_zeroed(
     ]
 
 
+def test_a_child_that_exits_while_starting_up_is_a_usage_error(
+    start: Callable[..., list[str] | Callable[[], int]],
+    child: Path,
+    register: Path,
+    heartbeat: Path,
+) -> None:
+    """os._exit(0) before the rig was opened (a law's __init__ in the loop process): one
+    line naming the law, exit 2, and 0 V anyway."""
+    lines: list[str] = []
+    outcome = supervise(
+        start(child, str(register), "startup-exit0", str(heartbeat)),
+        rig=RigConfig(),
+        log_path=None,
+        register=register,
+        say=lines.append,
+        heartbeat=heartbeat,
+        law="my_law:Law",
+    )
+    assert outcome.crashed and outcome.exit_code == EXIT_USAGE
+    (line,) = lines
+    assert "exited with code 0 without its exit path while starting up" in line, line
+    assert "the control law my_law:Law ended the process" in line
+    assert read_register(register).u_v == 0.0
+
+
 def test_an_unreadable_log_gets_a_note_beside_it(
-    start: Callable[..., list[str] | Callable[[], int]], child: Path, register: Path, tmp_path: Path
+    start: Callable[..., list[str] | Callable[[], int]],
+    child: Path,
+    register: Path,
+    heartbeat: Path,
+    tmp_path: Path,
 ) -> None:
     log = tmp_path / "run.mcap"
     log.write_bytes(b"not an mcap file")
     lines: list[str] = []
     supervise(
-        start(child, str(register), "kill"),
+        start(child, str(register), "kill", str(heartbeat)),
         rig=RigConfig(),
         log_path=log,
         register=register,
         say=lines.append,
+        heartbeat=heartbeat,
     )
     note = json.loads((tmp_path / "run.mcap.supervisor.json").read_text())
     assert "SIGKILL" in note["message"] and note["zeroed"] is True
@@ -228,17 +296,20 @@ SUPERVISOR = textwrap.dedent(
     import runpy, sys
     from pathlib import Path
     from tankctl.config import RigConfig
+    from tankctl.runtime.heartbeat import Heartbeat
     from tankctl.runtime.supervisor import supervise
     child, reg, mode, how = sys.argv[1:5]
+    hb = reg + ".hb"
+    Heartbeat.create(hb).close()
 
     def body():
-        sys.argv = [child, reg, mode]
+        sys.argv = [child, reg, mode, hb]
         runpy.run_path(child, run_name="__main__")
         return 0
 
     outcome = supervise(
-        body if how == "fork" else [sys.executable, child, reg, mode], rig=RigConfig(),
-        log_path=None, register=Path(reg), grace_s=1.0,
+        body if how == "fork" else [sys.executable, child, reg, mode, hb], rig=RigConfig(),
+        log_path=None, register=Path(reg), grace_s=1.0, heartbeat=Path(hb),
     )
     sys.exit(outcome.exit_code)
     """
@@ -286,37 +357,52 @@ def test_a_child_that_ignores_the_stop_is_killed_after_the_grace_time(
 
 
 def test_an_exception_in_a_forked_child_ends_the_child_not_the_caller(
-    register: Path, capfd: pytest.CaptureFixture[str]
+    register: Path, heartbeat: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
     """The fork runs the caller's code up to the fork twice: whatever the loop function
     does, its process ends there with a code (an escaped exception would go on to run
     the rest of the caller, here the test, a second time)."""
 
     def body() -> int:
+        from tankctl.runtime.heartbeat import OPENING, Heartbeat
+
+        Heartbeat.attach(heartbeat).beat(OPENING)  # the rig opens: from here 5 V may be live
         with OutputRegister.attach(register) as reg:
             reg.store(5.0)
         raise RuntimeError("a bug in the loop")
 
     lines: list[str] = []
-    outcome = supervise(body, rig=RigConfig(), log_path=None, register=register, say=lines.append)
-    assert outcome.exit_code == EXIT_FAULT and not outcome.crashed
+    outcome = supervise(
+        body,
+        rig=RigConfig(),
+        log_path=None,
+        register=register,
+        say=lines.append,
+        heartbeat=heartbeat,
+    )
+    assert outcome.exit_code == EXIT_FAULT and outcome.crashed  # no handshake: a crash
     assert "RuntimeError: a bug in the loop" in capfd.readouterr().err  # the traceback
     snap = read_register(register)
     assert snap.u_v == 0.0 and snap.writer_name == "supervisor"  # exit 1 with 5 V: zeroed
-    assert lines == [
-        "tankctl run: the loop process ended on a fault; supervisor: virtual output register at 0 V"
-    ]
+    (line,) = lines
+    assert "exited with code 1 without its exit path" in line, line
 
 
 @pytest.mark.parametrize(("raised", "code"), [(SystemExit(2), 2), (KeyboardInterrupt(), 130)])
 def test_a_forked_child_leaves_with_the_code_it_raised(
-    register: Path, raised: BaseException, code: int
+    register: Path, heartbeat: Path, raised: BaseException, code: int
 ) -> None:
+    from tankctl.runtime.heartbeat import mark_finished
+
     def body() -> int:
+        mark_finished(heartbeat)
         raise raised
 
-    outcome = supervise(body, rig=RigConfig(), log_path=None, register=register, say=print)
-    assert outcome.exit_code == code and not outcome.crashed
+    outcome = supervise(
+        body, rig=RigConfig(), log_path=None, register=register, say=print, heartbeat=heartbeat
+    )
+    assert outcome.exit_code == code and outcome.child_returncode == code
+    assert not outcome.crashed
 
 
 def test_run_supervised_forks_the_loop_with_the_register(tmp_path: Path) -> None:
@@ -328,6 +414,7 @@ def test_run_supervised_forks_the_loop_with_the_register(tmp_path: Path) -> None
         assert register is not None and heartbeat.exists()
         with OutputRegister.attach(register) as reg:
             reg.store(0.0)
+        mark_finished(heartbeat)
         seen.write_text(
             json.dumps({"pid": os.getpid(), "register": str(register), "hb": str(heartbeat)})
         )
@@ -339,15 +426,6 @@ def test_run_supervised_forks_the_loop_with_the_register(tmp_path: Path) -> None
     assert got["pid"] != os.getpid()  # a child, not this process
     assert not Path(got["register"]).exists()  # the supervisor's own files, cleaned up
     assert not Path(got["hb"]).exists()
-
-
-@pytest.fixture
-def heartbeat(tmp_path: Path) -> Path:
-    from tankctl.runtime.heartbeat import Heartbeat
-
-    path = tmp_path / "hb"
-    Heartbeat.create(path).close()
-    return path
 
 
 def test_a_loop_that_stops_cycling_is_killed_and_zeroed(

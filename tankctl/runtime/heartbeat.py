@@ -9,9 +9,16 @@ supervisor reads it a few times a second; ``StallWatch`` decides when the
 number has stood still long enough to kill the loop process and drive 0 V from
 outside.
 
+It is also the clean-end handshake: the loop process stores ``FINISHED`` as the
+last thing before it exits through its own exit path (0 V written, or the rig never
+opened; the log closed). A loop process that ends any other way — ``os._exit``
+with any code, a signal, an exception that escaped — leaves something else there,
+and the supervisor drives 0 V and finishes the log itself, whatever the exit code.
+
 Layout (little-endian): magic ``TKHB``, version (uint32), beat (int64):
-``NOT_STARTED`` until the loop starts, ``LOOP_STARTED``, then the cycle number k,
-``DONE`` at the end.
+``NOT_STARTED`` until the runtime starts, ``OPENING`` while it opens the rig,
+``LOOP_STARTED``, then the cycle number k, ``DONE`` once 0 V is written at the
+end, ``FINISHED`` when the process leaves.
 """
 
 from __future__ import annotations
@@ -34,6 +41,11 @@ SIZE = _HEADER.size + _BEAT.size
 NOT_STARTED = -2
 DONE = -1
 LOOP_STARTED = -3
+OPENING = -4
+"""Beaten just before the rig is opened: a loop process that ends without its exit path
+before this never drove the pump (it ended while starting up: exit 2)."""
+FINISHED = -5
+"""The handshake: the loop process's exit path is complete (0 V, log closed)."""
 """Beaten once the rig is open, just before the first cycle: from here a loop that does
 not cycle (``--fault hang@0``, a first read that never returns) is hung."""
 
@@ -83,6 +95,9 @@ class Heartbeat:
     def done(self) -> None:
         _BEAT.pack_into(self._mm, _BEAT_AT, DONE)
 
+    def finish(self) -> None:
+        _BEAT.pack_into(self._mm, _BEAT_AT, FINISHED)
+
     def read(self) -> int:
         value: int = _BEAT.unpack_from(self._mm, _BEAT_AT)[0]
         return value
@@ -112,7 +127,7 @@ class StallWatch:
 
     def observe(self, beat: int, now_s: float) -> float | None:
         last_s, self._last_s = self._last_s, now_s
-        if self.finished or beat == DONE:
+        if self.finished or beat in (DONE, FINISHED):
             self.finished = True
             return None
         if beat != self._beat or last_s is None:  # a new beat, or the first look
@@ -122,5 +137,34 @@ class StallWatch:
             self._since_s = now_s  # we were stopped too: this gap says nothing about the loop
             return None
         stalled_s = now_s - self._since_s
-        limit_s = max(self.stall_s, STARTUP_S) if beat == NOT_STARTED else self.stall_s
+        starting = beat in (NOT_STARTED, OPENING)  # opening a device may take a while
+        limit_s = max(self.stall_s, STARTUP_S) if starting else self.stall_s
         return stalled_s if stalled_s >= limit_s else None
+
+
+def mark_finished(path: Path | None) -> None:
+    """In the loop process, as it leaves through its own exit path: the handshake."""
+    if path is None:
+        return
+    try:
+        beats = Heartbeat.attach(path)
+    except OSError:
+        return  # the supervisor's file is gone (the supervisor is too): nobody to tell
+    try:
+        beats.finish()
+    finally:
+        beats.close()
+
+
+def read_beat(path: Path | None) -> int | None:
+    """The value in a heartbeat file, or None when it cannot be read."""
+    if path is None:
+        return None
+    try:
+        beats = Heartbeat.attach(path)
+    except OSError:
+        return None
+    try:
+        return beats.read()
+    finally:
+        beats.close()

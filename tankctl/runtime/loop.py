@@ -12,6 +12,7 @@ why and finishes the log.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import threading
 import time
@@ -29,9 +30,10 @@ from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.log.schema import Stats
 from tankctl.log.writer import LogSink
+from tankctl.runtime import forkguard
 from tankctl.runtime.clock import Clock, RealTimeClock
 from tankctl.runtime.controller import Controller
-from tankctl.runtime.heartbeat import LOOP_STARTED, Heartbeat
+from tankctl.runtime.heartbeat import LOOP_STARTED, OPENING, Heartbeat
 from tankctl.runtime.parentwatch import ParentWatch
 from tankctl.runtime.safety import SafetyMonitor, Verdict
 
@@ -158,8 +160,25 @@ class _LawFault(Exception):
     pass
 
 
+class LawEndedError(TankctlError):
+    """The control law raised SystemExit, GeneratorExit or another BaseException (not
+    Ctrl-C): it tried to end the process. The loop ends at 0 V with this as the reason."""
+
+    def __init__(self, law: str, exc: BaseException):
+        what = type(exc).__name__ + (f"({exc})" if str(exc) else "")
+        super().__init__(f"the control law {law} ended the process ({what})")
+
+
 def _no_beat(k: int) -> None:
     pass
+
+
+def _number(value: object) -> float | None:
+    """A command's value as a float; None for what is not a real number (a string, None,
+    a bool: ``True`` is not 1 V)."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    return None
 
 
 class Runtime:
@@ -240,6 +259,8 @@ class Runtime:
         self.level_pct = _NAN
         self._next_setpoint = 0
         self._stop: tuple[str, int] | None = None
+        self._pid = os.getpid()
+        """The loop process: a forked copy (a law's fork) never runs the exit path."""
         self._fatal: str | None = None
 
     # --- control from outside (signals, console) -------------------------------------------
@@ -352,10 +373,11 @@ class Runtime:
         self._event("operator", f"unknown command {cmd.kind!r} ignored", source=cmd.source)
 
     def _on_setpoint(self, cmd: Command) -> None:
-        if isinstance(cmd.value, int | float):
-            self._apply_setpoint(float(cmd.value), cmd.source)
+        value = _number(cmd.value)
+        if value is None:
+            self._refused(cmd)
         else:
-            self._unknown(cmd)
+            self._apply_setpoint(value, cmd.source)
 
     def _on_stop(self, cmd: Command) -> None:
         self._event("operator", "stop requested", source=cmd.source)
@@ -370,19 +392,34 @@ class Runtime:
             self._set_mode(Mode.AUTO, f"by {cmd.source}")
 
     def _on_manual(self, cmd: Command) -> None:
-        if isinstance(cmd.value, int | float):
-            self._set_manual_output(float(cmd.value), cmd.source)
-        else:
+        # Checked before anything changes: a refused ``manual V`` (out of range, NaN, not a
+        # number) leaves the mode and the output as they were, whichever source sent it.
+        if cmd.value is None:
             self.manual_u_v = self.u_v  # bumpless: hold what the law last applied
+        else:
+            value = _number(cmd.value)
+            if value is None:
+                self._refused(cmd)
+                return
+            if not self._set_manual_output(value, cmd.source):
+                return
         self._set_mode(Mode.MANUAL, f"by {cmd.source}")
 
     def _on_output(self, cmd: Command) -> None:
-        if not isinstance(cmd.value, int | float):
-            self._unknown(cmd)
+        value = _number(cmd.value)
+        if value is None:
+            self._refused(cmd)
         elif self.mode != Mode.MANUAL:
             self._event("operator", "output refused: not in MANUAL", source=cmd.source)
         else:
-            self._set_manual_output(float(cmd.value), cmd.source)
+            self._set_manual_output(value, cmd.source)
+
+    def _refused(self, cmd: Command) -> None:
+        self._event(
+            "operator",
+            f"{cmd.kind} {cmd.value!r} refused: not a number",
+            source=cmd.source,
+        )
 
     def _on_controller(self, cmd: Command) -> None:
         if isinstance(cmd.value, str):
@@ -394,15 +431,18 @@ class Runtime:
         # A bad console entry or command-file line: log the refusal.
         self._event("operator", f"refused: {cmd.value}", source=cmd.source)
 
-    def _set_manual_output(self, u_v: float, src: str) -> None:
+    def _set_manual_output(self, u_v: float, src: str) -> bool:
+        """The MANUAL output, if it is a finite value inside the limits; False (refused,
+        logged, nothing changed) otherwise."""
         lo, hi = self.limits.u_min_v, self.limits.u_max_v
         if not (math.isfinite(u_v) and lo <= u_v <= hi):
             self._event(
                 "operator", f"output {u_v:g} V refused: outside {lo:g}..{hi:g} V", source=src
             )
-            return
+            return False
         self.manual_u_v = u_v
         self._event("operator", f"manual output {u_v:.3f} V", source=src, value=u_v)
+        return True
 
     def _switch_law(self, name: str, src: str) -> None:
         old = self.controller.name
@@ -438,7 +478,10 @@ class Runtime:
         reason, code = "finished", EXIT_OK
         rt_state = None
         switch_interval = sys.getswitchinterval()
+        self._pid = os.getpid()
         try:
+            if self.heartbeat is not None:
+                self.heartbeat.beat(OPENING)  # the supervisor: from here the rig may be live
             self.rig.open()
             self._event("run", f"rig opened ({self.rig.description}), output 0 V")
             self.publisher.start()
@@ -449,7 +492,8 @@ class Runtime:
             rt_state = realtime.enter(self.realtime)
             for note in rt_state.notes:
                 self._event("run", note)
-            reason, code = self._loop()
+            with forkguard.guard(self._on_fork):
+                reason, code = self._loop()
         except KeyboardInterrupt:
             reason, code = "interrupted (Ctrl-C)", EXIT_INTERRUPTED
         except TankctlError as exc:
@@ -474,7 +518,17 @@ class Runtime:
             trips=self.trips,
         )
 
+    def _on_fork(self) -> None:
+        """The law forked (tankctl.runtime.forkguard): the copy is gone; trip, now."""
+        why = "the control law forked a process (ended at once: a law must not fork)"
+        self._event("fault", why, law=self.controller.name)
+        self._trip(why)
+
     def _shutdown(self, code: int, reason: str) -> tuple[int, str]:
+        if os.getpid() != self._pid:
+            # A copy forked past the fork guard (from C code): the exit path, the rig and the
+            # log belong to the loop process, not to it.
+            os._exit(EXIT_FAULT)
         if self._flood is not None:  # ended mid-flood: its summary still belongs in the log
             applied, quiet = self._flood
             self._flood = None
@@ -612,6 +666,10 @@ class Runtime:
                         self._event("fault", f"control law failed: {exc}", law=ctl.name)
                         self._trip(f"control law failed: {exc}")
                         u = 0.0
+                    except KeyboardInterrupt:
+                        raise
+                    except BaseException as exc:  # sys.exit, GeneratorExit: end at 0 V here
+                        raise LawEndedError(ctl.name, exc) from None
             elif mode is manual:
                 u = self.manual_u_v
             else:

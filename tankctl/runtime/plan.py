@@ -35,7 +35,7 @@ from tankctl.core.bounds import MAX_SEED
 from tankctl.core.errors import ConfigError, LogPathError, UsageError
 from tankctl.core.names import LAWS
 from tankctl.core.provenance import __version__
-from tankctl.laws.user import is_user_law, load_law_class
+from tankctl.laws.user import UserLaw, is_user_law, load_law_class
 from tankctl.runtime.flags import FLAG_OF, RUN_FLAGS
 from tankctl.runtime.safety import setpoint_refusal
 
@@ -189,9 +189,11 @@ def plan_run(
     rig_cfg, rig_path = load_rig(run.rig)
     gain_set, gains_path = load_gains(run.gains)
     if is_user_law(run.controller):
-        # Imported now: a missing module or class is one line before any rig opens.
+        # Imported and built once now: a missing module or class, or one that fails or
+        # exits while imported or built, is one line before any child or rig starts (the
+        # loop process builds its own, as it would any law).
         try:
-            load_law_class(run.controller)
+            UserLaw(run.controller, load_law_class(run.controller), rig_cfg.output)
         except ConfigError as exc:
             raise UsageError(f"--controller: {exc}") from None
     else:

@@ -10,13 +10,17 @@ no second planning; the fork happens before numpy or any thread exists); on the
 rig (whose driver library this process has loaded to check it) and off POSIX it
 is ``tankctl run --no-supervisor`` with the same arguments. Then:
 
-- the child exits with its own code (0, 1, 2, 130): its exit path wrote 0 V;
-  the supervisor returns that code; after a runtime fault (1) it writes 0 V
+- the child ends through its own exit path (0 V written, log closed): it says so
+  in the heartbeat file as its last act (``FINISHED``, the clean-end handshake);
+  the supervisor returns the child's code; after a runtime fault (1) it writes 0 V
   once more from outside, in case the loop's own write failed with the device;
-- the child dies by a signal (or with a code tankctl never uses): the supervisor
-  drives 0 V from outside (``zero_output_after_crash``), adds what it did to the
-  log (``tankctl.log.recover``: the killed log is finished, the raw file kept as
-  ``.broken``), prints one line, and exits 1.
+- the child ends any other way — a signal, ``os._exit`` with any code (a control
+  law may call it), an exception that escaped: whatever its exit code, the
+  supervisor drives 0 V from outside (``zero_output_after_crash``), adds what it
+  did to the log (``tankctl.log.recover``: the log is finished, the raw file kept
+  as ``.broken``), prints one line, and exits 1 — or 2 when the child ended while
+  starting up, before it opened the rig (a law's ``os._exit`` at import or in its
+  ``__init__``).
 
 Signals: a terminal's Ctrl-C reaches the whole foreground process group, child
 included; the supervisor survives it and, if the child is still running a second
@@ -56,10 +60,18 @@ from typing import Any, NoReturn
 
 from tankctl.config import RigConfig, SimHardware
 from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, RigError
-from tankctl.runtime.heartbeat import STALL_MIN_S
+from tankctl.runtime.heartbeat import (
+    DONE,
+    FINISHED,
+    NOT_STARTED,
+    OPENING,
+    STALL_MIN_S,
+    read_beat,
+)
 
 CHILD_EXIT_CODES = frozenset({EXIT_OK, EXIT_FAULT, EXIT_USAGE, EXIT_INTERRUPTED})
-"""Codes the loop process ends with after its own exit path (0 V written)."""
+"""Codes the loop process ends with after its own exit path (the handshake says when it
+took that path; a code alone proves nothing: ``os._exit(0)`` skips it)."""
 
 _STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 SIGINT_FORWARD_DELAY_S = 1.0
@@ -224,7 +236,33 @@ def _how(returncode: int) -> str:
             return f"was killed by {signal.Signals(-returncode).name}"
         except ValueError:
             return f"was killed by signal {-returncode}"
-    return f"exited with code {returncode} without its exit path"
+    return f"exited with code {returncode}"
+
+
+def _unclean_exit(returncode: int, beat: int | None, law: str | None) -> tuple[str, int]:
+    """What a loop process that ended without the handshake did, and the run's exit code.
+
+    By the last beat: before ``OPENING`` the rig was never opened (it ended while starting
+    up, e.g. a law's ``os._exit`` at import or in ``__init__``: a usage error, 2); later,
+    a runtime fault (1)."""
+    if returncode < 0:
+        return _how(returncode), EXIT_FAULT
+    exited = f"exited with code {returncode} without its exit path"
+    if beat in (NOT_STARTED, None):
+        cause = (
+            f": the control law {law} ended the process (os._exit at its import or in "
+            "its __init__?)"
+            if law
+            else ""
+        )
+        return f"{exited} while starting up, before the rig was opened{cause}", EXIT_USAGE
+    if beat == DONE:
+        exited += " (after 0 V, before the log was finished)"
+    elif beat == OPENING:
+        exited += " while opening the rig"
+    if law:
+        exited += f": the control law {law}, or code it called, ended the process (os._exit?)"
+    return exited, EXIT_FAULT
 
 
 def shared_folder() -> Path | None:
@@ -284,14 +322,17 @@ def supervise(
     grace_s: float = 15.0,
     say: Callable[[str], None] | None = None,
     env: dict[str, str] | None = None,
-    heartbeat: Path | None = None,
+    heartbeat: Path,
     stall_s: float = STALL_MIN_S,
+    law: str | None = None,
 ) -> Outcome:
     """Run ``child`` and wait for it: a command (``tankctl run --no-supervisor ...``)
     or a function run in a fork of this process whose return value is the exit code.
 
-    With ``heartbeat`` (a file the child's loop beats every cycle) a loop that stops
-    cycling for ``stall_s`` is killed and the output driven to 0 V."""
+    ``heartbeat`` is a file the child's loop beats every cycle (a loop that stops cycling
+    for ``stall_s`` is killed and the output driven to 0 V) and marks ``FINISHED`` when it
+    leaves through its exit path; without that mark every end is a crash. ``law``: a user
+    law's name, named in the line when the process ended without its exit path."""
     say = say or (lambda line: print(line, file=sys.stderr, flush=True))
     restore_terminal = _terminal_mode()
     proc: subprocess.Popen[bytes] | ForkedChild
@@ -359,10 +400,18 @@ def supervise(
         stop_watchdog()
         returncode = proc.returncode
         killed = killed_why[0] if killed_why and returncode < 0 else None
-        if returncode == EXIT_FAULT:
-            _confirm_zero(rig, register, say)
-        if returncode in CHILD_EXIT_CODES:
-            return Outcome(returncode, returncode, crashed=False)
+        beat = read_beat(heartbeat)
+        if beat == FINISHED:  # the handshake: its own exit path ran to the end
+            if returncode == EXIT_FAULT or returncode not in CHILD_EXIT_CODES:
+                _confirm_zero(rig, register, say)
+            if returncode in CHILD_EXIT_CODES:
+                return Outcome(returncode, returncode, crashed=False)
+            how, code = killed or (_how(returncode), EXIT_FAULT)
+            line = f"tankctl run: the loop process (pid {proc.pid}) {how} after its exit path"
+            with contextlib.suppress(OSError):
+                say(line)
+            return Outcome(code, returncode, crashed=False, line=line)
+        killed = killed or _unclean_exit(returncode, beat, law)
         return _after_crash(
             proc.pid, returncode, rig, log_path, register, killed, say, restore_terminal
         )
@@ -374,14 +423,12 @@ def supervise(
 
 def _start_watchdog(
     proc: subprocess.Popen[bytes] | ForkedChild,
-    heartbeat: Path | None,
+    heartbeat: Path,
     stall_s: float,
     killed_why: list[tuple[str, int]],
 ) -> Callable[[], None]:
     """Watch the loop's heartbeat in a thread; kill a loop that stopped cycling. Returns
     a function that stops the watch (idempotent)."""
-    if heartbeat is None:
-        return lambda: None
     from tankctl.runtime.heartbeat import Heartbeat, StallWatch
 
     beats = Heartbeat.attach(heartbeat)
@@ -440,7 +487,7 @@ def _after_crash(
     rig: RigConfig,
     log_path: Path | None,
     register: Path | None,
-    killed: tuple[str, int] | None,
+    killed: tuple[str, int],
     say: Callable[[str], None],
     restore_terminal: Callable[[], None],
 ) -> Outcome:
@@ -452,7 +499,7 @@ def _after_crash(
         how_zero = f"COULD NOT DRIVE 0 V ({exc}): SWITCH THE PUMP OFF BY HAND"
         zeroed = False
     latency_us = (time.monotonic_ns() - noticed) / 1000.0
-    how, code = killed or (_how(returncode), EXIT_FAULT)
+    how, code = killed
     what = f"the loop process (pid {pid}) {how}"
     done = f"supervisor: {how_zero}" + (f" {latency_us:.0f} µs later" if zeroed else "")
     log_note = _note_in_log(log_path, what, done, pid, returncode, code, latency_us, zeroed)
@@ -535,6 +582,7 @@ def run_supervised(
     loop: Callable[[Path | None, Path], int] | None = None,
     speed: float = 1.0,
     temp_folder: Path | None = None,
+    law: str | None = None,
 ) -> int:
     """``tankctl run`` (the parent): the loop in a child, under supervision.
 
@@ -579,6 +627,7 @@ def run_supervised(
             env=_child_env(),
             heartbeat=heartbeat,
             stall_s=stall_limit_s(period_s, speed),
+            law=law,
         )
         return outcome.exit_code
     finally:

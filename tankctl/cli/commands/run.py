@@ -115,8 +115,10 @@ def register(sub: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    from tankctl.cli.main import report_errors
     from tankctl.console.terminal import console_possible
     from tankctl.hal.sim.faults import parse_fault
+    from tankctl.laws.user import is_user_law
     from tankctl.runtime.plan import plan_run
 
     plan = plan_run(
@@ -148,7 +150,7 @@ def main(args: argparse.Namespace) -> int:
             plan.heartbeat_path = Path(args.heartbeat)
         if args.supervisor_pid is not None:
             watch_supervisor(plan, args.supervisor_pid)
-        return run_loop()
+        return finished(plan, report_errors("run", run_loop))
     from tankctl.config import DaqmxHardware
     from tankctl.runtime.supervisor import run_supervised
 
@@ -161,12 +163,10 @@ def main(args: argparse.Namespace) -> int:
 
     def loop_in_fork(register: Path | None, heartbeat: Path) -> int:
         # The forked loop process: the plan made here, the supervisor's register and heartbeat.
-        from tankctl.cli.main import report_errors
-
         plan.sim_ao_path = register
         plan.heartbeat_path = heartbeat
         watch_supervisor(plan, supervisor_pid)
-        return report_errors("run", run_loop)
+        return finished(plan, report_errors("run", run_loop))
 
     return run_supervised(
         args.argv,
@@ -178,7 +178,19 @@ def main(args: argparse.Namespace) -> int:
         # On the rig the loop gets a fresh interpreter: this process has loaded the NI
         # driver library, and NI does not say that a fork of it is safe to use.
         loop=None if hardware else loop_in_fork,
+        law=plan.run.controller if is_user_law(plan.run.controller) else None,
     )
+
+
+def finished(plan: RunPlan, code: int) -> int:
+    """The loop process leaves through its own exit path (0 V written or the rig never
+    opened, the log closed, the error said): tell the supervisor, then exit with ``code``.
+    Any other way out (``os._exit``, a signal, an escaped exception) leaves no such mark,
+    and the supervisor drives 0 V and finishes the log itself (docs/safety.md)."""
+    from tankctl.runtime.heartbeat import mark_finished
+
+    mark_finished(plan.heartbeat_path)
+    return code
 
 
 def watch_supervisor(plan: RunPlan, supervisor_pid: int) -> None:
