@@ -12,21 +12,31 @@ the ``for`` body and waits for its answer. Leaving the ``with`` block, by its en
 
 In real time the answer is due within one period: a body that takes longer trips the
 loop (0 V) as a failing law does. Lock-step (``speed="max"``) waits for it.
+
+A session is used from the thread that opened it (another thread is refused: two
+threads would split the cycles between them). Every way a script can end stops the
+loop at 0 V with the log finished: SIGTERM and SIGHUP (handlers installed while the
+session is open, from the main thread, as ``tankctl run`` does), Ctrl-C, an
+exception, and a session never closed (a finalizer, at garbage collection or at
+interpreter exit). After ``close()`` every command raises ``SessionClosedError``.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
+import signal
 import threading
-from collections.abc import Iterator, Sequence
+import weakref
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from types import TracebackType
+from types import FrameType, TracebackType
 from typing import Any
 
 from tankctl.api.result import Run, read_run
 from tankctl.config import FaultSpec, OutputLimits
 from tankctl.core.bounds import MAX_RUN_S
-from tankctl.core.errors import TankctlError, UsageError
+from tankctl.core.errors import EXIT_INTERRUPTED, TankctlError, UsageError
 from tankctl.core.units import v_to_pct
 from tankctl.laws.base import LawInput, LawOutput
 from tankctl.runtime.assembly import build_runtime
@@ -34,10 +44,30 @@ from tankctl.runtime.clock import Clock
 from tankctl.runtime.loop import Command, RunResult, Runtime
 from tankctl.runtime.plan import plan_run
 
-__all__ = ["RigSession", "SessionLaw", "open_rig"]
+__all__ = ["RigSession", "SessionClosedError", "SessionLaw", "SessionThreadError", "open_rig"]
 
 SESSION_LAW = "tankctl.api.session:SessionLaw"
 """How the session's law is named in the log (a user law: tankctl.laws.user)."""
+
+
+class SessionClosedError(TankctlError):
+    """A command to a session after ``close()`` (or after its loop ended)."""
+
+
+class SessionThreadError(TankctlError):
+    """A command from a thread other than the one that opened the session."""
+
+
+def _real(value: object, what: str) -> float:
+    """A number for a command, as a float: a str, None or a bool is a TypeError (it would
+    otherwise pass as a number: float("3.0"), True as 1 V)."""
+    if type(value) is float:
+        return value
+    if isinstance(value, bool):
+        pass
+    elif isinstance(value, numbers.Real):
+        return float(value)
+    raise TypeError(f"{what}: expected a number, got {value!r} ({type(value).__name__})")
 
 
 class _Handoff:
@@ -135,9 +165,84 @@ class _SessionClock:
         return getattr(self.inner, name)
 
 
+class _Lifetime:
+    """What stops a session's loop, apart from the session object itself: the finalizer
+    and the signal handlers hold this, so a session nobody refers to can be collected
+    (and its finalizer then stops the loop)."""
+
+    def __init__(self, runtime: Runtime, handoff: _Handoff) -> None:
+        self.runtime = runtime
+        self.handoff = handoff
+        self.result: RunResult | None = None
+        self.thread = threading.Thread(target=self._run, name="tankctl-session", daemon=True)
+        self.closed = False
+        self._signals: list[tuple[int, Any]] = []
+        self._on_signal: Callable[[int, FrameType | None], None] | None = None
+
+    def _run(self) -> None:
+        try:
+            self.result = self.runtime.run()  # every exit path: 0 V, log finished
+        finally:
+            self.handoff.stop(finished=True)
+
+    def stop(self, why: str, exit_code: int = 0) -> None:
+        """Ask the loop to stop (0 V, log finished); never waits."""
+        self.closed = True
+        self.runtime.request_stop(why, exit_code)
+        self.handoff.stop()
+
+    def close(self, why: str) -> RunResult | None:
+        """Stop the loop and wait for it; idempotent, from any thread."""
+        self.stop(why)
+        if self.thread.ident is not None and self.thread is not threading.current_thread():
+            self.thread.join()
+        self.restore_signals()
+        return self.result
+
+    def install_signals(self) -> None:
+        """SIGTERM and SIGHUP stop the loop at 0 V, then do what they did before (the
+        default: end the script, exit 130, its ``with`` blocks unwound). Only from the main
+        thread (Python's rule for handlers)."""
+        if threading.current_thread() is not threading.main_thread():
+            return
+
+        def on_signal(signum: int, frame: FrameType | None) -> None:
+            name = "hang-up (SIGHUP)" if signum == getattr(signal, "SIGHUP", None) else "SIGTERM"
+            self.stop(f"terminated ({name})", EXIT_INTERRUPTED)
+            previous = dict(self._signals).get(signum, signal.SIG_DFL)
+            self.restore_signals()
+            if callable(previous):
+                previous(signum, frame)
+            elif previous != signal.SIG_IGN:
+                # The default would end the process at once, the loop thread with it: end
+                # the script instead, so ``with`` and the finalizer wait for 0 V.
+                raise SystemExit(EXIT_INTERRUPTED)
+
+        self._on_signal = on_signal
+        for name in ("SIGTERM", "SIGHUP"):
+            signum = getattr(signal, name, None)
+            if signum is not None:
+                self._signals.append((signum, signal.signal(signum, on_signal)))
+
+    def restore_signals(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return  # a finalizer run by another thread: leave the handlers to exit
+        signals, self._signals = self._signals, []
+        for signum, previous in signals:
+            if signal.getsignal(signum) is self._on_signal:  # not replaced since
+                signal.signal(signum, previous)
+
+
+def _finalize(lifetime: _Lifetime) -> None:
+    """A session never closed: collected, or the interpreter exits with it open."""
+    if not lifetime.closed or lifetime.thread.is_alive():
+        lifetime.close("session never closed: stopped by its finalizer")
+
+
 class RigSession:
     """An open rig. ``clock(duration_s)`` yields t each cycle; in the body read the
-    level and set the output. Use it as a context manager (``open_rig``)."""
+    level and set the output. Use it as a context manager (``open_rig``); from the
+    thread that opened it."""
 
     def __init__(
         self,
@@ -151,6 +256,7 @@ class RigSession:
         seed: int | None = None,
         faults: Sequence[FaultSpec | str] = (),
         config: str | None = None,
+        sim_ao: str | Path | None = None,
     ):
         from tankctl.hal.sim.faults import parse_fault
 
@@ -168,10 +274,10 @@ class RigSession:
             log_dir=None if log_dir is None else str(log_dir),
             seed=seed,
             faults=[parse_fault(f) if isinstance(f, str) else f for f in faults],
+            sim_ao=None if sim_ao is None else str(sim_ao),
         )
-        self.result: RunResult | None = None
-        self._runtime: Runtime | None = None
-        self._thread: threading.Thread | None = None
+        self._lifetime: _Lifetime | None = None
+        self._owner: int | None = None
         self._handoff = _Handoff(None if lockstep else self.plan.run.period_s)
 
     # --- the with block ---------------------------------------------------------------------
@@ -180,23 +286,27 @@ class RigSession:
         from tankctl.laws.user import UserLaw
         from tankctl.runtime.clock import make_clock
 
+        if self._lifetime is not None:
+            raise SessionClosedError("a session is opened once: open a new one")
         clock = make_clock(self.plan.speed)
         runtime, _ = build_runtime(self.plan, clock=clock)
         law = runtime.controller.law
         assert isinstance(law, UserLaw) and isinstance(law.inner, SessionLaw)
         law.inner.handoff = self._handoff
         runtime.clock = _SessionClock(clock, law.inner, self._handoff)
-        self._runtime = runtime
-        self._thread = threading.Thread(target=self._run, name="tankctl-session", daemon=True)
-        self._thread.start()
+        lifetime = self._lifetime = _Lifetime(runtime, self._handoff)
+        self._owner = threading.get_ident()
+        lifetime.install_signals()
+        # At garbage collection, or at interpreter exit with the session still open (a
+        # script that never called close()): 0 V and the log finished.
+        weakref.finalize(self, _finalize, lifetime)
+        lifetime.thread.start()
         return self
 
-    def _run(self) -> None:
-        assert self._runtime is not None
-        try:
-            self.result = self._runtime.run()  # every exit path: 0 V, log finished
-        finally:
-            self._handoff.stop(finished=True)
+    @property
+    def result(self) -> RunResult | None:
+        """How the run ended (after ``close()``), or None."""
+        return self._lifetime.result if self._lifetime is not None else None
 
     def __exit__(
         self,
@@ -207,13 +317,11 @@ class RigSession:
         self.close(f"session left on {exc_type.__name__}" if exc_type else "session closed")
 
     def close(self, why: str = "session closed") -> RunResult | None:
-        """Stop the loop (0 V, log finished) and wait for it; idempotent."""
-        if self._runtime is not None:
-            self._runtime.request_stop(why)
-        self._handoff.stop()
-        if self._thread is not None:
-            self._thread.join()
-        return self.result
+        """Stop the loop (0 V, log finished) and wait for it; idempotent, from any thread.
+        Every command after it raises ``SessionClosedError``."""
+        if self._lifetime is None:
+            return None
+        return self._lifetime.close(why)
 
     # --- the user's side -----------------------------------------------------------------------
 
@@ -223,6 +331,9 @@ class RigSession:
         if not math.isfinite(duration_s) or duration_s < 0:
             raise UsageError(f"clock: duration must be a finite number >= 0, got {duration_s}")
         runtime = self._live()
+        return self._cycles(runtime, duration_s)
+
+    def _cycles(self, runtime: Runtime, duration_s: float) -> Iterator[float]:
         while self._handoff.take():
             t = runtime.t_s
             if t > duration_s + 1e-9:
@@ -234,34 +345,44 @@ class RigSession:
 
     def level_pct(self) -> float:
         """This cycle's measured level (%); NaN while the reading is invalid."""
+        runtime = self._live()
         x = self._handoff.x
-        return v_to_pct(x.theta_v) if x is not None else self._live().level_pct
+        return v_to_pct(x.theta_v) if x is not None else runtime.level_pct
 
     def level_v(self) -> float:
+        self._live()
         x = self._handoff.x
         return x.theta_v if x is not None else math.nan
 
     def level_rate_v_per_s(self) -> float:
         """The filtered derivative of the level the laws get (V/s)."""
+        self._live()
         x = self._handoff.x
         return x.theta_dot if x is not None else math.nan
 
     def set_output_v(self, u_v: float) -> None:
         """The pump output for this cycle and after (clamped to the rig's limits by the
-        loop; a non-finite value trips it, 0 V)."""
-        self._handoff.u_v = float(u_v)
+        loop; a non-finite value trips it, 0 V). Not a number (a str, None, a bool): a
+        TypeError, and the output stays as it was."""
+        value = _real(u_v, "set_output_v")
+        self._live()
+        self._handoff.u_v = value
 
     def set_setpoint_pct(self, pct: float) -> None:
         """Log a setpoint (checked against the alarms; shown in the log and analyze)."""
-        self._live().commands.put(Command("setpoint", float(pct), source="session"))
+        value = _real(pct, "set_setpoint_pct")
+        self._live().commands.put(Command("setpoint", value, source="session"))
 
     @property
     def mode(self) -> str:
-        return str(self._live().mode)
+        """AUTO, TRIPPED, ...; STOPPED after the end (a status: readable from any thread,
+        and after ``close()``)."""
+        return str(self._opened().mode)
 
     @property
     def t_s(self) -> float:
-        return self._live().t_s
+        """The run time of the current cycle (s); the last one after the end (a status)."""
+        return self._opened().t_s
 
     @property
     def log_path(self) -> Path | None:
@@ -269,22 +390,39 @@ class RigSession:
 
     def read(self) -> Run:
         """The run's log, read back (after the block)."""
-        if self.plan.log_path is None or self._thread is None or self._thread.is_alive():
+        lifetime = self._lifetime
+        if self.plan.log_path is None or lifetime is None or lifetime.thread.is_alive():
             raise TankctlError("read() after the with block: the log is finished then")
         out = read_run(self.plan.log_path)
         if self.result is not None:
             out.exit_code, out.reason = self.result.exit_code, self.result.reason
         return out
 
-    def _live(self) -> Runtime:
-        if self._runtime is None:
+    def _opened(self) -> Runtime:
+        if self._lifetime is None:
             raise TankctlError("the rig is not open: use 'with tankctl.open_rig(...) as rig:'")
-        return self._runtime
+        return self._lifetime.runtime
+
+    def _live(self) -> Runtime:
+        """The running loop, for a command from the session's own thread."""
+        lifetime = self._lifetime
+        if lifetime is None:
+            raise TankctlError("the rig is not open: use 'with tankctl.open_rig(...) as rig:'")
+        if lifetime.closed or not lifetime.thread.is_alive():
+            why = lifetime.result.reason if lifetime.result is not None else "closed"
+            raise SessionClosedError(f"the session is closed ({why}): open a new one")
+        if threading.get_ident() != self._owner:
+            raise SessionThreadError(
+                f"this session belongs to the thread that opened it "
+                f"({self._owner}); use it from that thread only"
+            )
+        return lifetime.runtime
 
 
 def open_rig(rig: str = "sim", **options: Any) -> RigSession:
     """Open ``rig`` (a name or path, as ``--rig``) for an interactive session; options:
     period_s, speed ("1" real time, "max" lock-step on the sim), setpoint_pct, log,
-    log_dir, seed, faults (sim: "KIND@T[:D][=V]" as --fault), config.
+    log_dir, seed, faults (sim: "KIND@T[:D][=V]" as --fault), config, sim_ao (the virtual
+    tank's output register file, as --sim-ao).
     Use as ``with tankctl.open_rig("sim") as rig: ...``."""
     return RigSession(rig, **options)
