@@ -60,6 +60,8 @@ class RunPlan:
     flags: dict[str, Any] = field(default_factory=dict)
     sim_ao_path: Path | None = None
     """Sim only: the file that holds the virtual analog output (``tankctl.hal.sim.register``)."""
+    sim_ao_claim: Any = None
+    """The ``RegisterClaim`` (flock) on ``sim_ao_path`` held for the run: one run per register."""
     predictor: PredictorModel | None = None
     """The Smith predictor's model (``--predictor smith``), None without one."""
     heartbeat_path: Path | None = None
@@ -126,6 +128,7 @@ def plan_run(
     sim_ao: str | None = None,
     predictor: str | None = None,
     predictor_model: str | None = None,
+    claim_sim_ao: bool = True,
 ) -> RunPlan:
     # Flags first, before any file is read: an empty value is a mistake (a shell variable
     # that was not set), not "use the default" (--rig '' would pick $TANKCTL_RIG: the rig).
@@ -215,11 +218,11 @@ def plan_run(
     all_faults = tuple(prof.faults if prof else ()) + tuple(faults)
     if all_faults and not sim:
         raise UsageError("--fault: faults can only be injected into the virtual tank")
-    sim_ao_path = None
+    sim_ao_path = sim_ao_claim = None
     if sim_ao is not None:
         if not sim:
             raise UsageError("--sim-ao: only the virtual tank has a file for its output")
-        sim_ao_path = _check_register_path(Path(sim_ao))
+        sim_ao_path, sim_ao_claim = _check_register_path(Path(sim_ao), claim_sim_ao)
 
     setpoints = setpoint_schedule(run.setpoint_pct, prof)
     for _, pct in setpoints:
@@ -264,6 +267,7 @@ def plan_run(
         log_path=log_path,
         flags=recorded_flags,
         sim_ao_path=sim_ao_path,
+        sim_ao_claim=sim_ao_claim,
         predictor=model,
     )
 
@@ -309,11 +313,30 @@ def _unique(path: Path) -> Path:
     return candidate
 
 
-def _check_register_path(path: Path) -> Path:
-    from tankctl.hal.sim.register import MAGIC, RegisterError, read_register
+def _check_register_path(path: Path, claim: bool = True) -> tuple[Path, Any]:
+    """The register path checked, and its claim (``RegisterClaim``: held for the run; None
+    with ``claim=False``, a loop whose supervisor holds it)."""
+    from tankctl.hal.sim.register import (
+        MAGIC,
+        RegisterClaim,
+        RegisterError,
+        RegisterInUseError,
+        read_register,
+    )
     from tankctl.runtime.parentwatch import pid_alive
 
-    if path.exists():
+    held = None
+    if claim:
+        if not path.exists() and (not path.parent.is_dir() or not os.access(path.parent, os.W_OK)):
+            raise UsageError(f"--sim-ao {path}: directory {path.parent} is not writable")
+        # The lock first, then the checks: two runs started at once cannot both pass.
+        try:
+            held = RegisterClaim(path)
+        except RegisterInUseError:
+            raise UsageError(f"--sim-ao {path}: in use by another run") from None
+        except RegisterError as exc:
+            raise UsageError(f"--sim-ao {exc}") from None
+    if path.exists() and path.stat().st_size > 0:
         try:
             with open(path, "rb") as f:
                 ok = f.read(len(MAGIC)) == MAGIC
@@ -326,12 +349,13 @@ def _check_register_path(path: Path) -> Path:
         except RegisterError as exc:
             raise UsageError(f"--sim-ao {path}: {exc}") from None
         # The register holds the pid of its last writer (or creator): a live one other
-        # than us (or our supervisor, that created it) is another run's pump output.
+        # than us (or our supervisor, that created it) is another run's pump output (the
+        # check that is left where there is no flock).
         if holder not in (0, os.getpid(), os.getppid()) and pid_alive(holder):
             raise UsageError(f"--sim-ao {path}: in use by another run (pid {holder})")
-    elif not path.parent.is_dir() or not os.access(path.parent, os.W_OK):
+    elif not claim and (not path.parent.is_dir() or not os.access(path.parent, os.W_OK)):
         raise UsageError(f"--sim-ao {path}: directory {path.parent} is not writable")
-    return path
+    return path, held
 
 
 MAX_NAME_BYTES = 255

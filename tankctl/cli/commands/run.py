@@ -122,6 +122,9 @@ def main(args: argparse.Namespace) -> int:
     plan = plan_run(
         **{flag.key: getattr(args, flag.key) for flag in RUN_FLAGS},
         faults=[parse_fault(f) for f in args.fault],
+        # A loop its supervisor started as a new interpreter: the supervisor holds the
+        # --sim-ao register's lock for the run (docs/hardening.md).
+        claim_sim_ao=not (args.no_supervisor and args.supervisor_pid is not None),
     )
     # Checked here, so a bad path or address is one line before any child or rig starts
     # (a loop process started as a new interpreter checks them again).

@@ -10,6 +10,13 @@ Layout (48 bytes, little-endian): magic ``TKAO``, version, seqlock counter,
 number of writes, u_v (float64), writer (1 loop, 2 supervisor), writer pid,
 CLOCK_MONOTONIC time of the write in ns (system-wide, so comparable across
 processes). A store is a seqlock: odd counter while writing, readers retry.
+
+One run at a time: ``claim`` takes an exclusive ``flock`` on the file before it
+checks or writes it and holds it for the run (the descriptor is inherited by
+the forked loop process). Two runs started at once on one register cannot both
+pass: the second's ``flock`` fails, which is the check itself (no window between
+a check and a create). Windows has no ``flock``: there the check is the pid the
+register holds, which two runs started in the same instant can both pass.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from __future__ import annotations
 import mmap
 import os
 import struct
+import sys
 import time
 from pathlib import Path
 from typing import NamedTuple
@@ -111,6 +119,42 @@ class OutputRegister:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class RegisterInUseError(RegisterError):
+    """Another live process holds the register's lock (another run's pump output)."""
+
+
+class RegisterClaim:
+    """An exclusive ``flock`` on a register file, held until ``close`` (or the end of the
+    process and of every fork that inherited it). The file may be new and empty."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self._fd: int | None = None
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise RegisterError(f"{self.path}: {exc.strerror or exc}") from None
+        if sys.platform != "win32":
+            import fcntl
+
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise RegisterInUseError(f"{self.path}: in use by another run") from None
+            except OSError:  # a file system without locks: the pid check is what is left
+                pass
+        self._fd = fd
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def __del__(self) -> None:
         self.close()
 
 
