@@ -42,7 +42,7 @@ def test_the_examples_in_docs_api_md_run(lab: Path, capsys: pytest.CaptureFixtur
         except Exception as exc:
             raise AssertionError(f"docs/api.md block {i + 1} failed: {exc!r}\n{block}") from exc
     logs = sorted((lab / "runs").glob("*.mcap"))
-    assert len(logs) == 3  # run, session, tripped session
+    assert len(logs) == 4  # run, session, tripped session, session refusing a str
     for log in logs:
         read_validated(log)
     assert "finished" in capsys.readouterr().out

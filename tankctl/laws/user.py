@@ -116,7 +116,10 @@ class UserLaw:
 
     def update(self, x: LawInput) -> LawOutput:
         out = self.inner.update(x)
-        if isinstance(out, tuple):
+        # A float (the usual answer) skips the call: the check costs ~30 ns a cycle.
+        if type(out) is float:
+            u_raw, s = out, math.nan
+        elif isinstance(out, tuple):
             u_raw, s = _volts(out[1], self.name), _volts(out[2], self.name)
         else:
             u_raw, s = _volts(out, self.name), math.nan
