@@ -115,3 +115,27 @@ def test_armed_from_the_start_and_tight_once_the_loop_started() -> None:
     seen = feed(started, [(0.25, NOT_STARTED), (0.5, LOOP_STARTED)])
     seen += feed(started, [(0.5 + 0.25 * i, LOOP_STARTED) for i in range(1, 9)])
     assert seen[-1] == pytest.approx(2.0) and all(v is None for v in seen[:-1])
+
+
+def test_opening_the_rig_gets_the_start_up_limit_and_finished_disarms() -> None:
+    """OPENING (the rig is being opened: a device may take long) is watched like
+    NOT_STARTED; FINISHED (the handshake) ends the watch like DONE."""
+    from tankctl.runtime.heartbeat import FINISHED, OPENING, STARTUP_S
+
+    opening = StallWatch(stall_s=2.0, poll_s=0.25)
+    seen = feed(opening, [(0.25 * i, OPENING) for i in range(1, int(STARTUP_S / 0.25) + 2)])
+    assert all(v is None for v in seen[:20]) and seen[-1] is not None
+    done = StallWatch(stall_s=2.0, poll_s=0.25)
+    assert feed(done, [(0.25, 7), (0.5, FINISHED)]) == [None, None] and done.finished
+
+
+def test_the_clean_end_mark_is_read_by_another_process_view(tmp_path: Path) -> None:
+    from tankctl.runtime.heartbeat import FINISHED, mark_finished, read_beat
+
+    path = tmp_path / "hb"
+    Heartbeat.create(path).close()
+    assert read_beat(path) == NOT_STARTED
+    mark_finished(path)
+    assert read_beat(path) == FINISHED
+    mark_finished(tmp_path / "gone")  # the supervisor's file removed: nothing to tell
+    assert read_beat(tmp_path / "gone") is None and read_beat(None) is None
