@@ -124,6 +124,11 @@ LAWS = textwrap.dedent(
             return 5.0
 
 
+    class ResetExit(_Full):
+        def reset(self):  # called on MANUAL -> AUTO, outside update
+            sys.exit(0)
+
+
     class PosixExitInLoop(InitExitInLoop):
         # posix._exit is not the os._exit swapped while a law is built: only the handshake
         # can tell.
@@ -296,3 +301,30 @@ def test_an_exit_past_every_check_while_the_loop_process_starts_is_one_line_and_
     assert "the control law bad_laws:PosixExitInLoop ended the process" in line
     snap = read_register(reg)
     assert snap.u_v == 0.0 and snap.writer_name == "supervisor"
+
+
+def test_a_law_that_exits_in_reset_stops_the_run_at_0_v(
+    lab: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """reset() runs on MANUAL -> AUTO, from the command, not from update: the same stop."""
+    from tankctl.hal.sim.register import OutputRegister
+    from tankctl.runtime.assembly import build_runtime
+    from tankctl.runtime.clock import VirtualClock
+    from tankctl.runtime.lockstep import sim_plan
+    from tankctl.runtime.loop import Command
+    from tankctl.runtime.scripted import ScheduledCommands
+
+    monkeypatch.syspath_prepend(str(lab))
+    plan = sim_plan(controller="bad_laws:ResetExit", setpoint_pct=40.0, duration_s=20.0)
+    plan.log_path, plan.sim_ao_path = lab / "reset.mcap", lab / "ao.reg"
+    OutputRegister.create(plan.sim_ao_path).close()
+    commands = ScheduledCommands(
+        [(1.0, Command("manual", 4.0, "test")), (2.0, Command("auto", None, "test"))]
+    )
+    runtime, _ = build_runtime(plan, clock=VirtualClock(), commands=commands)
+    commands.bind(lambda: runtime.t_s)
+    result = runtime.run()
+    assert result.exit_code == EXIT_FAULT
+    assert "the control law bad_laws:ResetExit ended the process (SystemExit(0))" in result.reason
+    assert read_register(plan.sim_ao_path).u_v == 0.0
+    assert last_stop(plan.log_path)["t_s"] == pytest.approx(2.0)

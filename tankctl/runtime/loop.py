@@ -502,6 +502,9 @@ class Runtime:
         except Exception as exc:
             reason, code = f"fault: {type(exc).__name__}: {exc}", EXIT_FAULT
             self._event("fault", reason, traceback=traceback.format_exc())
+        except BaseException as exc:  # SystemExit, GeneratorExit: a law's reset(), say
+            reason, code = f"fault: {LawEndedError(self.controller.name, exc)}", EXIT_FAULT
+            self._event("fault", reason)
         finally:
             if rt_state is not None:
                 realtime.leave(rt_state)
