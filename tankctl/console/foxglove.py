@@ -140,7 +140,9 @@ class FoxgloveStream:
             if self.relay:
                 from tankctl.console.wsbridge import Bridge
 
-                self.bridge = Bridge(self.host, self.port, int(self.server.port))
+                self.bridge = Bridge(
+                    self.host, self.port, int(self.server.port), report=self._report
+                )
                 self.bridge.start()
         except Exception as exc:  # address in use, bad host: one line, before the rig opens
             self.stop()
@@ -155,6 +157,14 @@ class FoxgloveStream:
             self._channels[topic] = sdk.Channel(
                 topic, schema=json_schema(cls), message_encoding="json"
             )
+
+    def _report(self, kind: str, message: str) -> None:
+        """A relay problem as one event in the run log (the relay's thread). With
+        --foxglove the log writer is the in-process ``Publisher``, whose ``event`` is a
+        deque append (safe from any thread)."""
+        rt = self.runtime
+        if rt is not None:
+            rt.publisher.event(rt.t_s, kind, message)
 
     @property
     def bound_port(self) -> int:

@@ -9,29 +9,110 @@ listens on the user's port, accepts any of the three, opens the SDK server
 frames both ways unchanged. docs/viewers.md lists which viewers connect.
 
 It runs an asyncio loop in its own thread: a few frames per channel at 25 Hz,
-nothing on the control loop's thread.
+nothing on the control loop's thread. It shares the loop's process, so what a
+client sends is bounded (docs/hardening.md):
+
+- a viewer's frame is at most ``MAX_VIEWER_FRAME_BYTES`` (the protocol's client
+  messages are small JSON: subscribe, unsubscribe, ...); a bigger one closes that
+  connection (1009) as soon as its header is read, before its payload is buffered;
+  the SDK's frames at most ``MAX_SDK_FRAME_BYTES``, the SDK's own limit;
+- at most ``MAX_VIEWERS`` viewers at once; one more is refused with HTTP 503;
+- running out of file descriptors (or any other error of the relay's sockets)
+  is logged once as an event through ``report``, never as a traceback: the
+  relay's asyncio loop has its own exception handler and the ``websockets``
+  logger used here does not reach the terminal. asyncio retries a failed
+  ``accept`` a second later, so the relay serves again once descriptors are free.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import errno
+import logging
 import threading
+from collections.abc import Callable
+from http import HTTPStatus
 from typing import Any
 
 SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1", "foxglove.sdk.v1.1")
 """What a viewer may offer, in the order preferred when it offers several."""
 UPSTREAM = {"foxglove.websocket.v1": "foxglove.sdk.v1"}
 """The SDK's name for a viewer's subprotocol (others: the same name)."""
+MAX_VIEWER_FRAME_BYTES = 1 << 20
+"""A viewer's largest frame (its messages are small JSON; the SDK takes 16 MiB)."""
+MAX_SDK_FRAME_BYTES = 16 << 20
+"""The SDK server's own frame limit: nothing bigger comes from it."""
+MAX_QUEUE = 4
+"""Frames buffered per connection and direction (with the limits above: bounded memory)."""
+MAX_VIEWERS = 16
+"""Viewers at once (each costs two sockets: its own and the relay's to the SDK)."""
+
+Report = Callable[[str, str], None]
+"""``report(kind, message)``: one event for the run log (called from the relay's thread)."""
+
+_OUT_OF_FDS = frozenset({errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM})
+
+
+class _Problems:
+    """Each kind of relay problem reported once (a descriptor shortage repeats every
+    second for as long as it lasts: one event, then a count)."""
+
+    def __init__(self, report: Report | None) -> None:
+        self._report = report
+        self.seen: dict[str, int] = {}
+
+    def __call__(self, key: str, message: str) -> None:
+        n = self.seen.get(key, 0)
+        self.seen[key] = n + 1
+        if n == 0 and self._report is not None:
+            with contextlib.suppress(Exception):  # a report must never end the relay
+                self._report("foxglove", message)
+
+    def exception(self, exc: BaseException | None, context: str) -> None:
+        if isinstance(exc, OSError) and exc.errno in _OUT_OF_FDS:
+            self(
+                "fds",
+                f"Foxglove relay: out of file descriptors ({exc.strerror}); new viewers are "
+                "refused until some disconnect (the run goes on)",
+            )
+        elif exc is not None:
+            self(
+                f"error:{type(exc).__name__}",
+                f"Foxglove relay: {context}: {type(exc).__name__}: {exc}"[:300],
+            )
+        else:
+            self(f"context:{context}", f"Foxglove relay: {context}"[:300])
+
+
+class _ReportingHandler(logging.Handler):
+    """The ``websockets`` server's log records (handshake failures and the like) as
+    reported problems, not text on the terminal."""
+
+    def __init__(self, problems: _Problems) -> None:
+        super().__init__(logging.WARNING)
+        self._problems = problems
+
+    def emit(self, record: logging.LogRecord) -> None:
+        exc = record.exc_info[1] if record.exc_info else None
+        self._problems.exception(exc, record.getMessage())
 
 
 class Bridge:
-    def __init__(self, host: str, port: int, upstream_port: int):
+    def __init__(
+        self, host: str, port: int, upstream_port: int, *, report: Report | None = None
+    ) -> None:
         self.host = host
         self.port = port
         self.upstream_port = upstream_port
         self.clients = 0
         """Viewers connected now."""
+        self.refused = 0
+        """Viewers refused because ``MAX_VIEWERS`` were connected."""
+        self.problems = _Problems(report)
+        self._logger = logging.Logger("tankctl.wsbridge")  # not registered: no global state
+        self._logger.propagate = False
+        self._logger.addHandler(_ReportingHandler(self.problems))
         self._loop: asyncio.AbstractEventLoop | None = None
         self._server: Any = None
         self._thread: threading.Thread | None = None
@@ -56,6 +137,7 @@ class Bridge:
 
     def _run(self) -> None:
         loop = asyncio.new_event_loop()
+        loop.set_exception_handler(self._on_loop_exception)
         self._loop = loop
         try:
             loop.run_until_complete(self._serve())
@@ -63,7 +145,12 @@ class Bridge:
             self._error = exc
             self._ready.set()
         finally:
+            with contextlib.suppress(Exception):
+                loop.run_until_complete(loop.shutdown_asyncgens())
             loop.close()
+
+    def _on_loop_exception(self, loop: asyncio.AbstractEventLoop, context: dict[str, Any]) -> None:
+        self.problems.exception(context.get("exception"), str(context.get("message", "error")))
 
     async def _serve(self) -> None:
         from websockets.asyncio.server import serve
@@ -74,10 +161,26 @@ class Bridge:
             self.port,
             subprotocols=list(SUBPROTOCOLS),  # type: ignore[arg-type]
             compression=None,
-            max_size=None,
+            max_size=MAX_VIEWER_FRAME_BYTES,
+            max_queue=MAX_QUEUE,
+            process_request=self._admit,
+            logger=self._logger,
         )
         self._ready.set()
         await self._server.wait_closed()
+
+    def _admit(self, connection: Any, request: Any) -> Any:
+        """Refuse a viewer beyond ``MAX_VIEWERS`` before its handshake completes."""
+        if self.clients >= MAX_VIEWERS:
+            self.refused += 1
+            self.problems(
+                "cap",
+                f"Foxglove relay: {MAX_VIEWERS} viewers connected; more are refused (HTTP 503)",
+            )
+            return connection.respond(
+                HTTPStatus.SERVICE_UNAVAILABLE, f"tankctl: at most {MAX_VIEWERS} viewers\n"
+            )
+        return None
 
     async def _handle(self, client: Any) -> None:
         from websockets.asyncio.client import connect
@@ -89,12 +192,20 @@ class Bridge:
                 f"ws://127.0.0.1:{self.upstream_port}",
                 subprotocols=[UPSTREAM.get(proto, proto)],  # type: ignore[list-item]
                 compression=None,
-                max_size=None,
+                max_size=MAX_SDK_FRAME_BYTES,
+                max_queue=MAX_QUEUE,
                 open_timeout=5,
+                logger=self._logger,
             ) as upstream:
                 await _relay_both(client, upstream)
-        except OSError:
-            await client.close(1011, "tankctl: the Foxglove server is not reachable")
+        except OSError as exc:
+            self.problems.exception(exc, "connecting to the Foxglove server")
+            with contextlib.suppress(Exception):
+                await client.close(1011, "tankctl: the Foxglove server is not reachable")
+        except Exception as exc:  # a handshake refused upstream, a timeout: this viewer only
+            self.problems.exception(exc, "relaying a viewer")
+            with contextlib.suppress(Exception):
+                await client.close(1011, "tankctl: relay error")
         finally:
             self.clients -= 1
 
@@ -112,6 +223,8 @@ async def _relay_both(a: Any, b: Any) -> None:
     _done, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
     for task in pending:
         task.cancel()
+    # Every outcome retrieved: no "exception was never retrieved" at the end.
+    await asyncio.gather(*tasks, return_exceptions=True)
     with contextlib.suppress(Exception):
         await a.close()
     with contextlib.suppress(Exception):
