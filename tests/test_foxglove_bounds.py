@@ -55,8 +55,9 @@ def _rss_kib(pid: int) -> int:
 def test_a_huge_frame_is_refused_before_it_is_buffered(
     tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
 ) -> None:
-    from tankctl.hal.sim.register import read_register
     from websockets.exceptions import ConnectionClosed
+
+    from tankctl.hal.sim.register import read_register
 
     proc, url = _start(tmp_path, tankctl_cmd, subprocess_env)
     try:

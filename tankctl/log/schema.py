@@ -38,6 +38,7 @@ EVENT_KINDS = (
     "operator",
     "overrun",
     "dropped",
+    "foxglove",
 )
 
 
