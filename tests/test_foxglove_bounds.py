@@ -72,7 +72,7 @@ def test_a_huge_frame_is_refused_before_it_is_buffered(
             assert ws.protocol.close_rcvd.code == 1009  # message too big
             grown_kib = _rss_kib(loop_pid) - before
     finally:
-        out, err = _stop(proc)
+        _, err = _stop(proc)
     print(f"loop process RSS grew by {grown_kib} KiB over a 64 MiB frame")
     assert grown_kib < 2 * MAX_VIEWER_FRAME_BYTES // 1024 + 16 * 1024
     assert "Traceback" not in err and "Task exception" not in err

@@ -18,7 +18,7 @@ from tankctl.core.errors import LogError
 from tankctl.log.recover import recover_in_place
 from tankctl.log.schema import SAMPLE_FIELDS, SAMPLE_INDEX
 from tankctl.log.writer import RunLog
-from tankctl.log.writerprocess import CHECK_EVERY, RingPublisher, wait_for_writer
+from tankctl.log.writerprocess import RingPublisher, wait_for_writer
 
 PERIOD_NS = 10_000_000
 
@@ -102,7 +102,7 @@ def test_a_killed_writer_stops_the_loop_and_the_log_says_why(tmp_path: Path) -> 
         pub.sample(sample(k))
     os.kill(pub.pid, signal.SIGKILL)
     _wait_dead(pub.pid)
-    failures = [pub.failed for _ in range(CHECK_EVERY)]
+    failures = [pub.failed for _ in range(pub.check_every)]
     assert failures[-1] is not None and "killed by SIGKILL" in failures[-1]
     assert "must not run without a log" in failures[-1]
     pub.event(0.5, "mode", "STOPPED: the log writer died; output 0 V")  # the exit path's

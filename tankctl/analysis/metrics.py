@@ -351,12 +351,15 @@ def percentiles(x: np.ndarray) -> Percentiles:
 class LoopTiming(_Dict):
     samples: int
     misses: int
-    """Deadlines missed: the gaps in the cycle index k."""
+    """Deadlines missed: counted by the loop (its overrun events); without them (arrays,
+    not a log) the gaps in the cycle index k."""
     lateness_us: Percentiles
     cycle_us: Percentiles
     law_us: Percentiles
     dropped: int | None
     """Samples dropped from the log queue (from the last stats record), if known."""
+    lost: int | None = None
+    """Samples the loop made that a dead log writer never wrote (its fault event), if known."""
 
 
 def loop_timing(
@@ -365,14 +368,22 @@ def loop_timing(
     cycle_us: np.ndarray,
     law_us: np.ndarray,
     dropped: int | None = None,
+    *,
+    misses: int | None = None,
+    lost: int | None = None,
 ) -> LoopTiming:
+    """``misses``: the loop's own count (a log's overrun events). A gap in k is a missed
+    deadline only when nothing else explains it: a dropped sample leaves one too."""
     k = np.asarray(k, dtype=np.int64)
-    gaps = np.diff(k) - 1 if len(k) > 1 else np.zeros(0, dtype=np.int64)
+    if misses is None:
+        gaps = np.diff(k) - 1 if len(k) > 1 else np.zeros(0, dtype=np.int64)
+        misses = int(np.sum(gaps[gaps > 0]))
     return LoopTiming(
         samples=len(k),
-        misses=int(np.sum(gaps[gaps > 0])),
+        misses=misses,
         lateness_us=percentiles(lateness_us),
         cycle_us=percentiles(cycle_us),
         law_us=percentiles(law_us),
         dropped=dropped,
+        lost=lost,
     )

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from tankctl.analysis.metrics import Percentiles
+from tankctl.analysis.metrics import LoopTiming, Percentiles
 from tankctl.analysis.steps import RunMetrics
 from tankctl.analysis.tables import Table, num
 
@@ -59,9 +59,15 @@ def summary_rows(m: RunMetrics) -> list[tuple[str, str]]:
         ("initial time at u_max", _initial(m)),
         ("time at u_min / u_max", f"{c.at_min_s:.1f} / {c.at_max_s:.1f} s"),
         ("missed deadlines", str(m.timing.misses)),
+        ("dropped / lost samples", _losses(m.timing)),
         ("lateness p50/p99/max", _pct(m.timing.lateness_us)),
     ]
     return rows
+
+
+def _losses(tm: LoopTiming) -> str:
+    dropped = "—" if tm.dropped is None else str(tm.dropped)
+    return f"{dropped} / {0 if tm.lost is None else tm.lost}"
 
 
 def _path_iae(m: RunMetrics, digits: int) -> str:
@@ -147,7 +153,8 @@ def print_metrics(m: RunMetrics, console: Any = None) -> None:
         ("initial time at u_max", _initial(m)),
         ("time at u_min / u_max", f"{c.at_min_s:.1f} / {c.at_max_s:.1f} s of {c.run_s:.1f} s"),
         ("missed deadlines", str(tm.misses)),
-        ("dropped samples", "—" if tm.dropped is None else str(tm.dropped)),
+        ("dropped samples (log queue full)", "—" if tm.dropped is None else str(tm.dropped)),
+        ("lost samples (log writer died)", "0" if tm.lost is None else str(tm.lost)),
         ("lateness p50/p99/max", _pct(tm.lateness_us)),
         ("cycle p50/p99/max", _pct(tm.cycle_us)),
         ("law p50/p99/max", _pct(tm.law_us)),

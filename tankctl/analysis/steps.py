@@ -160,7 +160,11 @@ def analyze(
     options: Options | None = None,
     info: RunInfo | None = None,
     dropped: int | None = None,
+    misses: int | None = None,
+    lost: int | None = None,
 ) -> RunMetrics:
+    """``misses``, ``dropped``, ``lost``: the three counts a log keeps apart (its overrun
+    events, its stats, a dead writer's fault event); None: not known."""
     opts = options or Options()
     t = samples["t_s"]
     if len(t) < 2:
@@ -253,6 +257,8 @@ def analyze(
             samples["cycle_us"],
             samples["law_us"],
             dropped=dropped,
+            misses=misses,
+            lost=lost,
         ),
         notes=tuple(notes),
         path_errors=error_indices(t, e_v),
@@ -301,6 +307,7 @@ def analyze_run(
     steps = steps_from_events(data.events) or steps_from_column(s["t_s"], s["setpoint_pct"])
     dist = disturbances_from_config(data.config) if disturbances is None else list(disturbances)
     dropped = data.stats[-1].get("dropped") if data.stats else None
+    misses, lost = loss_counts(data.events)
     metrics = analyze(
         s,
         steps=steps,
@@ -309,6 +316,8 @@ def analyze_run(
         options=options,
         info=info_of(data),
         dropped=int(dropped) if isinstance(dropped, int) else None,
+        misses=misses,
+        lost=lost,
     )
     if not data.complete:
         notes = (*metrics.notes, "log was not finished (killed writer): read chunk by chunk")
@@ -330,3 +339,22 @@ def to_json(metrics: Sequence[RunMetrics], *, single: bool = True) -> str:
 
     docs = [clean(m.to_dict()) for m in metrics]
     return json.dumps(docs[0] if single and len(docs) == 1 else docs, indent=2)
+
+
+def loss_counts(events: Sequence[dict[str, Any]]) -> tuple[int, int | None]:
+    """(deadlines the loop missed, samples lost with a dead log writer) from a log's
+    events: the overrun events' ``missed`` and the fault events' ``lost`` (None: no
+    writer died). Gaps in k are not used: a dropped or lost sample leaves one too."""
+    misses = 0
+    lost: int | None = None
+    for ev in events:
+        details = ev.get("details") or {}
+        if not isinstance(details, dict):
+            continue
+        value = details.get("missed") if ev.get("kind") == "overrun" else details.get("lost")
+        if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
+            if ev.get("kind") == "overrun":
+                misses += value
+            elif ev.get("kind") == "fault":
+                lost = (lost or 0) + value
+    return misses, lost

@@ -153,7 +153,7 @@ def summary(plan: RunPlan, runtime: Runtime, result: RunResult) -> str:
         [
             f"run ended: {result.reason} (exit {result.exit_code})",
             f"  samples {result.samples}  missed deadlines {result.misses}"
-            f"  dropped {result.dropped}  trips {result.trips}",
+            f"  dropped {result.dropped}  lost {result.lost}  trips {result.trips}",
             f"  final level {result.final_level_pct:.2f} %  setpoint {runtime.setpoint_pct:g} %"
             f"  mode {result.final_mode}",
             f"  log {plan.log_path}{size}" if plan.log_path else "  log: none",

@@ -235,3 +235,12 @@ def recover_in_place(path: Path, notes: Sequence[Note] = ()) -> tuple[Salvage, P
     os.replace(path, broken)
     os.replace(fixed, path)
     return report, broken
+
+
+def samples_in(path: Path) -> int:
+    """How many samples a log holds (read in one pass, damaged chunks skipped)."""
+    report = Salvage()
+    with open(path, "rb") as f:
+        for _ in salvage(f, report):
+            pass
+    return report.samples

@@ -41,7 +41,7 @@ import msgspec
 
 from tankctl.log.schema import SAMPLE_FIELDS, Event, Sample
 
-MAGIC = b"TKRING02"
+MAGIC = b"TKRING03"
 TEXT_SLOTS = 64
 """Distinct str values the samples of one run may use (modes, laws, statuses: ~15)."""
 TEXT_BYTES = 248
@@ -71,16 +71,19 @@ _FIELDS = (
     "stats_seq",  # the latest /tank/stats JSON below (writer; odd while rewritten)
     "stats_len",
     "failure_len",
-    "command_w",  # operator commands stored (writer process: the command file)
+    "command_w",  # operator commands stored (writer process: the console's keys)
     "command_r",  # commands taken (loop)
+    "command2_w",  # operator commands stored (command reader process: the command file)
+    "command2_r",
     "texts",  # entries in the text table (loop)
     "op_setpoint_pct",  # the operator state, float bits (loop: RingPublisher.share)
     "op_manual_u_v",
     "op_alarms",  # active level alarms, one bit each (writerprocess.ALARM_NAMES)
+    "reader_beat",  # polls done (command reader process): it is alive
 )
 _AT = {name: _HEADER.size + 8 * i for i, name in enumerate(_FIELDS)}
 _FAILURE_AT = _HEADER.size + 8 * len(_FIELDS)
-_W_AT, _STATE_AT, _COMMAND_W_AT = _AT["sample_w"], _AT["state"], _AT["command_w"]
+_W_AT, _STATE_AT = _AT["sample_w"], _AT["state"]
 _unpack_i64 = _I64.unpack_from
 FAILURE_BYTES = 512
 _STATS_AT = _FAILURE_AT + FAILURE_BYTES
@@ -88,9 +91,13 @@ STATS_BYTES = 2048
 _COMMANDS_AT = _STATS_AT + STATS_BYTES
 COMMAND_SLOTS = 32
 COMMAND_BYTES = 256
-"""One operator command (JSON of kind, value, source): the command ring, writer → loop."""
+"""One operator command (JSON of kind, value, source): a command ring, producer → loop."""
+KEYS, FILE = 0, 1
+"""The two command rings, one producer each: the console's keys (the writer process) and
+the command file (its own reader process, so a stalled writer never holds a command up)."""
+_COMMAND_RINGS = ((_AT["command_w"], _AT["command_r"]), (_AT["command2_w"], _AT["command2_r"]))
 _COMMAND_HEAD = struct.Struct("<qI")  # seq, payload length
-_TEXTS_AT = _COMMANDS_AT + COMMAND_SLOTS * COMMAND_BYTES
+_TEXTS_AT = _COMMANDS_AT + len(_COMMAND_RINGS) * COMMAND_SLOTS * COMMAND_BYTES
 _TEXT_SLOT = 8 + TEXT_BYTES  # int64 length, then the UTF-8 bytes
 _HEADER_BYTES = _TEXTS_AT + TEXT_SLOTS * _TEXT_SLOT
 
@@ -293,7 +300,7 @@ class Rings:
         """``push(item)``: store one sample tuple; False (nothing stored) when the ring is
         full. The producer alone writes sample_w, so it keeps its own count."""
         self._ew = self.get("event_w")
-        self._command_r = self.get("command_r")
+        self._command_r = [self.get("command_r"), self.get("command2_r")]
 
     @staticmethod
     def nbytes(capacity: int, event_capacity: int, layout: SampleLayout = SAMPLE_LAYOUT) -> int:
@@ -466,43 +473,63 @@ class Rings:
         self.set("event_r", r + len(out))
         return out
 
-    # --- operator commands: the writer process (command file) → the loop ---------------------
+    # --- operator commands: the writer (keys) and the command reader (file) → the loop -----
 
-    def push_command(self, data: bytes) -> bool:
-        """Store one command's JSON (producer: the writer process); False when the ring is
-        full or the text too long."""
-        w = self.get("command_w")
+    def push_command(self, data: bytes, ring: int = KEYS) -> bool:
+        """Store one command's JSON (producer: the writer process for ``KEYS``, the command
+        reader for ``FILE``); False when that ring is full or the text too long."""
+        w_at, r_at = _COMMAND_RINGS[ring]
+        w: int = _unpack_i64(self.buf, w_at)[0]
         room = COMMAND_BYTES - _COMMAND_HEAD.size - _SEQ.size
-        if len(data) > room or w - self.get("command_r") >= COMMAND_SLOTS:
+        if len(data) > room or w - _unpack_i64(self.buf, r_at)[0] >= COMMAND_SLOTS:
             return False
         n = w + 1
-        offset = _COMMANDS_AT + (w % COMMAND_SLOTS) * COMMAND_BYTES
+        base = _COMMANDS_AT + ring * COMMAND_SLOTS * COMMAND_BYTES
+        offset = base + (w % COMMAND_SLOTS) * COMMAND_BYTES
         _COMMAND_HEAD.pack_into(self.buf, offset, n, len(data))
         start = offset + _COMMAND_HEAD.size
         self.buf[start : start + len(data)] = data
         _SEQ.pack_into(self.buf, offset + COMMAND_BYTES - _SEQ.size, n)
-        self.set("command_w", n)
+        _I64.pack_into(self.buf, w_at, n)
         return True
 
     def commands_waiting(self) -> bool:
-        """Whether a command is waiting (the loop asks every cycle: one 8-byte read)."""
-        w: int = _unpack_i64(self.buf, _COMMAND_W_AT)[0]
-        return w != self._command_r
+        """Whether a command is waiting (the loop asks every cycle: two 8-byte reads)."""
+        buf, taken = self.buf, self._command_r
+        keys: int = _unpack_i64(buf, _COMMAND_RINGS[0][0])[0]
+        file: int = _unpack_i64(buf, _COMMAND_RINGS[1][0])[0]
+        return keys != taken[0] or file != taken[1]
 
     def drain_commands(self, limit: int | None = None) -> list[bytes]:
-        """The commands stored and not yet taken, at most ``limit`` (consumer: the loop)."""
-        r, w = self._command_r, self.get("command_w")
+        """The commands stored and not yet taken, at most ``limit`` (consumer: the loop);
+        the command file's ring first (a ``stop`` there must not wait behind keys)."""
+        out: list[bytes] = []
+        for ring in (FILE, KEYS):
+            room = None if limit is None else limit - len(out)
+            if room == 0:
+                break
+            out.extend(self._drain_ring(ring, room))
+        return out
+
+    def _drain_ring(self, ring: int, limit: int | None) -> list[bytes]:
+        w_at, r_at = _COMMAND_RINGS[ring]
+        r, w = self._command_r[ring], self.get_at(w_at)
         if limit is not None:
             w = min(w, r + limit)
+        base = _COMMANDS_AT + ring * COMMAND_SLOTS * COMMAND_BYTES
         out = []
         for n in range(r + 1, w + 1):
-            offset = _COMMANDS_AT + ((n - 1) % COMMAND_SLOTS) * COMMAND_BYTES
+            offset = base + ((n - 1) % COMMAND_SLOTS) * COMMAND_BYTES
             seq, length = _COMMAND_HEAD.unpack_from(self.buf, offset)
             (tail,) = _SEQ.unpack_from(self.buf, offset + COMMAND_BYTES - _SEQ.size)
             if seq != n or tail != n:
                 break
             start = offset + _COMMAND_HEAD.size
             out.append(bytes(self.buf[start : start + length]))
-        self._command_r = r + len(out)
-        self.set("command_r", self._command_r)
+        self._command_r[ring] = r + len(out)
+        _I64.pack_into(self.buf, r_at, self._command_r[ring])
         return out
+
+    def get_at(self, at: int) -> int:
+        value: int = _unpack_i64(self.buf, at)[0]
+        return value

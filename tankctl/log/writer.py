@@ -171,6 +171,9 @@ class LogSink(Protocol):
     wall0_ns: int
     period_ns: int
     dropped: int
+    """Samples refused by a full log queue (the loop went on: counted, never waited)."""
+    lost: int
+    """Samples a dead log writer never wrote (known at ``close``)."""
     latest: tuple[Any, ...] | None
     recent_events: deque[Event]
     kept: list[tuple[Any, ...]] | None
@@ -238,7 +241,6 @@ class Publisher:
         self._unflushed_since: float | None = None
         """Monotonic time the oldest message not yet flushed entered the chunk."""
         self._misses = 0
-        self._last_k = -1
         self._win: dict[str, list[float]] = {name: [] for name, _ in _TIMING}
         self._win_start_s = 0.0
         self._win_samples = 0
@@ -303,6 +305,9 @@ class Publisher:
             for _ in range(n):
                 item = buf.popleft()
                 if isinstance(item, Event):
+                    if item.kind == "overrun":  # the loop's own count, not a gap in k
+                        missed = item.details.get("missed")
+                        self._misses += missed if isinstance(missed, int) else 0
                     if log is not None:
                         log.event(self.wall0_ns + s_to_ns(item.t_s), item)
                     continue
@@ -324,11 +329,9 @@ class Publisher:
             buf.clear()
 
     def _account(self, item: tuple[Any, ...]) -> None:
-        """Per-second loop statistics, computed here so the loop does not pay for them."""
-        k = item[_K]
-        if self._last_k >= 0 and k > self._last_k + 1:
-            self._misses += k - self._last_k - 1
-        self._last_k = k
+        """Per-second loop statistics, computed here so the loop does not pay for them.
+        Missed deadlines come from the loop's overrun events (``drain``), not from gaps in
+        k: a sample dropped from a full queue leaves a gap too."""
         t_s = item[_T_S]
         if t_s - self._win_start_s >= self.stats_interval_s and self._win_samples:
             self._emit_stats(t_s)
@@ -365,8 +368,12 @@ class Publisher:
 
     @property
     def misses(self) -> int:
-        """Deadlines missed so far, from the gaps in k (writer side)."""
+        """Deadlines the loop missed so far, from its overrun events (writer side)."""
         return self._misses
+
+    lost = 0
+    """Samples that never reached the file with a dead writer (``RingPublisher``); an
+    in-process writer dies with the loop."""
 
     def close(self) -> None:
         """Drain everything, write the last stats and finish the file."""

@@ -20,9 +20,19 @@ and waits for the writer to finish the file.
 
 The writer's own death: a write error puts FAILED and the message in the
 header, which the loop reads every cycle (``failed``: one 8-byte read); a
-writer that is killed is seen by ``waitpid`` every ``CHECK_EVERY`` cycles. Both
-stop the loop (0 V, exit 1: a loop must not run without a log); after a death
-the loop's exit path finishes the file itself with what happened.
+writer that is killed is seen by ``waitpid``, and one that stopped draining
+(SIGSTOP, a hang) by its heartbeat (``writer_beat`` in the header, counted up
+after every drain) not moving for ``WRITER_STALL_S``: both checked every
+``CHECK_INTERVAL_S`` of cycles. Each stops the loop (0 V, exit 1: a loop must
+not run without a log); a stalled writer is then killed and reaped (never left
+behind to write into the file later), and the loop's exit path finishes the
+file itself with what happened and what was lost.
+
+Operator commands never wait on the writer: the command file (``--commands``)
+is read by a second small process, the command reader (``log.commandreader``),
+which has its own command ring; the loop polls both rings every cycle. The
+console's keys stay in the writer process (they need its terminal); Ctrl-C
+reaches the loop directly.
 """
 
 from __future__ import annotations
@@ -46,12 +56,19 @@ from tankctl.core.cpus import helper_cpus
 from tankctl.core.errors import LogError
 from tankctl.core.phase import LoopPhase
 from tankctl.core.units import s_to_ns
-from tankctl.log.ring import Rings, WriterState
+from tankctl.log.ring import FILE, KEYS, Rings, WriterState
 from tankctl.log.schema import Event, Stats
 from tankctl.log.writer import Publisher, RunLog
 
-CHECK_EVERY = 64
-"""Cycles between two ``waitpid`` checks that the writer process is alive."""
+CHECK_INTERVAL_S = 0.05
+"""Run time between two checks that the writer and the command reader are alive and
+draining (``waitpid`` and the heartbeat): every ``CHECK_INTERVAL_S / period`` cycles."""
+WRITER_STALL_S = 2.0
+"""A writer whose heartbeat has not moved for this long has stopped (SIGSTOP, a hang):
+the loop stops at 0 V and the writer is killed. It drains every 20 ms."""
+CLOSE_STALL_S = 5.0
+"""At the end, a writer that makes no progress for this long is killed (it finishes a
+file in well under a second)."""
 CLOSE_TIMEOUT_S = 30.0
 """How long the loop's exit path waits for the writer to finish the file."""
 EVENT_CAPACITY = 1024
@@ -64,8 +81,9 @@ class CommandSink:
     that finds it full keeps its commands and offers them again at its next poll (never
     waiting: the writer process must not stall its drains)."""
 
-    def __init__(self, rings: Rings) -> None:
+    def __init__(self, rings: Rings, ring: int = KEYS) -> None:
         self._rings = rings
+        self._ring = ring
         self.refused = 0
         """Commands the ring refused (each is offered again by its source)."""
 
@@ -79,7 +97,7 @@ class CommandSink:
         self._store(["invalid", why, "file"])
 
     def _store(self, fields: list[Any]) -> bool:
-        if self._rings.push_command(msgspec.json.encode(fields)):
+        if self._rings.push_command(msgspec.json.encode(fields), self._ring):
             return True
         self.refused += 1
         return False
@@ -232,6 +250,17 @@ class RingPublisher:
         self._dropping = False
         self._failed: str | None = None
         self._checks = 0
+        self.check_every = max(1, round(CHECK_INTERVAL_S * 1e9 / period_ns))
+        """Cycles between two checks of the writer and the reader (``CHECK_INTERVAL_S``)."""
+        self._beat_seen = -1
+        self._beat_at = 0.0
+        self._stalled = False
+        """The writer stopped draining: it is killed at ``close``."""
+        self.lost = 0
+        """Samples the loop stored that never reached the file (a writer that died or was
+        killed, with its unwritten chunk and what was left in the ring)."""
+        self.reader_pid = 0
+        """The command reader process (``--commands``), 0 without one."""
         self._after_death: list[tuple[int, Event]] = []
         self._stats_seq = 0
         self._stats: Stats | None = None
@@ -270,10 +299,23 @@ class RingPublisher:
                     stats_interval_s=self._timing[2],
                     realtime=self._realtime,
                     view=view,
-                    command_feed=command_feed,
                 )
-            os.close(read_fd)
             log.close_here()  # the writer's descriptor (and the flock) stay open
+            if command_feed is not None:
+                # After close_here: the reader holds no descriptor of the log (nor its lock).
+                from tankctl.log.commandreader import reader_main
+
+                self.reader_pid = os.fork()
+                if self.reader_pid == 0:
+                    os.close(self._pipe_w)
+                    reader_main(
+                        CommandSink(self.rings, FILE),
+                        command_feed,
+                        read_fd,
+                        self.rings,
+                        poll_s=min(0.02, max(0.002, self.period_ns / 2e9)),
+                    )
+            os.close(read_fd)
 
     # --- loop side (hot) --------------------------------------------------------------------
 
@@ -302,7 +344,7 @@ class RingPublisher:
     ) -> None:
         ev = Event(t_s, kind, message, details or {})
         self.recent_events.append(ev)
-        if self._failed is not None and self.pid_alive is False:
+        if self._failed is not None and (self.pid_alive is False or self._stalled):
             self._after_death.append((self.wall0_ns + s_to_ns(t_s), ev))
             return
         if not self.rings.push_event(ev, self._enc):
@@ -329,23 +371,50 @@ class RingPublisher:
             self._failed = self.rings.failure()
             return self._failed
         self._checks += 1
-        if self._checks >= CHECK_EVERY:
+        if self._checks >= self.check_every and not self._closed:  # closed: reaped
             self._checks = 0
             self._check_alive()
         return self._failed
 
     def _check_alive(self) -> None:
         if sys.platform != "win32":
-            try:
-                pid, status = os.waitpid(self.pid, os.WNOHANG)
-            except ChildProcessError:
-                pid, status = self.pid, 0
-            if pid:
+            status = self._reaped(self.pid)
+            if status is not None:
                 self.pid_alive = False
                 self._failed = self.rings.failure() or (
                     f"the log writer process (pid {self.pid}) {_how(status)}: "
                     "stopping (a loop must not run without a log)"
                 )
+                return
+            if self.reader_pid:
+                status = self._reaped(self.reader_pid)
+                if status is not None:
+                    pid, self.reader_pid = self.reader_pid, 0
+                    self._failed = (
+                        f"the command reader process (pid {pid}) {_how(status)}: stopping "
+                        "(operator commands from the command file no longer reach the loop)"
+                    )
+                    return
+        beat = self.rings.get("writer_beat")
+        now = time.monotonic()
+        if beat != self._beat_seen:
+            self._beat_seen, self._beat_at = beat, now
+        elif now - self._beat_at >= WRITER_STALL_S:
+            self._stalled = True
+            self._failed = (
+                f"the log writer process (pid {self.pid}) stopped draining the log (no "
+                f"progress for {now - self._beat_at:.1f} s: stopped or hung): stopping (a "
+                "loop must not run without a log); the writer is killed"
+            )
+
+    def _reaped(self, pid: int) -> int | None:
+        """The wait status of child ``pid`` if it has ended, else None (POSIX only: no
+        writer process elsewhere)."""
+        try:
+            done, status = os.waitpid(pid, getattr(os, "WNOHANG", 1))
+        except ChildProcessError:
+            return 0
+        return status if done else None
 
     # --- for the console and status lines (other threads) -----------------------------------
 
@@ -369,34 +438,60 @@ class RingPublisher:
         """The writer runs from construction (it had to be forked before the rig opened)."""
 
     def close(self) -> None:
-        """Tell the writer the loop is done, wait for it to finish the file."""
+        """Tell the writer the loop is done, wait for it to finish the file. A writer that
+        stalled is killed and reaped first (it must not write into the file later); after
+        any death the file is finished here."""
         if self._closed:
             return
         self._closed = True
         self.rings.set("closing", 1)
-        os.close(self._pipe_w)  # the writer wakes now instead of at its next interval
-        status = self._wait(CLOSE_TIMEOUT_S)
+        os.close(self._pipe_w)  # the writer (and the reader) wake now, not at their next poll
+        status = None if self._stalled else self._wait(CLOSE_TIMEOUT_S)
+        self._reap_reader()
         state = self.rings.get("state")
         if state == WriterState.DONE:
             return
-        if state == WriterState.FAILED:
+        if state == WriterState.FAILED and status is not None:
             self._failed = self.rings.failure()
+            self._count_lost()
             raise LogError(self._failed or "the log writer failed")
-        how = "did not finish the log in time" if status is None else _how(status)
-        self._failed = self._failed or f"the log writer process (pid {self.pid}) {how}"
-        if status is None and sys.platform != "win32":
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(self.pid, signal.SIGKILL)
-            self._wait(5.0)
+        if status is None:
+            how = "stopped making progress and was killed" if not self._stalled else "was killed"
+            if sys.platform != "win32":
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(self.pid, signal.SIGKILL)  # a stopped process dies too
+                self._wait(5.0, watch=False)
+            self.pid_alive = False
+            self._failed = self._failed or f"the log writer process (pid {self.pid}) {how}"
+        else:
+            self.pid_alive = False
+            self._failed = self._failed or f"the log writer process (pid {self.pid}) {_how(status)}"
         self._finish_after_death()
         raise LogError(self._failed)
 
-    def _wait(self, timeout_s: float) -> int | None:
-        """The writer's wait status, or None if it is still running after ``timeout_s``."""
+    def _reap_reader(self) -> None:
+        """The command reader ends when the loop's pipe closes; reaped, never left behind."""
+        pid, self.reader_pid = self.reader_pid, 0
+        if not pid:
+            return
+        deadline = time.monotonic() + 2.0
+        while self._reaped(pid) is None:
+            if time.monotonic() >= deadline:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, getattr(signal, "SIGKILL", 9))
+                with contextlib.suppress(ChildProcessError):
+                    os.waitpid(pid, 0)
+                return
+            time.sleep(0.002)
+
+    def _wait(self, timeout_s: float, *, watch: bool = True) -> int | None:
+        """The writer's wait status, or None if it is still running after ``timeout_s``
+        (or, with ``watch``, after ``CLOSE_STALL_S`` without progress)."""
         if sys.platform == "win32":
             return 0
         else:
             deadline = time.monotonic() + timeout_s
+            progress = (self.rings.get("writer_beat"), time.monotonic())
             while True:
                 try:
                     pid, status = os.waitpid(self.pid, os.WNOHANG)
@@ -404,20 +499,52 @@ class RingPublisher:
                     return 0
                 if pid:
                     return status
-                if time.monotonic() >= deadline:
+                now = time.monotonic()
+                if now >= deadline:
                     return None
+                if watch:
+                    beat = self.rings.get("writer_beat")
+                    if beat != progress[0]:
+                        progress = (beat, now)
+                    elif now - progress[1] >= CLOSE_STALL_S:
+                        return None
                 time.sleep(0.005)
 
+    def _count_lost(self) -> None:
+        """Samples stored in the ring that are not in the file (a writer that failed)."""
+        from tankctl.log.recover import samples_in
+
+        try:
+            in_file = samples_in(self.log.path)
+        except Exception:  # unreadable: what the writer took is the best guess
+            in_file = self.rings.get("sample_r")
+        self.lost = max(0, self.rings.get("sample_w") - in_file)
+
     def _finish_after_death(self) -> None:
-        """The writer died: finish the file here with what happened since (exit path)."""
-        from tankctl.log.recover import Note, recover_in_place
+        """The writer died: finish the file here with what happened since (exit path), and
+        count the samples that never reached it."""
+        from tankctl.log.recover import Note, recover_in_place, samples_in
 
         if not wait_for_writer(self.log.path, 5.0):
+            self.lost = max(0, self.rings.get("sample_w") - self.rings.get("sample_r"))
             return
-        notes = [Note(ns, ev.kind, ev.message, dict(ev.details)) for ns, ev in self._after_death]
-        # Before what the loop did once it knew (its exit path's STOPPED comes after).
-        at_ns = self._after_death[0][0] - 1 if self._after_death else time.time_ns()
-        notes.insert(0, Note(at_ns, "fault", self._failed or "log writer died", {}))
+        # Events the loop stored that the dead writer never took: they belong in the file.
+        left = [(self.wall0_ns + s_to_ns(ev.t_s), ev) for _, ev in self.rings.drain_events()]
+        after = left + self._after_death
+        try:
+            in_file = samples_in(self.log.path)
+        except Exception:
+            in_file = self.rings.get("sample_r")
+        self.lost = max(0, self.rings.get("sample_w") - in_file)
+        notes = [Note(ns, ev.kind, ev.message, dict(ev.details)) for ns, ev in after]
+        lost = {"lost": self.lost, "samples_in_log": in_file, "writer_pid": self.pid}
+        logged = next((n for n in notes if n.kind == "fault" and n.message == self._failed), None)
+        if logged is not None:  # the loop logged it: one event, with the counts
+            logged.details.update(lost)
+        else:
+            # Before what the loop did once it knew (its exit path's STOPPED comes after).
+            at_ns = after[0][0] - 1 if after else time.time_ns()
+            notes.insert(0, Note(at_ns, "fault", self._failed or "log writer died", lost))
         with contextlib.suppress(Exception):  # the raw file stays; the exit code says why
             recover_in_place(self.log.path, notes)
 
@@ -460,7 +587,6 @@ def _writer_main(
     stats_interval_s: float,
     realtime: bool,
     view: WriterView | None,
-    command_feed: CommandFeedFactory | None,
 ) -> NoReturn:
     """The body of the writer process (never returns into the loop's code)."""
     code = 0
@@ -485,7 +611,6 @@ def _writer_main(
             chunk_interval_s=chunk_interval_s,
             stats_interval_s=stats_interval_s,
             view=view,
-            command_feed=command_feed,
         )
     except BaseException as exc:
         with contextlib.suppress(BaseException):
@@ -505,9 +630,8 @@ def _drain_until_closed(
     chunk_interval_s: float,
     stats_interval_s: float,
     view: WriterView | None,
-    command_feed: CommandFeedFactory | None,
 ) -> None:
-    feed = _Commands(rings, command_feed)
+    sink = CommandSink(rings, KEYS)
     pub = Publisher(
         log,
         wall0_ns=rings.get("wall0_ns"),
@@ -518,11 +642,11 @@ def _drain_until_closed(
         chunk_interval_s=chunk_interval_s,
         stats_interval_s=stats_interval_s,
     )
-    beside = _Beside(view, feed.sink)
+    beside = _Beside(view, sink)
     move = _Mover(rings, pub, beside)
     rings.set("state", WriterState.RUNNING)
     try:
-        _drain_loop(rings, pub, move, feed, beside, loop_fd, interval_s)
+        _drain_loop(rings, pub, move, beside, loop_fd, interval_s)
         _finish(rings, log, pub, move)
     finally:
         beside.end()  # after the file: the console leaves the screen once all is written
@@ -532,7 +656,6 @@ def _drain_loop(
     rings: Rings,
     pub: Publisher,
     move: _Mover,
-    feed: _Commands,
     beside: _Beside,
     loop_fd: int,
     interval_s: float,
@@ -551,7 +674,6 @@ def _drain_loop(
             if not ended and time.monotonic() < due:
                 continue
         failure = move()
-        feed.poll()
         rings.set("writer_beat", rings.get("writer_beat") + 1)
         if failure is not None:
             rings.fail(failure)
@@ -565,6 +687,7 @@ def _finish(rings: Rings, log: RunLog, pub: Publisher, move: _Mover) -> None:
     if rings.get("state") == WriterState.FAILED:
         return
     failure = move()  # what came between the last drain and the end
+    rings.set("writer_beat", rings.get("writer_beat") + 1)  # progress, for the loop's close
     if failure is not None:
         rings.fail(failure)
         return
@@ -622,31 +745,6 @@ class _Beside:
         if self.view is not None:
             with contextlib.suppress(Exception):
                 self.view.end()
-
-
-class _Commands:
-    """The command file, polled by the writer between drains (no thread anywhere)."""
-
-    def __init__(self, rings: Rings, factory: CommandFeedFactory | None) -> None:
-        self.sink = CommandSink(rings)
-        self.feed = factory(self.sink) if factory is not None else None
-        if self.feed is not None:
-            try:
-                self.feed.open()
-            except OSError as exc:
-                self._failed(exc)
-
-    def poll(self) -> None:
-        if self.feed is not None:
-            try:
-                self.feed.poll()
-            except OSError as exc:
-                self._failed(exc)
-
-    def _failed(self, exc: OSError) -> None:
-        assert self.feed is not None
-        self.sink.invalid(f"{self.feed.path}: read failed: {exc}")
-        self.feed = None
 
 
 class _Mover:

@@ -144,10 +144,14 @@ class RunResult:
     reason: str
     samples: int
     misses: int
+    """Deadlines the loop missed (it skipped those cycles)."""
     dropped: int
+    """Samples refused by a full log queue."""
     final_level_pct: float
     final_mode: str
     trips: int
+    lost: int = 0
+    """Samples made that a dead log writer never wrote."""
 
 
 _FLOOD_QUIET = frozenset({"operator", "setpoint", "controller"})
@@ -472,6 +476,7 @@ class Runtime:
             final_level_pct=self.level_pct,
             final_mode=str(self.mode),
             trips=self.trips,
+            lost=self.publisher.lost,
         )
 
     def _shutdown(self, code: int, reason: str) -> tuple[int, str]:
