@@ -147,8 +147,13 @@ class StatusLines:
 
 def summary(plan: RunPlan, runtime: Runtime, result: RunResult) -> str:
     size = ""
-    if plan.log_path is not None and plan.log_path.exists():
-        size = f" ({plan.log_path.stat().st_size / 1024:.0f} KiB)"
+    if plan.log_path is not None:
+        try:
+            size = f" ({plan.log_path.stat().st_size / 1024:.0f} KiB)"
+        except FileNotFoundError:
+            size = " (gone: deleted during the run)"
+        except OSError as exc:
+            size = f" ({exc.strerror or exc})"
     return "\n".join(
         [
             f"run ended: {result.reason} (exit {result.exit_code})",

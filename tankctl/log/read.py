@@ -245,6 +245,10 @@ class _Collector:
     def record(self, record: Any) -> None:
         from mcap.records import Attachment, Channel, Message, Metadata
 
+        if not self.topics and self.damage.headless:  # its channels were in the lost start
+            from tankctl.log.schema import LOG_CHANNELS
+
+            self.topics = {i: topic for i, (topic, _) in enumerate(LOG_CHANNELS, 1)}
         if isinstance(record, Message):
             topic = self.topics.get(record.channel_id)
             if topic is not None:

@@ -20,7 +20,14 @@ from typing import IO, Any
 
 from tankctl.core.errors import LogError, UsageError
 from tankctl.log.scan import Damage, NotMcap, scan
-from tankctl.log.schema import EVENT_TOPIC, SAMPLE_TOPIC, Event, MessageEncoder, schema_bytes
+from tankctl.log.schema import (
+    EVENT_TOPIC,
+    LOG_CHANNELS,
+    SAMPLE_TOPIC,
+    Event,
+    MessageEncoder,
+    schema_bytes,
+)
 
 
 class RecoverError(LogError):
@@ -74,6 +81,8 @@ def salvage(f: IO[bytes], report: Salvage) -> Iterator[Any]:
         try:
             records = scan(f, damage)
             for record in records:
+                if damage.headless and not sample_channels:
+                    sample_channels.add(1)  # tankctl's layout (LOG_CHANNELS): samples first
                 report.records += 1
                 if isinstance(record, Message):
                     report.messages += 1
@@ -161,6 +170,18 @@ def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) 
         if isinstance(record, Header):
             start(record.profile, record.library)
             continue
+        if not started and report.damage.headless:
+            # Its header, schemas and channels were in the lost start: tankctl's layout.
+            start(library="tankctl (recovered: the start of the file was lost)")
+            for i, (topic, cls) in enumerate(LOG_CHANNELS, 1):
+                schemas[i] = writer.register_schema(
+                    name=f"tankctl.{cls.__name__}", encoding="jsonschema", data=schema_bytes(cls)
+                )
+                channels[i] = writer.register_channel(
+                    topic=topic, message_encoding="json", schema_id=schemas[i]
+                )
+                if topic == EVENT_TOPIC:
+                    event_channel = channels[i]
         start()
         if isinstance(record, Schema):
             # a finished file repeats schemas and channels in its summary: register once

@@ -12,7 +12,12 @@ classes parse each one), so that:
   inflates to 1 GiB is refused before or while decompressing), no record is read
   past ``MAX_RECORD_BYTES``, and all chunks together past ``MAX_TOTAL_BYTES``;
 - the end tells a finished file (footer and closing magic) from one whose writer
-  stopped mid-write: a finished file with a bad chunk is *damaged*, not killed.
+  stopped mid-write: a finished file with a bad chunk is *damaged*, not killed;
+- a file whose start is zeros (truncated, ``: > run.mcap``, while its writer went on
+  writing at its offset: the hole reads as zeros) is *headless*: its header, schemas,
+  channels, metadata and attachment are gone, and reading starts at the first chunk
+  after the hole. Readers then use tankctl's fixed channel layout
+  (``log.schema.LOG_CHANNELS``) for the messages.
 """
 
 from __future__ import annotations
@@ -66,10 +71,12 @@ class Damage:
     """Why reading stopped before the footer (an incomplete last record), or None."""
     good_bytes: int = 0
     """End of the last record read whole."""
+    headless: bool = False
+    """The file's start is zeros (truncated while written): read from the first chunk."""
 
     @property
     def damaged(self) -> bool:
-        return bool(self.bad_chunks or self.bad_records)
+        return bool(self.bad_chunks or self.bad_records or self.headless)
 
     def note(self, problem: str) -> None:
         if len(self.problems) < 5:
@@ -78,6 +85,11 @@ class Damage:
     def describe(self) -> str:
         """One clause: 'damaged: 1 chunk skipped (CRC mismatch at byte 1234)', or ''."""
         parts = []
+        if self.headless:
+            parts.append(
+                "its start is missing (the file was truncated while it was written; "
+                "`tankctl log recover` rescues the chunks after it)"
+            )
         if self.bad_chunks:
             parts.append(f"{self.bad_chunks} damaged chunk{'s' * (self.bad_chunks != 1)} skipped")
         if self.bad_records:
@@ -208,10 +220,17 @@ def scan(f: IO[bytes], damage: Damage) -> Iterator[Any]:
     f.seek(0, os.SEEK_END)
     size = damage.size_bytes = f.tell()
     f.seek(0)
-    if f.read(len(MAGIC)) != MAGIC:
-        raise NotMcap("not an MCAP file")
-    damage.finished = _finished(f, size)
+    start = f.read(len(MAGIC))
     pos = damage.good_bytes = len(MAGIC)
+    if start != MAGIC:
+        nxt = _resync(f, 0, size) if len(start) == len(MAGIC) and not start.strip(b"\0") else None
+        if nxt is None:
+            raise NotMcap("not an MCAP file")
+        damage.headless = True
+        damage.skipped_bytes += nxt
+        damage.note(f"the first {nxt} bytes are zeros")
+        pos = damage.good_bytes = nxt
+    damage.finished = _finished(f, size)
     total = 0
     while pos < size:
         f.seek(pos)

@@ -128,6 +128,14 @@ class Stats(msgspec.Struct):
     queue_depth: int
 
 
+LOG_CHANNELS: tuple[tuple[str, type[msgspec.Struct]], ...] = (
+    (SAMPLE_TOPIC, Sample),
+    (EVENT_TOPIC, Event),
+    (STATS_TOPIC, Stats),
+)
+"""The log's channels in the order ``log.writer.RunLog`` registers them: schema and
+channel ids 1, 2, 3. A reader of a file whose start is gone (``log.scan``) uses it."""
+
 DESCRIPTIONS = {
     "t_s": "seconds since the start of the run (the cycle's deadline)",
     "k": "cycle index: deadline = start + k·period; a gap means missed deadlines",

@@ -21,6 +21,8 @@ inline batch is one chunk. ``tankctl log recover`` finishes a killed file.
 
 from __future__ import annotations
 
+import errno
+import os
 import threading
 import time
 from collections import deque
@@ -33,6 +35,7 @@ from tankctl.core.phase import LoopPhase
 from tankctl.core.units import s_to_ns
 from tankctl.log.schema import (
     EVENT_TOPIC,
+    LOG_CHANNELS,
     SAMPLE_INDEX,
     SAMPLE_TOPIC,
     STATS_TOPIC,
@@ -59,6 +62,11 @@ def _percentiles(values: list[float]) -> Percentiles:
     )
 
 
+class LogFileChanged(OSError):
+    """Another program truncated, deleted, moved or replaced the log file while the run
+    wrote it (found at a flush: an ``fstat`` and a ``stat``, about once a second)."""
+
+
 class RunLog:
     """One MCAP file: schemas, channels, metadata, attachment, messages."""
 
@@ -78,11 +86,16 @@ class RunLog:
                 raise LogPathError(f"log file already exists: {path}") from None
             except OSError as exc:
                 raise LogPathError(f"cannot write the log at {path}: {exc.strerror}") from None
+        self._fd = self._file.fileno() if stream is None else None
+        """The file's descriptor (a real file only): checked at every flush."""
+        self._flushed = 0
+        self.changed: str | None = None
+        """Why the file is no longer the one this log wrote (``LogFileChanged``)."""
         self._writer = McapWriter(self._file)
         self._writer.start(profile="", library=library)
         self._enc = MessageEncoder()
         ids = {}
-        for topic, cls in ((SAMPLE_TOPIC, Sample), (EVENT_TOPIC, Event), (STATS_TOPIC, Stats)):
+        for topic, cls in LOG_CHANNELS:
             schema_id = self._writer.register_schema(
                 name=f"tankctl.{cls.__name__}", encoding="jsonschema", data=schema_bytes(cls)
             )
@@ -125,9 +138,44 @@ class RunLog:
 
     def flush(self) -> None:
         """Close the chunk in progress and push it to the OS (survives a killed process;
-        not an fsync: a power cut may still lose what the OS had not written)."""
+        not an fsync: a power cut may still lose what the OS had not written). Raises
+        ``LogFileChanged`` (after writing the chunk: what follows a truncation stays
+        readable, ``log.scan``) when the file was truncated, deleted or replaced."""
+        changed = self._check_file()
         self._writer.flush()
         self._file.flush()
+        if self._fd is not None:
+            self._flushed = self._file.tell()
+        if changed is not None:
+            self.changed = changed
+            raise LogFileChanged(errno.EIO, changed)
+
+    def _check_file(self) -> str | None:
+        """Why the file on disk is not what this log wrote so far, or None. Before the
+        write: a truncated file grows back to our offset once we write (a hole)."""
+        if self._fd is None or self._handed_over or self.changed is not None:
+            return None
+        try:
+            st = os.fstat(self._fd)
+        except OSError:
+            return None
+        where = f"the log file {self.path}"
+        if st.st_nlink == 0:
+            return f"{where} was deleted while the run wrote it (by another program)"
+        if st.st_size < self._flushed:
+            return (
+                f"{where} was truncated to {st.st_size} of {self._flushed} bytes while the run "
+                "wrote it (by another program)"
+            )
+        try:
+            now = os.stat(self.path)
+        except FileNotFoundError:
+            return f"{where} was moved away while the run wrote it (by another program)"
+        except OSError:
+            return None
+        if (now.st_ino, now.st_dev) != (st.st_ino, st.st_dev):
+            return f"{where} was replaced by another file while the run wrote it"
+        return None
 
     def size_bytes(self) -> int:
         try:

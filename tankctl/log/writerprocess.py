@@ -685,6 +685,9 @@ def _drain_loop(
 
 def _finish(rings: Rings, log: RunLog, pub: Publisher, move: _Mover) -> None:
     if rings.get("state") == WriterState.FAILED:
+        if log.changed is not None:  # truncated or replaced: what follows the hole stays
+            with contextlib.suppress(Exception):  # readable with its summary
+                log.finish()
         return
     failure = move()  # what came between the last drain and the end
     rings.set("writer_beat", rings.get("writer_beat") + 1)  # progress, for the loop's close
