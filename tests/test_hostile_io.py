@@ -8,6 +8,7 @@ with the reason where it cannot be mounted."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import os
@@ -179,3 +180,102 @@ def test_a_held_register_refuses_a_second_run(
 
 if sys.platform == "win32":  # pragma: no cover
     pytestmark = pytest.mark.skip(reason="POSIX file-system cases")
+
+
+# --- I/O failures at start (D10): one line, the rig never opened, nothing left ----------------
+
+
+def _run(
+    cmd: list[str], env: dict[str, str], *args: str, **kw: object
+) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [*cmd, *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+        check=False,
+        **kw,  # type: ignore[arg-type]
+    )
+
+
+def _never_opened(reg: Path) -> None:
+    from tankctl.hal.sim.register import RegisterError, read_register
+
+    with contextlib.suppress(RegisterError):  # not even created: nothing was opened
+        assert read_register(reg).writes == 0  # the rig's open writes 0 V once
+
+
+RUN = ("run", "--setpoint", "40", "--duration", "2", "--no-console")
+
+
+@pytest.mark.parametrize("speed", ["max", "1"])
+@pytest.mark.parametrize("room_kib", [0, 6])
+def test_a_full_log_file_system_at_start_is_one_line_and_no_stub(
+    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str], speed: str,
+    room_kib: int,
+) -> None:  # fmt: skip
+    reg = tmp_path / "ao.reg"
+    with small_fs(tmp_path) as fs:
+        fill(fs, leave_bytes=room_kib * 1024)  # none, or less than the header and config
+        log = fs / "run.mcap"
+        out = _run(tankctl_cmd, subprocess_env, *RUN, "--speed", speed, "--log", str(log),
+                   "--sim-ao", str(reg))  # fmt: skip
+        assert out.returncode == 2, out.stderr
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("tankctl run: "), out.stderr
+        assert str(log) in lines[0] and "No space left on device" in lines[0]
+        assert sorted(p.name for p in fs.iterdir()) == ["filler"]  # no stub .mcap
+    _never_opened(reg)
+
+
+def test_an_unwritable_stdout_is_one_line(
+    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
+) -> None:
+    reg, log = tmp_path / "ao.reg", tmp_path / "run.mcap"
+    with open("/dev/full", "w") as full:
+        out = subprocess.run(
+            [*tankctl_cmd, *RUN, "--speed", "1", "--log", str(log), "--sim-ao", str(reg)],
+            stdout=full, stderr=subprocess.PIPE, text=True, env=subprocess_env, timeout=120,
+            check=False,
+        )  # fmt: skip
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "tankctl run: standard output: cannot write: No space left on device"
+    ]
+    assert not log.exists()
+    _never_opened(reg)
+
+
+def test_a_deleted_working_folder_is_one_line(
+    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
+) -> None:
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    reg = tmp_path / "ao.reg"
+    cmd = [*tankctl_cmd, *RUN, "--speed", "max", "--sim-ao", str(reg)]
+    script = (
+        f"import os, subprocess, sys; os.chdir({str(gone)!r}); os.rmdir({str(gone)!r}); "
+        f"sys.exit(subprocess.call({cmd!r}))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, env=subprocess_env,
+        timeout=120, check=False,
+    )  # fmt: skip
+    assert out.returncode == 2
+    assert out.stderr.strip().splitlines() == [
+        "tankctl run: the working folder no longer exists (deleted?): cd to a folder that does"
+    ]
+    _never_opened(reg)
+
+
+def test_init_with_a_name_too_long_is_one_line(
+    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
+) -> None:
+    name = "a" * 300
+    out = _run(tankctl_cmd, subprocess_env, "init", name, cwd=tmp_path)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tankctl init: aaaa")
+    assert "a path component is longer than the file system takes (255 bytes)" in lines[0]
+    assert list(tmp_path.iterdir()) == []

@@ -8,13 +8,15 @@ Errors are one line on stderr: ``tankctl run: --period: expected ...`` and exit 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import importlib
 import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import NoReturn
 
-from tankctl.core.errors import EXIT_USAGE, TankctlError
+from tankctl.core.errors import EXIT_FAULT, EXIT_USAGE, TankctlError
 from tankctl.core.provenance import __version__
 
 COMMANDS = (
@@ -62,7 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def report_errors(command: str, body: Callable[[], int]) -> int:
-    """Run ``body``; a tankctl error or Ctrl-C becomes one line and its exit code."""
+    """Run ``body``; a tankctl error, an I/O failure or Ctrl-C becomes one line and its
+    exit code (2 for a name no file system takes, 1 for other I/O failures)."""
     try:
         return body()
     except TankctlError as exc:
@@ -71,6 +74,33 @@ def report_errors(command: str, body: Callable[[], int]) -> int:
     except KeyboardInterrupt:
         print(f"tankctl {command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        raise  # main's: the reader of our output left
+    except OSError as exc:
+        print(f"tankctl {command}: {io_line(exc)}", file=sys.stderr)
+        return EXIT_USAGE if exc.errno == errno.ENAMETOOLONG else EXIT_FAULT
+
+
+def io_line(exc: OSError) -> str:
+    """One line for an I/O failure: what failed on which file, never a traceback."""
+    what = exc.strerror or type(exc).__name__
+    if exc.errno == errno.ENAMETOOLONG:
+        what = "a path component is longer than the file system takes (255 bytes)"
+    name = exc.filename
+    if isinstance(name, str | bytes) and len(name) > 80:
+        name = f"{os.fsdecode(name)[:60]}…"
+    return f"{name}: {what}" if name else what
+
+
+def _working_folder_error() -> str | None:
+    """The working folder is gone (deleted under the shell): every relative path fails."""
+    try:
+        os.getcwd()
+    except FileNotFoundError:
+        return "the working folder no longer exists (deleted?): cd to a folder that does"
+    except OSError as exc:
+        return f"the working folder cannot be read: {exc.strerror}"
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -80,12 +110,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return EXIT_USAGE
+    gone = _working_folder_error()
+    if gone is not None:
+        print(f"tankctl {args.command}: {gone}", file=sys.stderr)
+        return EXIT_USAGE
     try:
         return report_errors(args.command, lambda: int(args.handler(args)))
     except BrokenPipeError:
         # `tankctl analyze ... | head`: the reader left; no traceback, and none at exit.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+    finally:
+        _quiet_stdout_at_exit()
+
+
+def _quiet_stdout_at_exit() -> None:
+    """Standard output that cannot be written (``> /dev/full``): what is still buffered
+    would fail again at exit with a traceback of its own; the one line was said."""
+    try:
+        sys.stdout.flush()
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
 if __name__ == "__main__":

@@ -12,10 +12,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tankctl.core.errors import UsageError
 from tankctl.core.provenance import __version__
 from tankctl.log.schema import SAMPLE_FIELDS, Stats
 from tankctl.log.writerprocess import CommandSink, Drained, RingPublisher, WriterView
-from tankctl.runtime.assembly import build_runtime, install_signals
+from tankctl.runtime.assembly import build_runtime, install_signals, make_rig
+from tankctl.runtime.clock import make_clock
 from tankctl.runtime.loop import RunResult, Runtime
 from tankctl.runtime.plan import RunPlan
 
@@ -189,6 +191,15 @@ def execute(
     terminal); otherwise plain status lines. ``commands_path``: a file or FIFO of
     operator command lines (tankctl.console.commandfile). ``foxglove``: (host, port)
     to stream the topics live (tankctl.console.foxglove)."""
+    clock = make_clock(plan.speed)
+    rig = make_rig(plan, clock)  # not opened: its description for the first line
+    if not console:
+        # The first line before the log or a process exists: standard output that cannot
+        # be written (> /dev/full) is one line and exit 2, with nothing left behind.
+        try:
+            _status_header(plan, rig.description)
+        except OSError as exc:
+            raise UsageError(f"standard output: cannot write: {exc.strerror or exc}") from None
     stream = None
     if foxglove is not None:
         from tankctl.console.foxglove import FoxgloveStream
@@ -216,7 +227,12 @@ def execute(
 
             file_feed = functools.partial(CommandFile, commands_path, wait_for_room=False)
         runtime, _ = build_runtime(
-            plan, log_process=stream is None, beside=beside, command_feed=file_feed
+            plan,
+            clock=clock,
+            rig=rig,
+            log_process=stream is None,
+            beside=beside,
+            command_feed=file_feed,
         )
     except BaseException:
         if stream is not None:
@@ -284,15 +300,18 @@ def _remove_supervisor_files(plan: RunPlan, supervisor_pid: int) -> None:
             path.unlink(missing_ok=True)
 
 
-def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
+def _status_header(plan: RunPlan, description: str) -> None:
     print(
-        f"tankctl {__version__}: {runtime.rig.description} · {plan.run.controller} "
+        f"tankctl {__version__}: {description} · {plan.run.controller} "
         f"(gains {plan.gains.name})"
         f"{' · Smith predictor' if plan.predictor is not None else ''}"
         f" · period {plan.run.period_s:g} s · speed {plan.run.speed} · "
         f"log {plan.log_path}",
         flush=True,
     )
+
+
+def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
     return StatusPrinter(
         runtime, plan.run.status_interval_s, lambda line: print(line, flush=True), plan.speed
     )

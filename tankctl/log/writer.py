@@ -21,6 +21,7 @@ inline batch is one chunk. ``tankctl log recover`` finishes a killed file.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import threading
@@ -91,17 +92,25 @@ class RunLog:
         self._flushed = 0
         self.changed: str | None = None
         """Why the file is no longer the one this log wrote (``LogFileChanged``)."""
-        self._writer = McapWriter(self._file)
-        self._writer.start(profile="", library=library)
-        self._enc = MessageEncoder()
-        ids = {}
-        for topic, cls in LOG_CHANNELS:
-            schema_id = self._writer.register_schema(
-                name=f"tankctl.{cls.__name__}", encoding="jsonschema", data=schema_bytes(cls)
-            )
-            ids[topic] = self._writer.register_channel(
-                topic=topic, message_encoding="json", schema_id=schema_id
-            )
+        try:
+            self._writer = McapWriter(self._file)
+            self._writer.start(profile="", library=library)
+            self._enc = MessageEncoder()
+            ids = {}
+            for topic, cls in LOG_CHANNELS:
+                schema_id = self._writer.register_schema(
+                    name=f"tankctl.{cls.__name__}", encoding="jsonschema", data=schema_bytes(cls)
+                )
+                ids[topic] = self._writer.register_channel(
+                    topic=topic, message_encoding="json", schema_id=schema_id
+                )
+        except OSError as exc:  # a full file system takes not even the header: no stub left
+            if stream is None:
+                with contextlib.suppress(OSError):
+                    self._file.close()
+                with contextlib.suppress(OSError):
+                    path.unlink()
+            raise LogPathError(f"cannot write the log at {path}: {exc.strerror or exc}") from None
         self._sample_ch = ids[SAMPLE_TOPIC]
         self._event_ch = ids[EVENT_TOPIC]
         self._stats_ch = ids[STATS_TOPIC]

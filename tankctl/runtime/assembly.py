@@ -16,7 +16,7 @@ from pathlib import Path
 from types import FrameType
 
 from tankctl.config import SimHardware, typedload
-from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, UsageError
+from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, LogPathError, UsageError
 from tankctl.core.provenance import __version__, git_commit
 from tankctl.core.units import s_to_ns
 from tankctl.hal import Rig
@@ -116,15 +116,22 @@ def build_runtime(
     log = None
     if plan.log_path is not None:
         log = RunLog(plan.log_path, library=f"tankctl {__version__}")
-        log.metadata("run", run_metadata(plan, rig, start_utc))
-        log.attach(
-            "config.yaml",
-            "application/yaml",
-            yaml.dump(
-                plan.resolved(), Dumper=_no_alias_dumper(), sort_keys=False, allow_unicode=True
-            ).encode(),
-            wall0,
-        )
+        try:
+            log.metadata("run", run_metadata(plan, rig, start_utc))
+            log.attach(
+                "config.yaml",
+                "application/yaml",
+                yaml.dump(
+                    plan.resolved(), Dumper=_no_alias_dumper(), sort_keys=False, allow_unicode=True
+                ).encode(),
+                wall0,
+            )
+            log.flush()  # on disk now: a full file system is found here, before the rig
+        except OSError as exc:
+            _discard(log)
+            raise LogPathError(
+                f"--log {plan.log_path}: cannot write the log: {exc.strerror or exc}"
+            ) from None
     run = plan.run
     controller = Controller(
         plan.gains,
@@ -183,6 +190,16 @@ def build_runtime(
         ring.share(runtime.setpoint_pct, runtime.manual_u_v, ())  # before the first change
         ring.spawn(beside(runtime) if beside is not None else None, command_feed)
     return runtime, log
+
+
+def _discard(log: RunLog) -> None:
+    """A log that could not even take its header: closed and removed (no stub left)."""
+    import contextlib
+
+    with contextlib.suppress(Exception):
+        log.close_here()
+    with contextlib.suppress(OSError):
+        log.path.unlink()
 
 
 def _can_fork_writer() -> bool:
