@@ -47,13 +47,20 @@ def _holds(pid: int, path: Path) -> bool:
     return False
 
 
-def _gone(pid: int) -> bool:
-    """No such process (reaped), not a zombie left behind."""
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return True
-    return state == "X"
+def _gone(pid: int, *, zombie_ok: bool = False) -> bool:
+    """No such process (reaped), not a zombie left behind; ``zombie_ok``: dead, waiting
+    for init to reap it (an orphan whose parent, the loop, was killed)."""
+    deadline = time.monotonic() + 5.0
+    while True:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            return True
+        if state == "X" or (zombie_ok and state == "Z"):
+            return True
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
 
 
 def start(
@@ -161,3 +168,27 @@ def test_a_killed_writer_is_one_fault_event_and_the_lost_samples_are_counted(
     made = int(out.split("samples ")[1].split()[0])
     lost = int(out.split("lost ")[1].split()[0])
     assert lost == details["lost"] and made == in_log + lost
+
+
+def test_a_loop_killed_while_its_writer_is_stopped_leaves_no_process_behind(
+    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
+) -> None:
+    """The loop dies (SIGKILL) with its writer stopped: the supervisor drives 0 V, kills
+    the stopped writer (it would otherwise wait forever and write later), finishes the log
+    and exits 1; the finished file never changes after."""
+    proc, log, reg, loop_pid, writer = start(tmp_path, tankctl_cmd, subprocess_env)
+    os.kill(writer, signal.SIGSTOP)
+    os.kill(loop_pid, signal.SIGKILL)
+    t0 = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    took_s = time.monotonic() - t0
+    print(f"loop killed, writer stopped: the supervisor ended after {took_s:.1f} s")
+    assert proc.returncode == 1, err
+    after = read_register(reg)
+    assert after.u_v == 0.0 and after.writer_name == "supervisor"
+    assert _gone(writer, zombie_ok=True)  # killed, not left stopped
+    topics = read_validated(log)
+    assert topics["/tank/event"][-1]["details"]["new"] == "STOPPED"
+    size = log.stat().st_size
+    time.sleep(0.2)
+    assert log.stat().st_size == size

@@ -484,8 +484,9 @@ def _note_in_log(
     from tankctl.log.writerprocess import wait_for_writer
 
     # A log writer process outlives the loop: it drains what the loop stored, flushes
-    # and exits (releasing the file's lock); recover what it wrote, not half of it.
-    wait_for_writer(log_path)
+    # and exits (releasing the file's lock); recover what it wrote, not half of it. One
+    # that is stopped (SIGSTOP) or never finishes is killed: none is left behind.
+    wait_for_writer(log_path, kill_stalled=True)
 
     wall = time.time_ns()
     details = {

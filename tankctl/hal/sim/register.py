@@ -49,6 +49,12 @@ class RegisterError(OSError):
     pass
 
 
+def _fresh() -> bytes:
+    """A register at 0 V, no writes, the creator's pid as the writer (another run sees it
+    as held)."""
+    return _LAYOUT.pack(MAGIC, VERSION, 0, 0, 0.0, 0, os.getpid(), time.monotonic_ns())
+
+
 class Snapshot(NamedTuple):
     writes: int
     u_v: float
@@ -80,8 +86,7 @@ class OutputRegister:
                 if f.read(4) != MAGIC:
                     raise RegisterError(f"{path} exists and is not an output register")
         with open(path, "wb") as f:
-            # The creator's pid as the writer: another run sees the register as held.
-            f.write(_LAYOUT.pack(MAGIC, VERSION, 0, 0, 0.0, 0, os.getpid(), time.monotonic_ns()))
+            f.write(_fresh())
         return cls.attach(path)
 
     @classmethod
@@ -148,6 +153,12 @@ class RegisterClaim:
             except OSError:  # a file system without locks: the pid check is what is left
                 pass
         self._fd = fd
+        try:
+            if os.fstat(fd).st_size == 0:  # new: a register at 0 V, held by this process
+                os.write(fd, _fresh())
+        except OSError as exc:
+            self.close()
+            raise RegisterError(f"{self.path}: {exc.strerror or exc}") from None
 
     def close(self) -> None:
         if self._fd is not None:
