@@ -66,6 +66,8 @@ draining (``waitpid`` and the heartbeat): every ``CHECK_INTERVAL_S / period`` cy
 WRITER_STALL_S = 2.0
 """A writer whose heartbeat has not moved for this long has stopped (SIGSTOP, a hang):
 the loop stops at 0 V and the writer is killed. It drains every 20 ms."""
+WRITER_START_S = 30.0
+"""The limit before the writer's first drain."""
 CLOSE_STALL_S = 5.0
 """At the end, a writer that makes no progress for this long is killed (it finishes a
 file in well under a second)."""
@@ -454,9 +456,12 @@ class RingPublisher:
                     return
         beat = self.rings.get("writer_beat")
         now = time.monotonic()
+        # Before its first drain the writer may still be starting what runs beside it
+        # (the console's view process) on a loaded machine: a longer limit then.
+        limit_s = WRITER_STALL_S if beat > 0 else WRITER_START_S
         if beat != self._beat_seen:
             self._beat_seen, self._beat_at = beat, now
-        elif now - self._beat_at >= WRITER_STALL_S:
+        elif now - self._beat_at >= limit_s:
             self._stalled = True
             self._failed = (
                 f"the log writer process (pid {self.pid}) stopped draining the log (no "
