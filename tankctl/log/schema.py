@@ -38,6 +38,7 @@ EVENT_KINDS = (
     "operator",
     "overrun",
     "dropped",
+    "foxglove",
 )
 
 
@@ -129,6 +130,14 @@ class Stats(msgspec.Struct):
     """Samples dropped from the log queue since the start (must stay 0)."""
     queue_depth: int
 
+
+LOG_CHANNELS: tuple[tuple[str, type[msgspec.Struct]], ...] = (
+    (SAMPLE_TOPIC, Sample),
+    (EVENT_TOPIC, Event),
+    (STATS_TOPIC, Stats),
+)
+"""The log's channels in the order ``log.writer.RunLog`` registers them: schema and
+channel ids 1, 2, 3. A reader of a file whose start is gone (``log.scan``) uses it."""
 
 DESCRIPTIONS = {
     "t_s": "seconds since the start of the run (the cycle's deadline)",

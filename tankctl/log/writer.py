@@ -21,6 +21,9 @@ inline batch is one chunk. ``tankctl log recover`` finishes a killed file.
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import os
 import threading
 import time
 from collections import deque
@@ -33,6 +36,7 @@ from tankctl.core.phase import LoopPhase
 from tankctl.core.units import s_to_ns
 from tankctl.log.schema import (
     EVENT_TOPIC,
+    LOG_CHANNELS,
     SAMPLE_INDEX,
     SAMPLE_TOPIC,
     STATS_TOPIC,
@@ -59,6 +63,11 @@ def _percentiles(values: list[float]) -> Percentiles:
     )
 
 
+class LogFileChanged(OSError):
+    """Another program truncated, deleted, moved or replaced the log file while the run
+    wrote it (found at a flush: an ``fstat`` and a ``stat``, about once a second)."""
+
+
 class RunLog:
     """One MCAP file: schemas, channels, metadata, attachment, messages."""
 
@@ -78,17 +87,30 @@ class RunLog:
                 raise LogPathError(f"log file already exists: {path}") from None
             except OSError as exc:
                 raise LogPathError(f"cannot write the log at {path}: {exc.strerror}") from None
-        self._writer = McapWriter(self._file)
-        self._writer.start(profile="", library=library)
-        self._enc = MessageEncoder()
-        ids = {}
-        for topic, cls in ((SAMPLE_TOPIC, Sample), (EVENT_TOPIC, Event), (STATS_TOPIC, Stats)):
-            schema_id = self._writer.register_schema(
-                name=f"tankctl.{cls.__name__}", encoding="jsonschema", data=schema_bytes(cls)
-            )
-            ids[topic] = self._writer.register_channel(
-                topic=topic, message_encoding="json", schema_id=schema_id
-            )
+        self._fd = self._file.fileno() if stream is None else None
+        """The file's descriptor (a real file only): checked at every flush."""
+        self._flushed = 0
+        self.changed: str | None = None
+        """Why the file is no longer the one this log wrote (``LogFileChanged``)."""
+        try:
+            self._writer = McapWriter(self._file)
+            self._writer.start(profile="", library=library)
+            self._enc = MessageEncoder()
+            ids = {}
+            for topic, cls in LOG_CHANNELS:
+                schema_id = self._writer.register_schema(
+                    name=f"tankctl.{cls.__name__}", encoding="jsonschema", data=schema_bytes(cls)
+                )
+                ids[topic] = self._writer.register_channel(
+                    topic=topic, message_encoding="json", schema_id=schema_id
+                )
+        except OSError as exc:  # a full file system takes not even the header: no stub left
+            if stream is None:
+                with contextlib.suppress(OSError):
+                    self._file.close()
+                with contextlib.suppress(OSError):
+                    path.unlink()
+            raise LogPathError(f"cannot write the log at {path}: {exc.strerror or exc}") from None
         self._sample_ch = ids[SAMPLE_TOPIC]
         self._event_ch = ids[EVENT_TOPIC]
         self._stats_ch = ids[STATS_TOPIC]
@@ -125,9 +147,44 @@ class RunLog:
 
     def flush(self) -> None:
         """Close the chunk in progress and push it to the OS (survives a killed process;
-        not an fsync: a power cut may still lose what the OS had not written)."""
+        not an fsync: a power cut may still lose what the OS had not written). Raises
+        ``LogFileChanged`` (after writing the chunk: what follows a truncation stays
+        readable, ``log.scan``) when the file was truncated, deleted or replaced."""
+        changed = self._check_file()
         self._writer.flush()
         self._file.flush()
+        if self._fd is not None:
+            self._flushed = self._file.tell()
+        if changed is not None:
+            self.changed = changed
+            raise LogFileChanged(errno.EIO, changed)
+
+    def _check_file(self) -> str | None:
+        """Why the file on disk is not what this log wrote so far, or None. Before the
+        write: a truncated file grows back to our offset once we write (a hole)."""
+        if self._fd is None or self._handed_over or self.changed is not None:
+            return None
+        try:
+            st = os.fstat(self._fd)
+        except OSError:
+            return None
+        where = f"the log file {self.path}"
+        if st.st_nlink == 0:
+            return f"{where} was deleted while the run wrote it (by another program)"
+        if st.st_size < self._flushed:
+            return (
+                f"{where} was truncated to {st.st_size} of {self._flushed} bytes while the run "
+                "wrote it (by another program)"
+            )
+        try:
+            now = os.stat(self.path)
+        except FileNotFoundError:
+            return f"{where} was moved away while the run wrote it (by another program)"
+        except OSError:
+            return None
+        if (now.st_ino, now.st_dev) != (st.st_ino, st.st_dev):
+            return f"{where} was replaced by another file while the run wrote it"
+        return None
 
     def size_bytes(self) -> int:
         try:
@@ -171,6 +228,9 @@ class LogSink(Protocol):
     wall0_ns: int
     period_ns: int
     dropped: int
+    """Samples refused by a full log queue (the loop went on: counted, never waited)."""
+    lost: int
+    """Samples a dead log writer never wrote (known at ``close``)."""
     latest: tuple[Any, ...] | None
     recent_events: deque[Event]
     kept: list[tuple[Any, ...]] | None
@@ -238,7 +298,6 @@ class Publisher:
         self._unflushed_since: float | None = None
         """Monotonic time the oldest message not yet flushed entered the chunk."""
         self._misses = 0
-        self._last_k = -1
         self._win: dict[str, list[float]] = {name: [] for name, _ in _TIMING}
         self._win_start_s = 0.0
         self._win_samples = 0
@@ -303,6 +362,9 @@ class Publisher:
             for _ in range(n):
                 item = buf.popleft()
                 if isinstance(item, Event):
+                    if item.kind == "overrun":  # the loop's own count, not a gap in k
+                        missed = item.details.get("missed")
+                        self._misses += missed if isinstance(missed, int) else 0
                     if log is not None:
                         log.event(self.wall0_ns + s_to_ns(item.t_s), item)
                     continue
@@ -324,11 +386,9 @@ class Publisher:
             buf.clear()
 
     def _account(self, item: tuple[Any, ...]) -> None:
-        """Per-second loop statistics, computed here so the loop does not pay for them."""
-        k = item[_K]
-        if self._last_k >= 0 and k > self._last_k + 1:
-            self._misses += k - self._last_k - 1
-        self._last_k = k
+        """Per-second loop statistics, computed here so the loop does not pay for them.
+        Missed deadlines come from the loop's overrun events (``drain``), not from gaps in
+        k: a sample dropped from a full queue leaves a gap too."""
         t_s = item[_T_S]
         if t_s - self._win_start_s >= self.stats_interval_s and self._win_samples:
             self._emit_stats(t_s)
@@ -365,8 +425,12 @@ class Publisher:
 
     @property
     def misses(self) -> int:
-        """Deadlines missed so far, from the gaps in k (writer side)."""
+        """Deadlines the loop missed so far, from its overrun events (writer side)."""
         return self._misses
+
+    lost = 0
+    """Samples that never reached the file with a dead writer (``RingPublisher``); an
+    in-process writer dies with the loop."""
 
     def close(self) -> None:
         """Drain everything, write the last stats and finish the file."""
