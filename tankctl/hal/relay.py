@@ -77,8 +77,15 @@ class SimRelay:
     would see it; without a clock, at the cycle's deadline.
     """
 
-    def __init__(self, timeout_s: float, clock: Callable[[], int] | None = None):
+    def __init__(
+        self,
+        timeout_s: float,
+        clock: Callable[[], int] | None = None,
+        mirror: Callable[[], None] | None = None,
+    ):
         self.name = "heartbeat relay (virtual tank)"
+        self._mirror = mirror
+        """Told of every edge: the relay's file outside the process (``hal.sim.relayfile``)."""
         self.timeout_s = timeout_s
         self._timeout_ns = round(timeout_s * 1e9)
         self._clock = clock
@@ -125,6 +132,8 @@ class SimRelay:
         self.edges += 1
         self.last_edge_ns = now
         self._drop_ns = now + self._timeout_ns
+        if self._mirror is not None:
+            self._mirror()
         return True
 
     def drop_detail(self) -> str:

@@ -49,6 +49,7 @@ def make_rig(plan: RunPlan, clock: Clock) -> Rig:
             seed=plan.seed,
             output_register=plan.sim_ao_path,
             clock=clock.now_ns,
+            speed=plan.speed,
         )
     from tankctl.hal.daqmx.driver import load_driver
     from tankctl.hal.daqmx.rig import DaqmxRig

@@ -272,6 +272,8 @@ def clean_stale(folders: Sequence[Path | None] = ()) -> list[Path]:
                 with contextlib.suppress(OSError):
                     path.unlink()
                     removed.append(path)
+                with contextlib.suppress(OSError):  # the sim relay's file beside a register
+                    path.with_name(path.name + ".relay").unlink()
     return removed
 
 
@@ -586,3 +588,4 @@ def run_supervised(
             heartbeat.unlink(missing_ok=True)
         if own_register and register is not None:
             register.unlink(missing_ok=True)
+            register.with_name(register.name + ".relay").unlink(missing_ok=True)  # the sim relay

@@ -25,6 +25,7 @@ from tankctl.hal.scaling import to_reading
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.hal.sim.plants import PlantModel, make_plant
 from tankctl.hal.sim.register import LOOP, OutputRegister
+from tankctl.hal.sim.relayfile import RelayFile, relay_path
 from tankctl.hal.sim.sensor import SensorChain
 
 
@@ -54,6 +55,7 @@ class SimRig:
         seed: int | None = None,
         output_register: Path | None = None,
         clock: Callable[[], int] | None = None,
+        speed: float = 1.0,
     ):
         hw = rig.hardware
         assert isinstance(hw, SimHardware)
@@ -89,6 +91,9 @@ class SimRig:
         self._clock = clock
         """The run's clock (``now_ns``): it dates the relay's heartbeat edges."""
         self.relay: SimRelay | None = None
+        self._speed = speed
+        """Run time per wall time: the relay file's timeout is in wall time."""
+        self._relay_file: RelayFile | None = None
         """The modelled watchdog relay (``hardware.heartbeat``), made fresh by ``open``."""
 
     def open(self) -> None:
@@ -96,7 +101,14 @@ class SimRig:
         self._n = 0
         # A new run re-arms the relay.
         hb = self.hw.heartbeat
-        self.relay = SimRelay(hb.timeout_s, self._clock) if hb is not None else None
+        self.relay = None
+        if hb is not None:
+            mirror = None
+            if self.register_path is not None:
+                wall_ns = round(hb.timeout_s / self._speed * 1e9) if self._speed < math.inf else 0
+                self._relay_file = RelayFile.create(relay_path(self.register_path), wall_ns)
+                mirror = self._relay_file.edge
+            self.relay = SimRelay(hb.timeout_s, self._clock, mirror)
         self._quiet_until_s = -math.inf if self.faults else math.inf
         if self.register_path is not None:
             path = self.register_path
@@ -202,6 +214,9 @@ class SimRig:
         self.is_open = False
         if self.relay is not None:
             self.relay.stop()
+        if self._relay_file is not None:
+            self._relay_file.close()
+            self._relay_file = None
         if self._register is not None:
             self._register.close()
             self._register = None
