@@ -87,6 +87,11 @@ class FakeDriver:
         """Every level written to a DO line, in order."""
         self.readback: bool = True
         """What a DI line reads (the relay's aux contact: True while K1 holds)."""
+        self.k1_timeout_ns: int | None = None
+        """With ``clock``: a retriggerable watchdog relay K1 on the DO line, read by the DI:
+        held while the last edge is younger than this (overrides ``readback``)."""
+        self.clock: Any = None
+        self._last_edge_ns: int | None = None
 
     # --- helpers for tests -----------------------------------------------------------------
 
@@ -289,6 +294,8 @@ class FakeDo:
         d.calls.append(("do.write", high))
         assert not self.closed, "write on a closed task"
         d._check("do.write")
+        if d.do_history and d.do_history[-1] != high and d.clock is not None:
+            d._last_edge_ns = d.clock()
         d.do_history.append(high)
 
     def close(self) -> None:
@@ -307,6 +314,9 @@ class FakeDi:
         d.calls.append(("di.read",))
         assert not self.closed, "read on a closed task"
         d._check("di.read")
+        if d.k1_timeout_ns is not None and d.clock is not None:
+            last = d._last_edge_ns
+            return last is not None and d.clock() - last < d.k1_timeout_ns
         return d.readback
 
     def close(self) -> None:

@@ -49,6 +49,9 @@ class HeartbeatRelay(Protocol):
     def drop_detail(self) -> str:
         """Why and when it dropped, one line (after ``edge`` returned False)."""
 
+    def readback(self) -> bool | None:
+        """Does the relay hold now? None: it cannot be read (no readback line)."""
+
     def rearm(self) -> str | None:
         """Re-arm after a drop (the operator's acknowledge): None when it holds again,
         else why not (one line)."""
@@ -135,6 +138,10 @@ class SimRelay:
         if self._mirror is not None:
             self._mirror()
         return True
+
+    def readback(self) -> bool:
+        """The model always knows (``tankctl check --heartbeat`` on the virtual tank)."""
+        return self.dropped_at_ns is None and self._now() < self._drop_ns
 
     def drop_detail(self) -> str:
         at = self.dropped_at_ns

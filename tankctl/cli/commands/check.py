@@ -1,4 +1,5 @@
-"""``tankctl check``: open a rig, read the level, optional output test and calibration.
+"""``tankctl check``: open a rig, read the level, optional output test and calibration,
+the heartbeat relay (``--heartbeat``, ``tankctl.runtime.relaycheck``).
 
 Every path ends with the pump at 0 V and the rig closed: normal end, a failed
 read, Ctrl-C, SIGTERM. The output test needs a confirmation (``yes`` on stdin,
@@ -49,6 +50,12 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--hold", type=float, default=5.0, metavar="S", help="output test length (default 5)"
     )
+    p.add_argument(
+        "--heartbeat",
+        action="store_true",
+        help="test the watchdog relay: toggle the heartbeat line (K1 must pick up), then "
+        "stop (K1 must drop within its timeout); read back or confirmed by the operator",
+    )
     p.add_argument("--yes", action="store_true", help="do not ask for confirmations (scripts)")
     p.add_argument(
         "--calibrate",
@@ -98,6 +105,18 @@ def _check_flags(args: argparse.Namespace, rig: RigConfig) -> None:
             raise UsageError("--empty-v and --known-v go together")
     elif any(points) or args.known_level is not None:
         raise UsageError("--known-level, --empty-v and --known-v need --calibrate")
+    if args.heartbeat:
+        hb = rig.hardware.heartbeat
+        if hb is None or getattr(hb, "mode", "") == "off":
+            raise UsageError(
+                f"--heartbeat: rig {rig.name!r} drives no heartbeat relay "
+                "(hardware.heartbeat is missing or off)"
+            )
+        if args.yes and not getattr(hb, "readback_line", "sim"):
+            raise UsageError(
+                "--heartbeat --yes: without a readback_line only the operator can say whether "
+                "K1 picked up and dropped; run it without --yes"
+            )
 
 
 def _confirm(question: str, assume_yes: bool) -> bool:
@@ -116,7 +135,7 @@ def _make_rig(rig: RigConfig, interval_s: float) -> tuple[Rig, Clock, str]:
         from tankctl.hal.sim.rig import SimRig
 
         clock = VirtualClock()
-        return SimRig(rig, interval_s, spend=clock.spend), clock, ""
+        return SimRig(rig, interval_s, spend=clock.spend, clock=clock.now_ns), clock, ""
     from tankctl.hal.daqmx.driver import load_driver
     from tankctl.hal.daqmx.rig import DaqmxRig
 
@@ -182,6 +201,8 @@ def _session(
             print(line, flush=True)
         code = EXIT_OK if stats.status == "OK" else EXIT_FAULT
         t_ns = args.reads * s_to_ns(args.interval)
+        if args.heartbeat:
+            code = max(code, _check_heartbeat(args, rig, clock))
         if args.output_test is not None:
             print(
                 f"  output test: {args.output_test:.3f} V for {args.hold:g} s "
@@ -210,6 +231,27 @@ def _session(
         finally:
             restore()
     return code
+
+
+def _check_heartbeat(args: argparse.Namespace, rig: Rig, clock: Clock) -> int:
+    from tankctl.config import load_run_config
+    from tankctl.hal.relay import relay_of
+    from tankctl.runtime.relaycheck import check_relay
+
+    relay = relay_of(rig)
+    if relay is None:  # mode auto and the line did not open (the banner said why)
+        print("  heartbeat: FAILED: the heartbeat line is not available", flush=True)
+        return EXIT_FAULT
+    period_s = load_run_config(None)[0].period_s  # the run's period: the edges K1 will get
+    result = check_relay(
+        relay,
+        clock,
+        period_s,
+        lambda question: _confirm(question, False),
+        lambda line: print(line, flush=True),
+    )
+    print(f"  {result.line}" if result.ok else f"  FAILED: {result.line}", flush=True)
+    return EXIT_OK if result.ok else EXIT_FAULT
 
 
 def _print_hardware(rig: Rig, version: str) -> None:

@@ -108,6 +108,17 @@ class DaqmxRelay:
             return True  # still picking up
         return False
 
+    def readback(self) -> bool | None:
+        di = self._di
+        if di is None:
+            return None
+        try:
+            return di.read()
+        except DaqmxError as exc:
+            raise HeartbeatWriteError(
+                f"{self.name}: readback {self.cfg.readback_line}: {exc}"
+            ) from None
+
     def drop_detail(self) -> str:
         return f"{self.name} dropped ({self._dropped}); the pump has no enable"
 
