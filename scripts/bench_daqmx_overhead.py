@@ -62,6 +62,12 @@ class _InstantDriver:
     def open_ao(self, *args: Any) -> _Chan:
         return _Chan()
 
+    def open_do(self, *args: Any) -> _Chan:
+        return _Chan()
+
+    def open_di(self, *args: Any) -> _Chan:
+        return _Chan()
+
     def open_watchdog(self, *args: Any) -> Any:
         from tankctl.hal.daqmx.driver import DaqmxError
 
@@ -74,6 +80,8 @@ def main() -> None:
     rig.open()
     print(f"DaqmxRig.read over an instant driver   {best_ns(lambda: rig.read(0)):7.0f} ns")
     print(f"DaqmxRig.write over an instant driver  {best_ns(lambda: rig.write(2.5)):7.0f} ns")
+    assert rig.relay is not None
+    print(f"heartbeat edge over an instant driver  {best_ns(rig.relay.edge):7.0f} ns")
     try:
         import nidaqmx
         import nidaqmx.utils
@@ -99,8 +107,11 @@ def main() -> None:
         ao = d.open_ao("Dev1/ao0", 0.0, 5.0, 0.5)
         print(f"adapter + nidaqmx read (no C call)     {best_ns(ai.read):7.0f} ns")
         print(f"adapter + nidaqmx write (no C call)    {best_ns(lambda: ao.write(2.5)):7.0f} ns")
+        do = d.open_do("Dev1/port0/line0", 0.5)
+        print(f"adapter + nidaqmx DO write (no C call) {best_ns(lambda: do.write(True)):7.0f} ns")
         ai.close()
         ao.close()
+        do.close()
     print(f"host steal during the run: {steal() - s0} jiffies")
 
 

@@ -111,3 +111,17 @@ def test_the_1khz_console_figure_and_the_1ms_ratio_are_in_the_table() -> None:
     ]
     assert bench._console_1k_rows({}, lambda name: "") == []  # older results files
     assert bench._ratio(0.3, 0.2) == "1.50×" and bench._ratio(0.3, 0.0) == "baseline 0"
+
+
+def test_the_heartbeat_edge_is_measured_and_shown() -> None:
+    """The figures are measured (reported by ``tankctl bench``), not asserted: only that each
+    is a time and that the table shows them."""
+    from tankctl.cli.benchrelay import heartbeat_edge_us, heartbeat_row
+
+    figures = heartbeat_edge_us()
+    for name in ("sim", "daqmx", "daqmx_readback"):
+        value = figures[name]
+        assert value is not None and 0.0 < value < 1e4
+    row = heartbeat_row(figures)
+    assert row[0].startswith("heartbeat edge per cycle") and row[1].startswith("sim ")
+    assert bench._heartbeat_rows({}) == []

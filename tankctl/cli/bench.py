@@ -351,6 +351,10 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         say("law update (scalar)…")
         res["law_update_us"] = law_update_us()
+        say("heartbeat edge…")
+        from tankctl.cli.benchrelay import heartbeat_edge_us
+
+        res["heartbeat_edge_us"] = heartbeat_edge_us()
         say("startup…")
         with phase("startup", phases):
             res.update(startup_ms())
@@ -498,6 +502,7 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             "—",
             TARGETS["law_update_us"],
         ),
+        *_heartbeat_rows(res),
         (
             "logging cost on the loop thread per sample (µs, p50 / p99 at 100 Hz)",
             f"{r['publish_p50_us']:.2f} / {r['publish_p99_us']:.2f}",
@@ -511,6 +516,13 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             f"{TARGETS['help_ms']}; {TARGETS['first_cycle_ms']}",
         ),
     ]
+
+
+def _heartbeat_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    from tankctl.cli.benchrelay import heartbeat_row
+
+    figures = res.get("heartbeat_edge_us")  # absent in results from before the relay
+    return [heartbeat_row(figures)] if figures is not None else []
 
 
 def _console_1k_rows(

@@ -280,6 +280,9 @@ class NidaqmxDriver:
                 writer = nidaqmx.stream_writers.DigitalSingleChannelWriter(
                     task.out_stream, auto_start=False
                 )
+                # Pre-built one-line samples, written as they are: no array made per edge
+                # (write_one_sample_one_line builds one: ~5 µs against ~1.5 µs).
+                writer.verify_array_shape = False
             except BaseException:
                 with suppress(Exception):  # keep the first error, not the cleanup's
                     task.close()
@@ -305,11 +308,14 @@ class NidaqmxDriver:
 
 class _NiDo:
     def __init__(self, driver: NidaqmxDriver, task: Any, writer: Any, timeout_s: float):
+        import numpy as np
+
         self._driver, self._task, self._writer, self._timeout = driver, task, writer, timeout_s
+        self._levels = (np.zeros(1, dtype=bool), np.ones(1, dtype=bool))
 
     def write(self, high: bool) -> None:
         with self._driver._translate():
-            self._writer.write_one_sample_one_line(high, timeout=self._timeout)
+            self._writer.write_one_sample_multi_line(self._levels[high], timeout=self._timeout)
 
     def close(self) -> None:
         with self._driver._translate():
