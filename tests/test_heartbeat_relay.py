@@ -235,3 +235,8 @@ def test_the_console_shows_the_relay_in_both_processes() -> None:
     before = compose(static, TrendBuffer(), recent_events=events[:at], **parts, **args)
     after = compose(static, TrendBuffer(), recent_events=events, **parts, **args)
     assert (before.heartbeat_relay, after.heartbeat_relay) == ("held", "dropped")
+
+
+def test_a_lock_step_plan_checks_the_timeout_too() -> None:
+    with pytest.raises(ConfigError, match="shorter than 3 periods"):
+        sim_plan(rig=relay_rig(0.2), setpoint_pct=40, duration_s=1.0, period_s=0.1)

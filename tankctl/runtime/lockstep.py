@@ -19,11 +19,12 @@ from tankctl.config import (
     Profile,
     RigConfig,
     RunConfig,
+    heartbeat_period_refusal,
     load_gains,
     load_profile,
     load_rig,
 )
-from tankctl.core.errors import UsageError
+from tankctl.core.errors import ConfigError, UsageError
 from tankctl.log.read import sample_columns
 from tankctl.log.schema import SAMPLE_FIELDS
 from tankctl.runtime.assembly import build_runtime
@@ -61,6 +62,9 @@ def sim_plan(
     duration = duration_s if duration_s is not None else (prof.duration_s if prof else None)
     if duration is None:
         raise UsageError("a lock-step run needs a duration")
+    refusal = heartbeat_period_refusal(rig_cfg.hardware.heartbeat, period_s)
+    if refusal is not None:
+        raise ConfigError(refusal, file=rig if isinstance(rig, str) else None)
     base = run or RunConfig()
     from tankctl.config import typedload
 
