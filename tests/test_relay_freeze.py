@@ -32,7 +32,7 @@ RIG = """\
 name: sim-relay
 hardware:
   backend: sim
-  heartbeat: {timeout_s: 0.5}
+  heartbeat: {{timeout_s: {timeout_s}}}
 """
 
 
@@ -42,12 +42,13 @@ def start_run(
     env: dict[str, str],
     *extra: str,
     period_s: float = PERIOD_S,
+    timeout_s: float = 0.5,
 ) -> tuple[subprocess.Popen[str], Path, Path]:
     rig, cfg = tmp_path / "sim-relay.yaml", tmp_path / "run.yaml"
-    rig.write_text(RIG)
+    rig.write_text(RIG.format(timeout_s=timeout_s))
     # Misses alone would trip after a freeze too: raise their limit so the relay is what
     # trips (its own path), as on a rig where the loop resumes in time.
-    cfg.write_text("max_consecutive_misses: 1000000\n")
+    cfg.write_text("max_consecutive_misses: 1000000\nduration_s: 4\n")
     log, reg = tmp_path / "run.mcap", tmp_path / "ao.reg"
     proc = subprocess.Popen(
         [
@@ -61,8 +62,6 @@ def start_run(
             str(period_s),
             "--setpoint",
             "40",
-            "--duration",
-            "4",
             "--no-console",
             "--log",
             str(log),
@@ -82,10 +81,27 @@ def start_run(
 
 
 @pytest.mark.skipif(not hasattr(signal, "SIGSTOP"), reason="POSIX job control")
+@pytest.mark.parametrize(("speed", "timeout_s"), [("1", 0.5), ("10", 3.0)])
 def test_a_frozen_process_group_drops_the_relay_and_trips_at_0_v(
-    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
+    tmp_path: Path,
+    tankctl_cmd: list[str],
+    subprocess_env: dict[str, str],
+    speed: str,
+    timeout_s: float,
 ) -> None:
-    proc, log, reg = start_run(tmp_path, tankctl_cmd, subprocess_env)
+    """At --speed 10 the model is on the run's clock: its 3 s are 0.3 s of wall time (more
+    than this shared host's start-up hiccups) and the 1.2 s freeze is 12 s of run time."""
+    duration = str(4 * float(speed))
+    proc, log, reg = start_run(
+        tmp_path,
+        tankctl_cmd,
+        subprocess_env,
+        "--speed",
+        speed,
+        "--duration",
+        duration,
+        timeout_s=timeout_s,
+    )
     assert proc.stdout is not None
     assert "level" in proc.stdout.readline()  # the loop runs (~1 s in)
     before = read_register(reg)
@@ -113,11 +129,12 @@ def test_a_frozen_process_group_drops_the_relay_and_trips_at_0_v(
     ts = [s["t_s"] for s in samples]
     gap = max(range(1, len(ts)), key=lambda i: ts[i] - ts[i - 1])  # the freeze
     last_before, first_after = samples[gap - 1], samples[gap]
-    assert first_after["t_s"] - last_before["t_s"] >= 1.0  # in run time, as it happened
+    frozen_s = first_after["t_s"] - last_before["t_s"]  # in run time, as it happened
+    assert frozen_s >= 1.0 * float(speed)
     # The drop is dated when it happened: the last edge (right after the last write
     # before the freeze) + 0.5 s, not when the loop resumed.
-    assert last_before["t_s"] + 0.5 <= drop["details"]["dropped_at_s"]
-    assert drop["details"]["dropped_at_s"] < last_before["t_s"] + 0.5 + PERIOD_S
+    assert last_before["t_s"] + timeout_s <= drop["details"]["dropped_at_s"]
+    assert drop["details"]["dropped_at_s"] < last_before["t_s"] + timeout_s + PERIOD_S
     assert all(s["u_v"] == 0.0 for s in samples[gap + 1 :])  # 0 V from the trip on
     assert all(s["mode"] == "TRIPPED" for s in samples[gap + 1 :])
     assert events[-1]["details"]["new"] == "STOPPED" and events[-1]["details"]["exit_code"] == 1
