@@ -192,3 +192,28 @@ def test_no_false_trip_at_1_khz_in_real_time_with_the_log(
     assert not [e for e in events if e["details"].get("new") == "TRIPPED"]
     relay = read_relay_file(relay_path(reg))
     assert relay.edges == len(topics["/tank/sample"]) > 1000
+
+
+@pytest.mark.skipif(not hasattr(os, "openpty"), reason="needs a POSIX pseudo-terminal")
+def test_no_false_trip_at_100_hz_with_the_console_and_the_log(
+    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
+) -> None:
+    """The console on a pseudo-terminal (view process, keys, snapshots) and the log writer
+    beside the loop, 3 s at 100 Hz in real time: the relay never drops."""
+    from tankctl.cli.bench import _spawn_on_pty
+
+    rig, cfg = tmp_path / "sim-relay.yaml", tmp_path / "run.yaml"
+    rig.write_text(RIG.format(timeout_s=0.5))
+    cfg.write_text("max_consecutive_misses: 1000000\n")
+    log, reg = tmp_path / "run.mcap", tmp_path / "ao.reg"
+    cmd = [
+        *tankctl_cmd, "run", "--config", str(cfg), "--rig", str(rig), "--period", "0.01",
+        "--setpoint", "40", "--duration", "3", "--log", str(log), "--sim-ao", str(reg),
+    ]  # fmt: skip
+    env = {**subprocess_env, "TERM": "xterm-256color"}
+    assert _spawn_on_pty(cmd, env) == 0
+    topics = read_validated(log)
+    events = topics["/tank/event"]
+    assert any(e["message"] == "console on" for e in events)
+    assert not [e for e in events if e["details"].get("relay") == "dropped"]
+    assert read_relay_file(relay_path(reg)).edges == len(topics["/tank/sample"]) > 150  # misses aside
