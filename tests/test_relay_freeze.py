@@ -216,4 +216,5 @@ def test_no_false_trip_at_100_hz_with_the_console_and_the_log(
     events = topics["/tank/event"]
     assert any(e["message"] == "console on" for e in events)
     assert not [e for e in events if e["details"].get("relay") == "dropped"]
-    assert read_relay_file(relay_path(reg)).edges == len(topics["/tank/sample"]) > 150  # misses aside
+    edges = read_relay_file(relay_path(reg)).edges
+    assert edges == len(topics["/tank/sample"]) > 150  # one edge a cycle run (misses aside)
