@@ -49,6 +49,9 @@ class HeartbeatRelay(Protocol):
     def drop_detail(self) -> str:
         """Why and when it dropped, one line (after ``edge`` returned False)."""
 
+    def readback(self) -> bool | None:
+        """Does the relay hold now? None: it cannot be read (no readback line)."""
+
     def rearm(self) -> str | None:
         """Re-arm after a drop (the operator's acknowledge): None when it holds again,
         else why not (one line)."""
@@ -77,8 +80,15 @@ class SimRelay:
     would see it; without a clock, at the cycle's deadline.
     """
 
-    def __init__(self, timeout_s: float, clock: Callable[[], int] | None = None):
+    def __init__(
+        self,
+        timeout_s: float,
+        clock: Callable[[], int] | None = None,
+        mirror: Callable[[], None] | None = None,
+    ):
         self.name = "heartbeat relay (virtual tank)"
+        self._mirror = mirror
+        """Told of every edge: the relay's file outside the process (``hal.sim.relayfile``)."""
         self.timeout_s = timeout_s
         self._timeout_ns = round(timeout_s * 1e9)
         self._clock = clock
@@ -125,7 +135,13 @@ class SimRelay:
         self.edges += 1
         self.last_edge_ns = now
         self._drop_ns = now + self._timeout_ns
+        if self._mirror is not None:
+            self._mirror()
         return True
+
+    def readback(self) -> bool:
+        """The model always knows (``tankctl check --heartbeat`` on the virtual tank)."""
+        return self.dropped_at_ns is None and self._now() < self._drop_ns
 
     def drop_detail(self) -> str:
         at = self.dropped_at_ns

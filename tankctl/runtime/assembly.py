@@ -51,6 +51,7 @@ def make_rig(plan: RunPlan, clock: Clock) -> Rig:
             output_register=plan.sim_ao_path,
             valves=[(v.t_s, v.outflow_factor) for v in valves],
             clock=clock.now_ns,
+            speed=plan.speed,
         )
     from tankctl.hal.daqmx.driver import load_driver
     from tankctl.hal.daqmx.rig import DaqmxRig
