@@ -21,25 +21,47 @@ from typing import TYPE_CHECKING, Any
 from tankctl.core.provenance import __version__
 
 if TYPE_CHECKING:
-    from tankctl.api import RigSession, Run, export_run, open_rig, read_run, run
+    from tankctl.api import (
+        Follow,
+        LivePlot,
+        LogBatch,
+        RigSession,
+        Run,
+        export_run,
+        follow,
+        live_plot,
+        open_rig,
+        read_run,
+        run,
+    )
     from tankctl.laws.base import Law, LawInput, LawModel, LawOutput, OutputLimits
 
 __all__ = [
+    "Follow",
     "Law",
     "LawInput",
     "LawModel",
     "LawOutput",
+    "LivePlot",
+    "LogBatch",
     "OutputLimits",
     "RigSession",
     "Run",
     "__version__",
     "export_run",
+    "follow",
+    "live_plot",
     "open_rig",
     "read_run",
     "run",
 ]
 
 _LAZY = {
+    "Follow": "tankctl.api",
+    "LivePlot": "tankctl.api",
+    "LogBatch": "tankctl.api",
+    "follow": "tankctl.api",
+    "live_plot": "tankctl.api",
     "RigSession": "tankctl.api",
     "Run": "tankctl.api",
     "export_run": "tankctl.api",

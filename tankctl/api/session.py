@@ -21,7 +21,7 @@ import threading
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tankctl.api.result import Run, read_run
 from tankctl.config import FaultSpec, OutputLimits
@@ -33,6 +33,9 @@ from tankctl.runtime.assembly import build_runtime
 from tankctl.runtime.clock import Clock
 from tankctl.runtime.loop import Command, RunResult, Runtime
 from tankctl.runtime.plan import plan_run
+
+if TYPE_CHECKING:
+    from tankctl.api.liveplot import LivePlot
 
 __all__ = ["RigSession", "SessionLaw", "open_rig"]
 
@@ -229,6 +232,8 @@ class RigSession:
                 return
             yield t
             self._handoff.answer()
+            if self._live_plot is not None:  # between cycles: the answer is in
+                self._live_plot.draw_pending(background=self._handoff.timeout_s is not None)
         if self.result is not None and self.result.exit_code != 0:
             raise TankctlError(f"the run ended: {self.result.reason}")
 
@@ -275,6 +280,24 @@ class RigSession:
         if self.result is not None:
             out.exit_code, out.reason = self.result.exit_code, self.result.reason
         return out
+
+    _live_plot: LivePlot | None = None
+
+    def plot(self, every: int = 10, **options: Any) -> LivePlot:
+        """TCLab-style live plot, called in the ``clock`` loop: every ``every``-th call
+        updates it (at most twice a second), after the cycle's output is handed over (in
+        real time from a thread, so a slow redraw never holds up the next cycle);
+        outside the loop, at once. ``options`` (first call): see ``tankctl.live_plot``."""
+        from tankctl.api.liveplot import session_plot
+
+        if self._live_plot is None:
+            self._live_plot = session_plot(self, **options)
+        if self._thread is None or not self._thread.is_alive():
+            self._live_plot.wait()
+            self._live_plot.update(force=True)  # outside the loop: now, to the end
+        else:
+            self._live_plot.request(every)
+        return self._live_plot
 
     def _live(self) -> Runtime:
         if self._runtime is None:

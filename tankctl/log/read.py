@@ -300,6 +300,15 @@ class _Collector:
         else:
             self.config_problem = "config.yaml attachment is not a mapping"
 
+    def take(self, path: Path) -> RunData:
+        """What was collected since the last ``take``, as a ``RunData`` whose metadata,
+        config and problem counts are the whole file's so far; collecting goes on (the
+        order checks too). For a log read as it grows (``tankctl.log.tail``)."""
+        data = self.result(path)
+        self.columns = _Columns()
+        self.events, self.stats = [], []
+        return data
+
     def result(self, path: Path) -> RunData:
         samples, times = self.columns.result()
         damage = self.damage

@@ -202,16 +202,20 @@ def _record(opcode: int, body: bytes) -> Any:
     return cls.read(ReadDataStream(io.BytesIO(body)))
 
 
-def scan(f: IO[bytes], damage: Damage) -> Iterator[Any]:
+def scan(f: IO[bytes], damage: Damage, start: int | None = None) -> Iterator[Any]:
     """Every readable record of ``f`` in file order (chunks opened into their records);
-    fills ``damage``. Raises ``NotMcap`` if the file is not an MCAP file at all."""
+    fills ``damage``. Raises ``NotMcap`` if the file is not an MCAP file at all.
+
+    ``start``: resume at this offset, the ``damage.good_bytes`` of an earlier scan of the
+    same file (a log read as it grows, ``tankctl.log.tail``): an incomplete last record
+    is left for the next scan, which finds it whole."""
     f.seek(0, os.SEEK_END)
     size = damage.size_bytes = f.tell()
     f.seek(0)
     if f.read(len(MAGIC)) != MAGIC:
         raise NotMcap("not an MCAP file")
     damage.finished = _finished(f, size)
-    pos = damage.good_bytes = len(MAGIC)
+    pos = damage.good_bytes = len(MAGIC) if start is None else max(start, len(MAGIC))
     total = 0
     while pos < size:
         f.seek(pos)

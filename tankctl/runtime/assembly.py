@@ -6,6 +6,7 @@ The screen half of a run (console, status lines, summary) is ``tankctl.cli.sessi
 from __future__ import annotations
 
 import datetime as dt
+import os
 import platform
 import signal
 import sys
@@ -78,6 +79,9 @@ def run_metadata(plan: RunPlan, rig: Rig, start_utc: str) -> dict[str, str]:
         "speed": plan.run.speed,
         "profile": plan.profile.name if plan.profile else "",
         "host": platform.node(),
+        # The process that runs the loop: a reader following the log while it is written
+        # (tankctl.follow) tells a writer gone from one that is only quiet.
+        "pid": str(os.getpid()),
         "python": platform.python_version(),
         "start_utc": start_utc,
     }
@@ -188,8 +192,6 @@ def build_runtime(
 def _can_fork_writer() -> bool:
     """POSIX fork, and no other thread yet (a fork copies only the calling thread).
     Windows keeps the in-process writer thread."""
-    import os
-
     return sys.platform != "win32" and hasattr(os, "fork") and threading.active_count() == 1
 
 
