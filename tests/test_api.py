@@ -124,8 +124,8 @@ def test_parquet_without_pyarrow_is_one_line_and_exit_2(
 
     assert main(["export", str(run.path), "--parquet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["tankctl export: --parquet needs pandas and pyarrow: pip install pandas "
-                   "pyarrow (or use --csv)"]  # fmt: skip
+    assert err == ["tankctl export: --parquet needs pandas and pyarrow: pip install "
+                   "'tankctl[data]' (or use --csv)"]  # fmt: skip
     assert not (lab / "r.parquet").exists()
 
 

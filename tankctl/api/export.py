@@ -12,7 +12,7 @@ from tankctl.log.schema import SAMPLE_FIELDS
 
 __all__ = ["PARQUET_HINT", "export_run"]
 
-PARQUET_HINT = "--parquet needs pandas and pyarrow: pip install pandas pyarrow (or use --csv)"
+PARQUET_HINT = "--parquet needs pandas and pyarrow: pip install 'tankctl[data]' (or use --csv)"
 
 
 def export_run(log: str | Path, out: str | Path, fmt: str = "csv") -> int:

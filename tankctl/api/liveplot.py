@@ -43,7 +43,7 @@ MARKED = ("mode", "setpoint", "controller", "alarm", "fault", "operator")
 """Event kinds drawn as marks (``run``, ``overrun``, ``dropped`` are left to the log)."""
 MIN_EVERY_S = 0.5
 EVERY_S = 1.0
-NOTEBOOK_EXTRA = 'the live plot needs matplotlib and IPython: pip install "tankctl[notebook]"'
+NOTEBOOK_EXTRA = "live_plot's figure needs matplotlib and IPython: pip install 'tankctl[notebook]'"
 
 
 def in_notebook() -> bool:

@@ -73,13 +73,13 @@ class Run:
         return buf.getvalue()
 
     def to_pandas(self) -> Any:
-        """The samples as a pandas DataFrame indexed by ``t_s`` (needs pandas)."""
+        """The samples as a pandas DataFrame indexed by ``t_s`` (needs the ``data`` extra)."""
         try:
             import pandas as pd
         except ImportError:
             from tankctl.core.errors import UsageError
 
-            raise UsageError("to_pandas needs pandas: pip install pandas") from None
+            raise UsageError("to_pandas needs pandas: pip install 'tankctl[data]'") from None
         return pd.DataFrame(self.data.samples).set_index("t_s", drop=False)
 
 

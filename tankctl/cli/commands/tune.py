@@ -92,6 +92,10 @@ def main(args: argparse.Namespace) -> int:
         raise UsageError("--budget: must be at least 1")
     if args.popsize is not None and args.popsize < 2:
         raise UsageError("--popsize: must be at least 2")
+    try:
+        import cma  # noqa: F401 - the search itself imports it (batch/tune.py)
+    except ImportError:
+        raise UsageError("tune needs the cma package: pip install 'tankctl[tune]'") from None
     return _run_tune(args)
 
 
