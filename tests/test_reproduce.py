@@ -23,7 +23,7 @@ def test_reproduce_on_a_fresh_checkout(
         capture_output=True,
         text=True,
         env=subprocess_env,
-        timeout=300,  # 22 runs and 22 figures on a shared 2-core machine
+        timeout=300,  # 24 runs and 24 figures on a shared 2-core machine
         check=False,
     )
     assert out.returncode == 0, out.stderr
@@ -31,13 +31,13 @@ def test_reproduce_on_a_fresh_checkout(
     for needle in ("Table 2", "Table 3", "Table 4", "Eq 29 plant", "Eq 31 plant",
                    "Laware 2023", "59.8", "79.92", "±1.064", "not settled"):  # fmt: skip
         assert needle in text, needle
-    assert "22 lock-step runs" in text
+    assert "24 lock-step runs" in text
     assert "Gains that regulate the dead time" in text
     report = (out_dir / "report.md").read_text()
     assert "| *NTSMC* | *Laware 2023* | *59.8* |" in report
     assert "Why our numbers differ" in report
     metrics = json.loads((out_dir / "metrics.json").read_text())
-    assert len(metrics) == 22
+    assert len(metrics) == 24
     try:
         import matplotlib  # noqa: F401
     except ImportError:
@@ -45,7 +45,7 @@ def test_reproduce_on_a_fresh_checkout(
     else:
         # one figure per law, gain set and plant (the paper's per-law layout)
         names = {f"{c.plant}-{c.gains}-{c.law}" for c in all_cases(TABLES)}
-        assert len(names) == len(metrics) == 22  # 18 law runs and 4 reference PI runs
+        assert len(names) == len(metrics) == 24  # 20 law runs and 4 reference PI runs
         assert {p.stem for p in out_dir.glob("*.png")} == names
         for name in names:
             png = out_dir / f"{name}.png"
@@ -63,6 +63,26 @@ def test_paper_gains_limit_cycle_and_tuned_gains_regulate() -> None:
     assert tuned.steps[0].settling_time_s is not None
     assert tuned.chattering.amplitude_v is not None and tuned.chattering.amplitude_v < 0.5
     assert 43.0 < tuned.errors.iae_v_s < paper.errors.iae_v_s  # above the ≈ 43 V·s floor
+
+
+def test_the_shipped_default_ntsmc_is_in_every_table_beside_paper_and_tuned() -> None:
+    """The law tankctl ships (config/run.yaml gains: default) is what a reader of the
+    tables must see; on Eq 29 it beats the tuned set (README: IAE 48.8 against 53.0)."""
+    from tankctl.analysis.tables import paper_cases
+    from tankctl.config import load_run_config
+
+    assert load_run_config(None)[0].gains == "default"
+    wanted = {Case("ntsmc", g, p) for g in ("paper", "tuned", "default") for p in ("nominal",
+              "robust")}  # fmt: skip
+    assert wanted <= set(paper_cases())
+    results = reproduce([TableSpec("d", tuple(sorted(wanted)), lambda r: [])]).results()
+    tables = [t for spec in TABLES for t in spec.build(results)]
+    for table in tables:  # Tables 2-4 and the gains table, both plants
+        gains = [row[1] for row in table.rows if row[0] == "NTSMC"]
+        assert gains.count("default") == 1, (table.title, gains)
+        assert gains.index("paper") < gains.index("tuned") < gains.index("default")
+    default, tuned = (results[Case("ntsmc", g, "nominal")] for g in ("default", "tuned"))
+    assert default.errors.iae_v_s < tuned.errors.iae_v_s
 
 
 def test_adding_a_table_is_appending_a_builder() -> None:
@@ -83,11 +103,12 @@ def test_adding_a_table_is_appending_a_builder() -> None:
     assert "| PID | tuned |" in markdown_table(table)
 
 
-def test_the_tables_need_twenty_two_runs() -> None:
-    # 14 for the paper's tables (3 laws x 2 gain sets + PID, x 2 plants) and 8 more for
-    # the gains table (tuned-robust NTSMC, SMCr, SIMC PI and lambda-PI, x 2 plants)
+def test_the_tables_need_twenty_four_runs() -> None:
+    # 16 for the paper's tables (3 laws x 2 gain sets + the default NTSMC + PID, x 2
+    # plants) and 8 more for the gains table (tuned-robust NTSMC, SMCr, SIMC PI and
+    # lambda-PI, x 2 plants)
     cases = all_cases(TABLES)
-    assert len(cases) == len(set(cases)) == 22
+    assert len(cases) == len(set(cases)) == 24
     assert {c.plant for c in cases} == {"nominal", "robust"}
     assert Case("pid", "paper", "nominal") not in cases  # the paper has no PID
 

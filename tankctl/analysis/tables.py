@@ -82,12 +82,20 @@ PAPER_SOURCE = "Laware 2023"
 LAW_NAMES = {"ntsmc": "NTSMC", "tsmc": "TSMC", "smc": "SMC", "pid": "PID", "smcr": "SMCr"}
 SMC_LAWS = ("ntsmc", "tsmc", "smc")
 GAIN_SETS = ("paper", "tuned")
+SHIPPED = "default"
+"""The gain set ``tankctl run`` uses (config/run.yaml ``gains:``): its NTSMC is the law
+tankctl ships as its answer, shown beside the paper's and the tuned sets."""
+
+
+def gain_sets(law: str) -> tuple[str, ...]:
+    """The gain sets a law's rows show in Tables 2–4."""
+    return (*GAIN_SETS, SHIPPED) if law == "ntsmc" else GAIN_SETS
 
 
 def paper_cases() -> tuple[Case, ...]:
-    """What the paper ran (Table 1 gains) and the tuned defaults, plus PID (tuned only:
-    the paper has no PID), on both plants."""
-    cases = [Case(law, g, p) for p in PLANTS for law in SMC_LAWS for g in GAIN_SETS]
+    """What the paper ran (Table 1 gains) and the tuned sets, the shipped default NTSMC,
+    plus PID (tuned only: the paper has no PID), on both plants."""
+    cases = [Case(law, g, p) for p in PLANTS for law in SMC_LAWS for g in gain_sets(law)]
     cases += [Case("pid", "tuned", p) for p in PLANTS]
     return tuple(cases)
 
@@ -118,7 +126,7 @@ def _metric_tables(
                 paper = PAPER[law]
                 cells = [paper.get(key, "—") for _, key, _ in columns]
                 table.add([LAW_NAMES[law], PAPER_SOURCE, *cells], reference=True)
-            for gains in GAIN_SETS:
+            for gains in gain_sets(law):
                 metrics = results.get(Case(law, gains, plant.key))
                 if metrics is not None:
                     cells = [cell(metrics) for _, _, cell in columns]
@@ -230,6 +238,7 @@ GAINS_CASES: tuple[tuple[str, str], ...] = (
     ("tsmc", "paper"),
     ("smc", "paper"),
     ("ntsmc", "tuned"),
+    ("ntsmc", SHIPPED),
     ("tsmc", "tuned"),
     ("smc", "tuned"),
     ("ntsmc", "tuned-robust"),
@@ -278,10 +287,11 @@ def gains_table(results: Results) -> list[Table]:
             title=f"Gains that regulate the dead time — {plant.label} plant ({plant.key})",
             columns=["controller", "gains", *(c[0] for c in columns)],
             notes=[
-                "Not in the paper. paper: Table 1 gains; tuned: `tankctl tune` on Eq 29 + Eq 31 "
-                "(the default); tuned-robust: also the nonlinear √h tank; SMCr: Camacho & "
-                "Smith's published tuning from the FOPDT. Ts into ±2 % of the step, Ov in % "
-                "of the step, TV: total variation of u per second over the run.",
+                "Not in the paper. paper: Table 1 gains; tuned: `tankctl tune` on Eq 29 + Eq 31; "
+                "default: the shipped set (config/run.yaml), NTSMC behind a reference model of "
+                "Eq 29 (docs/control.md); tuned-robust: also the nonlinear √h tank; SMCr: "
+                "Camacho & Smith's published tuning from the FOPDT. Ts into ±2 % of the step, "
+                "Ov in % of the step, TV: total variation of u per second over the run.",
                 "SIMC PI (Kc = T/(K(τc+θ)), Ti = min(T, 4(τc+θ)), τc = θ) and λ-PI (Kc = "
                 "T/(K(λ+θ)), Ti = T, λ = 3θ): references computed by tankctl from the Eq 29 "
                 "model (also on Eq 31: a fixed design), run by tankctl's PID law (its "
