@@ -10,6 +10,12 @@ from mcap_check import read_validated
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = sorted((ROOT / "examples").glob("*.ipynb"))
+LOGS = {
+    # notebook: (logs it writes, samples each, None: not fixed — a real-time run)
+    "two-laws.ipynb": (2, 3001),
+    "live-run.ipynb": (1, None),
+    "commissioning.ipynb": (4, 3001),  # the step test, then three runs of 300 s
+}
 
 
 @pytest.mark.slow
@@ -29,10 +35,13 @@ def test_the_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.Monke
     assert any(o.get("output_type") == "display_data" and "image/png" in o.get("data", {})
                for o in outputs)  # fmt: skip
     logs = sorted((tmp_path / "runs").glob("*.mcap"))
-    assert len(logs) == 2
+    count, samples = LOGS[path.name]
+    assert len(logs) == count
     for log in logs:
-        assert len(read_validated(log)["/tank/sample"]) == 3001
+        n = len(read_validated(log)["/tank/sample"])
+        assert n == samples or (samples is None and n > 100)
 
 
 def test_there_is_a_notebook() -> None:
     assert NOTEBOOKS, "examples/ has no notebook"
+    assert {p.name for p in NOTEBOOKS} == set(LOGS)
