@@ -43,7 +43,7 @@ def test_the_examples_in_docs_api_md_run(lab: Path, capsys: pytest.CaptureFixtur
             raise AssertionError(f"docs/api.md block {i + 1} failed: {exc!r}\n{block}") from exc
     logs = sorted((lab / "runs").glob("*.mcap"))
     assert len(logs) == 3  # run, session, tripped session
-    for log in logs:
+    for log in [*logs, lab / "live.mcap", lab / "plotted.mcap"]:  # + the Notebooks section's
         read_validated(log)
     assert "finished" in capsys.readouterr().out
 
