@@ -85,6 +85,7 @@ def test_a_session_updates_its_plot_from_its_own_loop(tmp_path: Path) -> None:
         for _t in rig.clock(300):
             rig.set_output_v(3.1 + 0.5 * (40.0 - rig.level_pct()))
             plot = rig.plot(every=50, display="text", out=out, every_s=0.5)
+        assert tankctl.live_plot(rig) is plot  # the session's one plot
     assert plot.end is None  # lock-step: the log is written 1000 samples at a time
     assert rig.plot() is plot and plot.end is not None and plot.end.kind == "finished"
     assert len(plot.samples["t_s"]) == len(rig.read()) > 3000
