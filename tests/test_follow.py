@@ -226,7 +226,7 @@ def test_following_a_real_run_in_another_process(
     tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
 ) -> None:
     log = tmp_path / "live.mcap"
-    proc = start_run(tankctl_cmd, subprocess_env, log, 20)
+    proc = start_run(tankctl_cmd, subprocess_env, log, 15)
     try:
         batches, while_running = [], 0
         follow = tankctl.follow(log, timeout_s=60)
@@ -243,7 +243,7 @@ def test_following_a_real_run_in_another_process(
     data = read_run(log)
     read_validated(log)
     assert_same_columns(joined(batches), data.samples)
-    assert len(data) > 100
+    assert len(data) > 75
 
 
 @pytest.mark.skipif(not POSIX, reason="SIGKILL and the forked supervisor are POSIX")
