@@ -102,3 +102,30 @@ def test_bad_live_plot_options_are_one_clear_error(tmp_path: Path) -> None:
         for _t in rig.clock(1):
             with pytest.raises(UsageError, match="every must be a whole number of cycles"):
                 rig.plot(every=0)
+
+
+class ThreadsSeen(io.StringIO):
+    """Status lines, and the threads that wrote them."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.threads: set[str] = set()
+
+    def write(self, text: str) -> int:
+        import threading
+
+        self.threads.add(threading.current_thread().name)
+        return super().write(text)
+
+
+def test_a_real_time_session_redraws_from_a_thread_of_its_own(tmp_path: Path) -> None:
+    """In real time the redraw must not hold up the session's answer to the next cycle."""
+    out = ThreadsSeen()
+    with tankctl.open_rig("sim", speed=1, log=tmp_path / "rt.mcap") as rig:
+        for _t in rig.clock(2.5):
+            rig.set_output_v(3.0)
+            plot = rig.plot(every=5, display="text", out=out, every_s=0.5)
+    assert plot.draws >= 2 and "tankctl-plot" in out.threads
+    rig.plot()  # after the block: in this thread, to the end
+    assert plot.end is not None and plot.end.kind == "finished"
+    read_validated(tmp_path / "rt.mcap")
