@@ -25,10 +25,19 @@ from tankctl.config.files import (
     search_roots,
 )
 from tankctl.config.gains import GainSet, PredictorModel
-from tankctl.config.profile import Disturbance, FaultSpec, LoadStep, Profile, SetpointChange
+from tankctl.config.profile import (
+    Disturbance,
+    FaultSpec,
+    LoadStep,
+    Profile,
+    SetpointChange,
+    ValveChange,
+)
 from tankctl.config.rig import (
+    ActuatorSim,
     Alarms,
     DaqmxHardware,
+    DaqmxHeartbeat,
     FopdtPlant,
     Hardware,
     Plant,
@@ -37,8 +46,10 @@ from tankctl.config.rig import (
     SecondOrderPlant,
     SensorSim,
     SimHardware,
+    SimHeartbeat,
     TorricelliPlant,
     Validation,
+    heartbeat_period_refusal,
 )
 from tankctl.config.run import RunConfig, parse_speed
 from tankctl.core.names import LAWS
@@ -51,8 +62,10 @@ from tankctl.laws.tsmc import TsmcGains
 
 __all__ = [
     "LAWS",
+    "ActuatorSim",
     "Alarms",
     "DaqmxHardware",
+    "DaqmxHeartbeat",
     "Disturbance",
     "FaultSpec",
     "FopdtPlant",
@@ -73,12 +86,15 @@ __all__ = [
     "SensorSim",
     "SetpointChange",
     "SimHardware",
+    "SimHeartbeat",
     "SmcGains",
     "SmcrGains",
     "TorricelliPlant",
     "TsmcGains",
     "Validation",
+    "ValveChange",
     "available",
+    "heartbeat_period_refusal",
     "load_file",
     "load_gains",
     "load_named",
