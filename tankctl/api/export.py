@@ -24,7 +24,7 @@ from tankctl.log.schema import SAMPLE_FIELDS
 
 __all__ = ["PARQUET_HINT", "STDOUT", "export_run"]
 
-PARQUET_HINT = "--parquet needs pandas and pyarrow: pip install pandas pyarrow (or use --csv)"
+PARQUET_HINT = "--parquet needs pandas and pyarrow: pip install 'tankctl[data]' (or use --csv)"
 STDOUT = "-"
 """The output name that means standard output."""
 

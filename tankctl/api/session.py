@@ -31,7 +31,7 @@ import weakref
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from types import FrameType, TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from tankctl.api.result import Run, read_run
 from tankctl.config import FaultSpec, OutputLimits
@@ -43,6 +43,9 @@ from tankctl.runtime.assembly import build_runtime
 from tankctl.runtime.clock import Clock
 from tankctl.runtime.loop import Command, RunResult, Runtime
 from tankctl.runtime.plan import plan_run
+
+if TYPE_CHECKING:
+    from tankctl.api.liveplot import LivePlot
 
 __all__ = ["RigSession", "SessionClosedError", "SessionLaw", "SessionThreadError", "open_rig"]
 
@@ -340,6 +343,8 @@ class RigSession:
                 return
             yield t
             self._handoff.answer()
+            if self._live_plot is not None:  # between cycles: the answer is in
+                self._live_plot.draw_pending(background=self._handoff.timeout_s is not None)
         if self.result is not None and self.result.exit_code != 0:
             raise TankctlError(f"the run ended: {self.result.reason}")
 
@@ -397,6 +402,24 @@ class RigSession:
         if self.result is not None:
             out.exit_code, out.reason = self.result.exit_code, self.result.reason
         return out
+
+    _live_plot: LivePlot | None = None
+
+    def plot(self, every: int = 10, **options: Any) -> LivePlot:
+        """TCLab-style live plot, called in the ``clock`` loop: every ``every``-th call
+        updates it (at most twice a second), after the cycle's output is handed over (in
+        real time from a thread, so a slow redraw never holds up the next cycle);
+        outside the loop, at once. ``options`` (first call): see ``tankctl.live_plot``."""
+        from tankctl.api.liveplot import session_plot
+
+        if self._live_plot is None:
+            self._live_plot = session_plot(self, **options)
+        if self._lifetime is None or not self._lifetime.thread.is_alive():
+            self._live_plot.wait()
+            self._live_plot.update(force=True)  # outside the loop: now, to the end
+        else:
+            self._live_plot.request(every)
+        return self._live_plot
 
     def _opened(self) -> Runtime:
         if self._lifetime is None:
