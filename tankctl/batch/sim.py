@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from tankctl.batch.laws import BATCH_LAWS, BatchLaw, BatchNtsmc, ScalarLaws
+from tankctl.batch.laws import BATCH_LAWS, BatchLaw, ScalarLaws, ntsmc_array
 from tankctl.batch.plants import BatchPlants, FopdtGroup
 from tankctl.config import (
     GainSet,
@@ -227,7 +227,7 @@ def simulate_batch(
         sections = [g.for_law(law) for g in gain_rows]
         models = [g.model for g in gain_rows]
         if law == "ntsmc":  # its reference model filters y_ref as θ̇ is filtered
-            batch_law = BatchNtsmc(sections, models, rig.output, tau_d)
+            batch_law = ntsmc_array(sections, models, rig.output, tau_d)
         else:
             batch_law = BATCH_LAWS[law](sections, models, rig.output)
     else:  # a user's law: its scalar form in a loop

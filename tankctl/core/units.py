@@ -11,6 +11,13 @@ SPAN_V = 5.0
 LOOP_LOW_MA = 4.0
 LOOP_HIGH_MA = 20.0
 
+PCT_PER_V = 100.0 / SPAN_V
+"""Percent of span per volt of the level signal."""
+MA_PER_V = (LOOP_HIGH_MA - LOOP_LOW_MA) / SPAN_V
+"""Transmitter loop current per volt of level (the I/V converter's inverse)."""
+V_PER_MA = SPAN_V / (LOOP_HIGH_MA - LOOP_LOW_MA)
+"""I/V converter: volts per mA of loop current."""
+
 NE43_LOW_MA = 3.6
 """NAMUR NE43: below this the transmitter or its loop has failed."""
 NE43_HIGH_MA = 21.0
@@ -27,11 +34,11 @@ def v_to_pct(level_v: float) -> float:
 
 def ma_to_v(current_ma: float) -> float:
     """I/V converter: 4 mA -> 0 V, 20 mA -> 5 V (so 0 mA, a broken loop, is -1.25 V)."""
-    return (current_ma - LOOP_LOW_MA) * (SPAN_V / (LOOP_HIGH_MA - LOOP_LOW_MA))
+    return (current_ma - LOOP_LOW_MA) * V_PER_MA
 
 
 def v_to_ma(signal_v: float) -> float:
-    return LOOP_LOW_MA + signal_v * ((LOOP_HIGH_MA - LOOP_LOW_MA) / SPAN_V)
+    return LOOP_LOW_MA + signal_v * MA_PER_V
 
 
 NE43_LOW_V = ma_to_v(NE43_LOW_MA)  # -0.125 V

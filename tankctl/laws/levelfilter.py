@@ -16,6 +16,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from tankctl.laws.arrays import Array
+
 
 class LevelFilter:
     """Filters (θ, θ̇, r, ṙ) together; ``peek`` is pure, ``commit`` keeps its result."""
@@ -53,3 +57,22 @@ class LevelFilter:
     def commit(self) -> None:
         if self._next is not None:
             self._state, self._next = self._next, None
+
+
+class LevelFilterArray:
+    """``LevelFilter`` over arrays of runs (fixed dt); runs with τ = 0 pass unfiltered."""
+
+    def __init__(self, tau_s: Array):
+        self.on = tau_s > 0.0
+        self.tau_s = np.where(self.on, tau_s, 1.0)
+        self.state: list[Array] | None = None
+
+    def update(self, xs: list[Array], dt_s: float) -> list[Array]:
+        """This cycle's filtered (θ, θ̇, r, ṙ), the state moved on (peek + commit)."""
+        if self.state is None:
+            self.state = [x.copy() for x in xs]
+            self.a = 1.0 - np.exp(-dt_s / self.tau_s)  # the batch's dt is fixed
+            return xs
+        a = self.a
+        self.state = [old + a * (x - old) for old, x in zip(self.state, xs, strict=True)]
+        return [np.where(self.on, f, x) for f, x in zip(self.state, xs, strict=True)]

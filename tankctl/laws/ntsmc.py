@@ -29,13 +29,19 @@ Added to the paper's structure (docs/control.md; each is off at its default):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
 
 from tankctl.core.bounds import NONNEGATIVE, POSITIVE
 from tankctl.core.errors import ConfigError
 from tankctl.core.units import clamp
+from tankctl.laws import arrays
+from tankctl.laws.arrays import Array, Params
 from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or, sig
-from tankctl.laws.levelfilter import LevelFilter
+from tankctl.laws.levelfilter import LevelFilter, LevelFilterArray
 from tankctl.laws.reference import ReferenceModel
 
 
@@ -245,3 +251,89 @@ class Ntsmc:
             edge = g.omega * math.atanh(max(z_edge, -0.999999)) - e_dot
             return finite_or(min(0.0, edge) if edge >= target else target, target)
         return target
+
+
+class ReferenceArray(Protocol):
+    """The reference model's array form, as ``NtsmcArray`` uses it (built by the batch
+    simulator: ``tankctl.batch.laws.BatchReference``)."""
+
+    on: Array
+
+    def now(self, r: Array, theta: Array, dt: float) -> tuple[Array, Array, Array]: ...
+
+    def advance(self) -> None: ...
+
+    def observe(self, u: Array, theta: Array) -> None: ...
+
+
+class NtsmcArray:
+    """``Ntsmc`` over arrays of runs, expression for expression (tankctl/laws/arrays.py).
+
+    ``reference`` is the reference model's array form for the runs whose gains have
+    one (its ``on`` mask); None when no run has one."""
+
+    def __init__(
+        self,
+        gains: Sequence[NtsmcGains],
+        models: Sequence[LawModel],
+        limits: OutputLimits,
+        reference: ReferenceArray | None = None,
+    ):
+        self.p, self.m = Params(gains), Params(models)
+        self.lo, self.hi = limits.u_min_v, limits.u_max_v
+        self.reference = reference
+        self.integral = np.zeros(len(gains))
+        self.level_filter = LevelFilterArray(self.p.level_tau_s)
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        p, m, ref, sig = self.p, self.m, self.reference, arrays.sig
+        theta_raw = theta
+        if ref is not None:
+            u_ff, y_ref, y_ref_dot = ref.now(r, theta, dt)
+            r = np.where(ref.on, y_ref, r)
+            r_dot = np.where(ref.on, y_ref_dot, r_dot)
+            r_ddot = np.where(ref.on, 0.0, r_ddot)
+        if self.level_filter.on.any():
+            theta, theta_dot, r_f, r_dot_f = self.level_filter.update(
+                [theta, theta_dot, r, r_dot], dt
+            )
+            if ref is not None:
+                r = np.where(ref.on, r_f, r)
+                r_dot = np.where(ref.on, r_dot_f, r_dot)
+        e = r - theta
+        e_dot = r_dot - theta_dot
+        d_term = p.h4 * sig(e_dot, p.beta)
+        g = p.h1 * sig(e, p.alpha) + p.h2 * e + p.h3 * e * e * e + d_term
+        e_w = p.setpoint_weight * r - theta
+        g_out = p.h1 * sig(e_w, p.alpha) + p.h2 * e_w + p.h3 * e_w * e_w * e_w + d_term
+        b_level = p.model_weight_b * theta + p.feedforward_weight * r
+        base = (r_ddot + m.a * p.model_weight_a * theta_dot + m.b * b_level) + g_out
+        if ref is not None:
+            base = np.where(ref.on, base + m.c * u_ff, base)
+            ref.advance()
+        s = e_dot + self.integral
+        u_raw = (base + p.k * np.tanh(s / p.omega)) / m.c
+        self.integral = self._integrate(g, e_dot, base, u_raw, dt)
+        u = arrays.clamp(u_raw, self.lo, self.hi)
+        if ref is not None:
+            ref.observe(u, theta_raw)
+        return u, u_raw, s
+
+    def _integrate(self, g: Array, e_dot: Array, base: Array, u_raw: Array, dt: float) -> Array:
+        """I after this cycle: the freeze rule, or back-calculation where tracking_s > 0."""
+        p, keep = self.p, arrays.keep_finite
+        high, low = u_raw > self.hi, u_raw < self.lo
+        freeze = (high & (g > 0.0)) | (low & (g < 0.0))
+        plain = np.where(freeze, self.integral, keep(self.integral + dt * g, self.integral))
+        track = (p.tracking_s > 0.0) & (p.k > 0.0) & (high | low)
+        if track.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                limit = np.where(high, self.hi, self.lo)
+                z = np.clip((self.m.c * limit - base) / p.k, -TRACK_Z, TRACK_Z)
+                edge = p.omega * np.arctanh(z) - e_dot
+                frac = np.minimum(1.0, dt / p.tracking_s)
+                moved = self.integral + dt * g + frac * (edge - self.integral)
+            plain = np.where(track, keep(moved, self.integral), plain)
+        return plain

@@ -11,10 +11,15 @@ steps do not kick.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from tankctl.core.bounds import NONNEGATIVE, POSITIVE
 from tankctl.core.units import clamp
+from tankctl.laws import arrays
+from tankctl.laws.arrays import Array, Params
 from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or
 
 
@@ -72,3 +77,30 @@ class Pid:
         e = x.r_v - x.theta_v
         start = u_v - self.gains.kp * e + self.gains.kd * x.theta_dot
         self.integral = finite_or(start, 0.0)
+
+
+class PidArray:
+    """``Pid`` over arrays of runs, expression for expression (tankctl/laws/arrays.py)."""
+
+    def __init__(self, gains: Sequence[PidGains], models: Sequence[LawModel], limits: OutputLimits):
+        self.p = Params(gains)
+        self.lo, self.hi = limits.u_min_v, limits.u_max_v
+        self.integral = np.zeros(len(gains))
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        p, keep = self.p, arrays.keep_finite
+        e = r - theta
+        u_raw = p.kp * e + self.integral - p.kd * theta_dot
+        u = arrays.clamp(u_raw, self.lo, self.hi)
+        freeze = ((u_raw > self.hi) & (e > 0.0)) | ((u_raw < self.lo) & (e < 0.0))
+        plain = np.where(freeze, self.integral, keep(self.integral + p.ki * e * dt, self.integral))
+        track = p.tracking_s > 0.0
+        if track.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                frac = np.minimum(1.0, dt / p.tracking_s)
+                moved = self.integral + p.ki * e * dt + frac * (u - u_raw)
+            plain = np.where(track, keep(moved, self.integral), plain)
+        self.integral = plain
+        return u, u_raw, e

@@ -6,10 +6,15 @@ u = (1/C)[r̈ + Aθ̇ + Bθ + γ ė + ρ sgn(s)]   (sat(s/φ) with a boundary la
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from tankctl.core.bounds import NONNEGATIVE, POSITIVE
 from tankctl.core.units import clamp
+from tankctl.laws import arrays
+from tankctl.laws.arrays import Array, Params
 from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, sat, sgn
 
 
@@ -58,3 +63,23 @@ class Smc:
             x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + g.gamma * e_dot + g.rho * switch
         ) / m.c
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
+
+
+class SmcArray:
+    """``Smc`` over arrays of runs, expression for expression (tankctl/laws/arrays.py)."""
+
+    def __init__(self, gains: Sequence[SmcGains], models: Sequence[LawModel], limits: OutputLimits):
+        self.p, self.m = Params(gains), Params(models)
+        self.lo, self.hi = limits.u_min_v, limits.u_max_v
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        p, m = self.p, self.m
+        e = r - theta
+        e_dot = r_dot - theta_dot
+        s = e_dot + p.gamma * e
+        with np.errstate(divide="ignore", invalid="ignore"):
+            switch = np.where(p.phi == 0.0, arrays.sgn(s), arrays.sat(s / p.phi))
+        u_raw = (r_ddot + m.a * theta_dot + m.b * theta + p.gamma * e_dot + p.rho * switch) / m.c
+        return arrays.clamp(u_raw, self.lo, self.hi), u_raw, s

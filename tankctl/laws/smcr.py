@@ -25,14 +25,18 @@ clamped and e pushes further into the clamp (the NTSMC rule).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from tankctl.core.bounds import MAX_DEAD_TIME_S, MAX_PLANT_GAIN, NONNEGATIVE, POSITIVE, TAU
-from tankctl.core.units import SPAN_V, clamp
+from tankctl.core.units import PCT_PER_V, clamp
+from tankctl.laws import arrays
+from tankctl.laws.arrays import Array, Params
 from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or
 
-PCT_PER_V = 100.0 / SPAN_V
-"""Level and output both span 0–5 V = 0–100 %."""
+# Level and output both span 0–5 V = 0–100 % (PCT_PER_V of core.units).
 
 
 @dataclass(frozen=True)
@@ -158,3 +162,30 @@ class Smcr:
         z = min(max(z, -0.999999), 0.999999)
         s = z * t.delta / (1.0 - abs(z))
         return (t.sign_k * s - s_part) / t.lambda0
+
+
+class SmcrArray:
+    """``Smcr`` over arrays of runs, expression for expression (tankctl/laws/arrays.py)."""
+
+    def __init__(
+        self, gains: Sequence[SmcrGains], models: Sequence[LawModel], limits: OutputLimits
+    ):
+        self.t = Params([SmcrTuning(g) for g in gains])
+        self.lo, self.hi = limits.u_min_v, limits.u_max_v
+        self.integral = np.zeros(len(gains))
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        t = self.t
+        theta_pct = theta * PCT_PER_V
+        e = (r - theta) * PCT_PER_V
+        s_part = -theta_dot * PCT_PER_V + t.lambda1 * e
+        base = theta_pct / t.k + t.p_gain * e
+        s = t.sign_k * (s_part + t.lambda0 * self.integral)
+        u_raw = (base + t.kd * s / (np.abs(s) + t.delta)) / PCT_PER_V
+        freeze = ((u_raw > self.hi) & (e > 0.0)) | ((u_raw < self.lo) & (e < 0.0))
+        self.integral = np.where(
+            freeze, self.integral, arrays.keep_finite(self.integral + dt * e, self.integral)
+        )
+        return arrays.clamp(u_raw, self.lo, self.hi), u_raw, s

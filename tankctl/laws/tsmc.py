@@ -9,10 +9,15 @@ e is often exactly 0.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from tankctl.core.bounds import NONNEGATIVE, POSITIVE
 from tankctl.core.units import clamp
+from tankctl.laws import arrays
+from tankctl.laws.arrays import Array, Params
 from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, sat, sig
 
 
@@ -69,3 +74,27 @@ class Tsmc:
             x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + terminal + g.w * sat(s / g.omega)
         ) / m.c
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
+
+
+class TsmcArray:
+    """``Tsmc`` over arrays of runs, expression for expression (tankctl/laws/arrays.py)."""
+
+    def __init__(
+        self, gains: Sequence[TsmcGains], models: Sequence[LawModel], limits: OutputLimits
+    ):
+        self.p, self.m = Params(gains), Params(models)
+        self.ratio = np.array([g.q / g.p for g in gains])
+        self.lo, self.hi = limits.u_min_v, limits.u_max_v
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        p, m, ratio = self.p, self.m, self.ratio
+        e = r - theta
+        e_dot = r_dot - theta_dot
+        s = e_dot + p.beta * arrays.sig(e, ratio)
+        terminal = p.beta * ratio * np.maximum(np.abs(e), p.eps) ** (ratio - 1.0) * e_dot
+        u_raw = (
+            r_ddot + m.a * theta_dot + m.b * theta + terminal + p.w * arrays.sat(s / p.omega)
+        ) / m.c
+        return arrays.clamp(u_raw, self.lo, self.hi), u_raw, s
