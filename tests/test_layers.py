@@ -25,9 +25,13 @@ RULES: dict[str, tuple[set[str] | None, tuple[str, ...]]] = {
     "laws": ({"core", "laws"}, ()),
     "config": ({"core", "config", "laws"}, ()),
     "hal": ({"core", "config", "hal"}, ()),
+    # The control elements (derivative filter, setpoint path, Smith predictor) run the
+    # sim plants' FOPDT discretisation, so they may use the HAL's models, not its backends.
+    "control": ({"core", "config", "laws", "hal", "control"}, BACKENDS),
     "log": ({"core", "log"}, ()),
     "analysis": (None, (*BACKENDS, *LOOP, "tankctl.cli", "tankctl.console")),
-    "batch": (None, (*BACKENDS, *LOOP, "tankctl.cli", "tankctl.console")),
+    # batch runs the elements' array forms (laws, control, hal.sim models), not the runtime.
+    "batch": (None, (*BACKENDS, "tankctl.runtime", "tankctl.cli", "tankctl.console")),
     "runtime": (None, ("tankctl.console", "tankctl.cli")),
     "console": (None, ("tankctl.cli",)),
     "experiments": (None, ("tankctl.cli", "tankctl.console")),

@@ -10,11 +10,11 @@ import pytest
 
 from tankctl.batch import simulate_batch
 from tankctl.config import LAWS, PredictorModel, load_gains, load_profile, load_rig
+from tankctl.control.predictor import SmithPredictor
 from tankctl.core.errors import ConfigError, UsageError
 from tankctl.runtime.lockstep import sim_plan, simulate
 from tankctl.runtime.loop import Command
 from tankctl.runtime.plan import plan_run
-from tankctl.runtime.predictor import SmithPredictor
 
 RIG = load_rig("sim")[0]
 EQ29 = PredictorModel(gain=0.64, tau_s=35.0, dead_time_s=4.0)

@@ -31,24 +31,14 @@ from tankctl.config import (
     RigConfig,
     SimHardware,
 )
-from tankctl.core.units import (
-    LOOP_HIGH_MA,
-    LOOP_LOW_MA,
-    NE43_HIGH_V,
-    NE43_LOW_V,
-    SPAN_V,
-    pct_to_v,
-)
+from tankctl.control.derivative import DerivativeArray
+from tankctl.control.predictor import SmithArray, predictor_models
+from tankctl.control.setpoint import SetpointArray
+from tankctl.core.units import NE43_HIGH_V, NE43_LOW_V, PCT_PER_V, SPAN_V, pct_to_v
 from tankctl.hal.sim.faults import FaultSet
-from tankctl.hal.sim.sensor import LT_MAX_MA, LT_MIN_MA
-from tankctl.runtime.predictor import predictor_models
+from tankctl.hal.sim.sensor import SensorChainArray
 
 Array = np.ndarray
-
-# The unit conversions of tankctl.core.units, over arrays (same arithmetic).
-_MA_PER_V = (LOOP_HIGH_MA - LOOP_LOW_MA) / SPAN_V
-_V_PER_MA = SPAN_V / (LOOP_HIGH_MA - LOOP_LOW_MA)
-_PCT_PER_V = 100.0 / SPAN_V
 
 COLUMNS = ("u_v", "u_unclamped_v", "s", "level_v", "r_v", "true_level_v")
 
@@ -138,12 +128,33 @@ def load_schedule(profile: Profile | None, n_cycles: int, period_s: float) -> Ar
     return load
 
 
-def noise_matrix(seeds: Sequence[int], n_cycles: int) -> Array:
-    """Standard normal draws per (cycle, seed): the rig's NoiseStream, one per read."""
-    out = np.empty((n_cycles, len(seeds)))
-    for j, seed in enumerate(seeds):
-        out[:, j] = np.random.default_rng(seed).standard_normal(n_cycles)
-    return out
+@dataclass
+class _Loop:
+    """Everything the cycle needs, built once by ``_setup``: the per-cycle schedules, the
+    elements' array forms and the run state."""
+
+    n_cycles: int
+    dt: float
+    t_s: Array
+    target: Array
+    bump: Array
+    load: Array
+    plants: BatchPlants
+    sensor: SensorChainArray
+    sc_gain: float
+    sc_offset: float
+    hh_pct: float
+    hh_delay: float
+    derivative: DerivativeArray
+    path: SetpointArray
+    smith: SmithArray | None
+    law: BatchLaw | ScalarLaws
+    out: dict[str, Array]
+    u_prev: Array
+    tripped: Array
+    unmodelled: Array
+    hh_since: Array
+    nan: Array
 
 
 def simulate_batch(
@@ -173,11 +184,8 @@ def simulate_batch(
     """
     if setpoint_tau_s is None and setpoint_ramp_v_per_s is None:
         setpoint_tau_s, setpoint_ramp_v_per_s = profile_setpoint_path(profile)
-    setpoint_tau_s = setpoint_tau_s or 0.0
-    setpoint_ramp_v_per_s = setpoint_ramp_v_per_s or 0.0
     rig = rig or RigConfig()
-    hw = rig.hardware
-    if not isinstance(hw, SimHardware):
+    if not isinstance(rig.hardware, SimHardware):
         raise ValueError("the batch simulator needs a sim rig (sensor chain, noise)")
     if setpoints is None:
         if profile is None or not profile.setpoints:
@@ -202,27 +210,62 @@ def simulate_batch(
             np.arange(n_plants), np.arange(n_gains), np.arange(n_seeds), indexing="ij"
         )
     )
-    n = p_idx.size
-    n_cycles = math.floor(duration / period_s + 1e-9) + 1
+    loop = _setup(
+        law,
+        [gains[int(i)] for i in g_idx],
+        [plants[int(i)] for i in p_idx],
+        list(seeds),
+        s_idx,
+        rig,
+        profile,
+        setpoints,
+        math.floor(duration / period_s + 1e-9) + 1,
+        period_s,
+        setpoint_tau_s or 0.0,
+        setpoint_ramp_v_per_s or 0.0,
+        predictor,
+        record,
+    )
+    for k in range(loop.n_cycles):
+        _cycle(loop, k)
+    return BatchResult(
+        t_s=loop.t_s,
+        target_v=loop.target,
+        columns=loop.out,
+        plant_index=p_idx,
+        gain_index=g_idx,
+        seed=np.asarray(seeds)[s_idx],
+        tripped=loop.tripped,
+        unmodelled=loop.unmodelled,
+        period_s=period_s,
+        limits=(rig.output.u_min_v, rig.output.u_max_v),
+        shape=(n_plants, n_gains, n_seeds),
+    )
+
+
+def _setup(
+    law: str,
+    gain_rows: list[GainSet],
+    plant_rows: list[Plant],
+    seeds: list[int],
+    s_idx: Array,
+    rig: RigConfig,
+    profile: Profile | None,
+    setpoints: Sequence[tuple[float, float]],
+    n_cycles: int,
+    period_s: float,
+    setpoint_tau_s: float,
+    setpoint_ramp_v_per_s: float,
+    predictor: PredictorModel | None,
+    record: Sequence[str],
+) -> _Loop:
+    """The schedules, each element's array form for every run, and the zeroed state."""
+    hw = rig.hardware
+    assert isinstance(hw, SimHardware)
+    n = len(gain_rows)
     t_s, target = setpoint_schedule(setpoints, n_cycles, period_s)
-    bump = disturbance_schedule(profile, n_cycles, period_s)
-    load = load_schedule(profile, n_cycles, period_s)
-
-    # Sensor chain (tankctl.hal.sim.sensor.SensorChain, tankctl.hal.scaling.to_reading).
-    sensor = hw.sensor
-    noise_rms = sensor.noise_rms_v
-    noise = noise_matrix(list(seeds), n_cycles) if noise_rms > 0.0 else None
-    lsb = (sensor.ai_max_v - sensor.ai_min_v) / (1 << sensor.bits)
-    top = float((1 << sensor.bits) - 1)
-    ai_min = sensor.ai_min_v
-    sc_gain, sc_offset = rig.scaling.gain, rig.scaling.offset_v
-    hh_pct, hh_delay = rig.alarms.hh_pct, rig.alarms.delay_s
-    lo, hi = rig.output.u_min_v, rig.output.u_max_v
-
-    plant_models = BatchPlants([plants[int(i)] for i in p_idx], period_s)
-    gain_rows = [gains[int(i)] for i in g_idx]
-    batch_law: BatchLaw | ScalarLaws
     tau_d = np.array([g.derivative_tau_for(law) for g in gain_rows])
+    batch_law: BatchLaw | ScalarLaws
     if law in BATCH_LAWS:
         sections = [g.for_law(law) for g in gain_rows]
         models = [g.model for g in gain_rows]
@@ -232,126 +275,86 @@ def simulate_batch(
             batch_law = BATCH_LAWS[law](sections, models, rig.output)
     else:  # a user's law: its scalar form in a loop
         batch_law = ScalarLaws(law, gain_rows, rig.output)
-    fast = slow = None
+    smith = None
     if predictor is not None:
         fast, slow = (FopdtGroup([m] * n, period_s) for m in predictor_models(predictor))
-    corr_d = np.zeros(n)
-    corr_last = np.zeros(n)
-
-    out = {name: np.empty((n, n_cycles)) for name in record}
-    want = set(record)
-    deriv = np.zeros(n)
-    last_theta = np.zeros(n)
-    r_state = np.zeros(n)
+        smith = SmithArray(fast, slow, tau_d)
     # Per run: the run's filter, else (no ramp either) the gain set's own for the law.
     if setpoint_tau_s == 0.0 and setpoint_ramp_v_per_s == 0.0:
         tau_r = np.array([g.setpoint_tau_for(law) for g in gain_rows])
     else:
         tau_r = np.full(n, setpoint_tau_s)
-    filtered = tau_r > 0.0
-    safe_tau = np.where(filtered, tau_r, 1.0)
-    path_exp = np.where(filtered, np.exp(-period_s / safe_tau), 0.0)
-    ramp_step = setpoint_ramp_v_per_s * period_s
-    u_prev = np.zeros(n)
-    tripped = np.zeros(n, dtype=bool)
-    unmodelled = np.zeros(n, dtype=bool)
-    hh_since = np.full(n, np.nan)
-    dt = period_s
-    zeros = np.zeros(n)
-    nan = np.full(n, np.nan)
-
-    for k in range(n_cycles):
-        if k == 0:
-            level = plant_models.level_v
-        else:
-            level = plant_models.step(u_prev + load[k] if load[k] != 0.0 else u_prev)
-        true = np.minimum(level + bump[k], SPAN_V) if bump[k] != 0.0 else level
-        ma = LOOP_LOW_MA + true * _MA_PER_V
-        ma = np.where(ma < LT_MIN_MA, LT_MIN_MA, np.where(ma > LT_MAX_MA, LT_MAX_MA, ma))
-        v = (ma - LOOP_LOW_MA) * _V_PER_MA + sensor.offset_v
-        if noise is not None:
-            v = v + noise_rms * noise[k, s_idx]
-        code = np.where(v > ai_min, np.floor((v - ai_min) / lsb + 0.5), 0.0)
-        ai = ai_min + np.minimum(code, top) * lsb
-        theta = sc_gain * (ai - sc_offset)
-        unmodelled |= (ai < NE43_LOW_V) | (ai > NE43_HIGH_V)
-
-        # HH alarm with its on-delay (SafetyMonitor._check_alarms): trips, latched.
-        t_now = t_s[k]
-        beyond = theta * _PCT_PER_V > hh_pct
-        hh_since = np.where(beyond, np.where(np.isnan(hh_since), t_now, hh_since), np.nan)
-        tripped |= beyond & (t_now - hh_since >= hh_delay)
-
-        # Derivative filter (controller.DerivativeFilter) and setpoint path.
-        if k > 0:
-            deriv = (tau_d * deriv + theta - last_theta) / (tau_d + dt)
-        last_theta = theta
-        tgt = target[k]
-        if filtered.any():
-            if k == 0:
-                r_state = theta.copy()
-            r_state = np.where(filtered, tgt + (r_state - tgt) * path_exp, tgt)
-            r = r_state
-            r_dot = np.where(filtered, (tgt - r) / safe_tau, 0.0)
-            r_ddot = np.where(filtered, -r_dot / safe_tau, 0.0)
-        elif setpoint_ramp_v_per_s > 0.0:
-            if k == 0:
-                r_state = theta.copy()
-            gap = tgt - r_state
-            arrived = np.abs(gap) <= ramp_step
-            r_dot = np.where(arrived, 0.0, np.copysign(setpoint_ramp_v_per_s, gap))
-            r_state = np.where(arrived, tgt, r_state + np.copysign(ramp_step, gap))
-            r = r_state
-            r_ddot = zeros
-        else:
-            r = np.full(n, tgt)
-            r_dot = r_ddot = zeros
-
-        theta_law, theta_dot_law = theta, deriv
-        if fast is not None and slow is not None:
-            if k > 0:
-                fast.step(u_prev)
-                slow.step(u_prev)
-            corr = fast.level_v - slow.level_v
-            if k > 0:
-                corr_d = (tau_d * corr_d + corr - corr_last) / (tau_d + dt)
-            corr_last = corr
-            theta_law = theta + corr
-            theta_dot_law = deriv + corr_d
-
-        u, u_raw, s = batch_law.update(r, r_dot, r_ddot, theta_law, theta_dot_law, dt)
-        bad = np.isnan(u_raw) & ~tripped
-        if tripped.any() or bad.any():
-            u = np.where(tripped | bad, 0.0, u)
-            u_raw = np.where(tripped, nan, u_raw)
-            s = np.where(tripped, nan, s)
-            tripped |= bad
-        u_prev = u
-
-        if want:
-            if "u_v" in want:
-                out["u_v"][:, k] = u
-            if "level_v" in want:
-                out["level_v"][:, k] = theta
-            if "u_unclamped_v" in want:
-                out["u_unclamped_v"][:, k] = u_raw
-            if "s" in want:
-                out["s"][:, k] = s
-            if "r_v" in want:
-                out["r_v"][:, k] = r
-            if "true_level_v" in want:
-                out["true_level_v"][:, k] = true
-
-    return BatchResult(
+    return _Loop(
+        n_cycles=n_cycles,
+        dt=period_s,
         t_s=t_s,
-        target_v=target,
-        columns=out,
-        plant_index=p_idx,
-        gain_index=g_idx,
-        seed=np.asarray(seeds)[s_idx],
-        tripped=tripped,
-        unmodelled=unmodelled,
-        period_s=period_s,
-        limits=(lo, hi),
-        shape=(n_plants, n_gains, n_seeds),
+        target=target,
+        bump=disturbance_schedule(profile, n_cycles, period_s),
+        load=load_schedule(profile, n_cycles, period_s),
+        plants=BatchPlants(plant_rows, period_s),
+        sensor=SensorChainArray(hw.sensor, seeds, s_idx, n_cycles),
+        sc_gain=rig.scaling.gain,
+        sc_offset=rig.scaling.offset_v,
+        hh_pct=rig.alarms.hh_pct,
+        hh_delay=rig.alarms.delay_s,
+        derivative=DerivativeArray(tau_d),
+        path=SetpointArray(tau_r, setpoint_ramp_v_per_s, period_s),
+        smith=smith,
+        law=batch_law,
+        out={name: np.empty((n, n_cycles)) for name in record},
+        u_prev=np.zeros(n),
+        tripped=np.zeros(n, dtype=bool),
+        unmodelled=np.zeros(n, dtype=bool),
+        hh_since=np.full(n, np.nan),
+        nan=np.full(n, np.nan),
     )
+
+
+def _cycle(st: _Loop, k: int) -> None:
+    """Cycle k of every run, in the runtime's order (module doc), recorded in ``st.out``."""
+    if k == 0:
+        level = st.plants.level_v
+    else:
+        load = st.load[k]
+        level = st.plants.step(st.u_prev + load if load != 0.0 else st.u_prev)
+    bump = st.bump[k]
+    true = np.minimum(level + bump, SPAN_V) if bump != 0.0 else level
+    ai = st.sensor.ai_volts(true, k)
+    theta = st.sc_gain * (ai - st.sc_offset)  # tankctl.hal.scaling.to_reading
+    st.unmodelled |= (ai < NE43_LOW_V) | (ai > NE43_HIGH_V)
+
+    # HH alarm with its on-delay (SafetyMonitor._check_alarms): trips, latched.
+    t_now = st.t_s[k]
+    beyond = theta * PCT_PER_V > st.hh_pct
+    st.hh_since = np.where(beyond, np.where(np.isnan(st.hh_since), t_now, st.hh_since), np.nan)
+    st.tripped |= beyond & (t_now - st.hh_since >= st.hh_delay)
+
+    dt = st.dt
+    theta_dot = st.derivative.update(theta, dt)
+    r, r_dot, r_ddot = st.path.update(float(st.target[k]), theta)
+    theta_law, theta_dot_law = theta, theta_dot
+    if st.smith is not None:
+        theta_law, theta_dot_law = st.smith.update(theta, theta_dot, st.u_prev, dt)
+
+    u, u_raw, s = st.law.update(r, r_dot, r_ddot, theta_law, theta_dot_law, dt)
+    tripped = st.tripped
+    bad = np.isnan(u_raw) & ~tripped
+    if tripped.any() or bad.any():
+        u = np.where(tripped | bad, 0.0, u)
+        u_raw = np.where(tripped, st.nan, u_raw)
+        s = np.where(tripped, st.nan, s)
+        st.tripped = tripped | bad
+    st.u_prev = u
+
+    out = st.out
+    if out:
+        for name, value in (
+            ("u_v", u),
+            ("level_v", theta),
+            ("u_unclamped_v", u_raw),
+            ("s", s),
+            ("r_v", r),
+            ("true_level_v", true),
+        ):
+            if name in out:
+                out[name][:, k] = value

@@ -1,5 +1,6 @@
-"""What sits between the measurement and a law: the filtered derivative, the setpoint
-path, and the active law with bumpless switching (docs/laws.md).
+"""The active law with bumpless switching, behind the filtered derivative and the setpoint
+path (tankctl/control/: their scalar and array forms), and the optional Smith predictor
+(docs/laws.md).
 
 The derivative filter and the setpoint path run every cycle whatever the mode,
 so a switch (law to law, MANUAL to AUTO) starts from current values.
@@ -7,69 +8,13 @@ so a switch (law to law, MANUAL to AUTO) starts from current values.
 
 from __future__ import annotations
 
-import math
-
 from tankctl.config import GainSet, OutputLimits, PredictorModel
+from tankctl.control.derivative import DerivativeFilter
+from tankctl.control.predictor import SmithPredictor
+from tankctl.control.setpoint import SetpointPath
 from tankctl.laws import Law, LawInput, LawOutput, make_law
-from tankctl.runtime.predictor import SmithPredictor
 
-
-class DerivativeFilter:
-    """D_k = (τ·D_{k−1} + θ_k − θ_{k−1}) / (τ + T_s): a first-order filtered difference.
-
-    Never a raw backward difference of a quantized signal: 12-bit steps at 10 ms
-    make ~0.5 V/s of derivative noise.
-    """
-
-    def __init__(self, tau_s: float):
-        self.tau_s = tau_s
-        self.value = 0.0
-        self._last: float | None = None
-
-    def update(self, theta_v: float, dt_s: float) -> float:
-        last = self._last
-        self._last = theta_v
-        if last is None:
-            return self.value
-        self.value = (self.tau_s * self.value + theta_v - last) / (self.tau_s + dt_s)
-        return self.value
-
-
-class SetpointPath:
-    """r, ṙ, r̈ from the operator's target: a step, a ramp, or a first-order filter."""
-
-    def __init__(self, *, tau_s: float = 0.0, ramp_v_per_s: float = 0.0):
-        self.tau_s = tau_s
-        self.ramp_v_per_s = ramp_v_per_s
-        self.target_v = 0.0
-        self.r_v: float | None = None
-
-    def set_target(self, target_v: float) -> None:
-        self.target_v = target_v
-
-    def start_at(self, r_v: float) -> None:
-        """Where a filtered or ramped path begins (the measured level at the start)."""
-        if self.r_v is None:
-            self.r_v = r_v
-
-    def update(self, dt_s: float) -> tuple[float, float, float]:
-        target = self.target_v
-        r = self.r_v
-        if r is None or (self.tau_s == 0.0 and self.ramp_v_per_s == 0.0):
-            self.r_v = target
-            return target, 0.0, 0.0
-        if self.tau_s > 0.0:
-            r = target + (r - target) * math.exp(-dt_s / self.tau_s)
-            self.r_v = r
-            r_dot = (target - r) / self.tau_s
-            return r, r_dot, -r_dot / self.tau_s
-        step = self.ramp_v_per_s * dt_s
-        if abs(target - r) <= step:
-            self.r_v = target
-            return target, 0.0, 0.0
-        rate = math.copysign(self.ramp_v_per_s, target - r)
-        self.r_v = r + math.copysign(step, target - r)
-        return self.r_v, rate, 0.0
+__all__ = ["Controller", "DerivativeFilter", "SetpointPath"]
 
 
 class Controller:
@@ -131,7 +76,7 @@ class Controller:
         self._restart_predictor = True  # its models did not see the MANUAL outputs
 
     def _predict(self, x: LawInput, last_u_v: float) -> LawInput:
-        """The Smith predictor's θ and θ̇ for the law (tankctl.runtime.predictor)."""
+        """The Smith predictor's θ and θ̇ for the law (tankctl/control/predictor.py)."""
         assert self.predictor is not None
         if self._restart_predictor:
             self._restart_predictor = False

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from tankctl.config import SensorSim
-from tankctl.core.units import ma_to_v, v_to_ma
+from tankctl.core.units import LOOP_LOW_MA, MA_PER_V, V_PER_MA, ma_to_v, v_to_ma
 
 # NE43 measuring range of a healthy transmitter: it saturates here, it does not fail.
 LT_MIN_MA = 3.8
@@ -66,3 +66,35 @@ class SensorChain:
         if self.cfg.noise_rms_v > 0.0:
             v += self.cfg.noise_rms_v * self.noise.next()
         return self.quantize(v)
+
+
+def noise_matrix(seeds: list[int], n_cycles: int) -> np.ndarray:
+    """Standard normal draws per (cycle, seed): each seed's NoiseStream, one per read."""
+    out = np.empty((n_cycles, len(seeds)))
+    for j, seed in enumerate(seeds):
+        out[:, j] = np.random.default_rng(seed).standard_normal(n_cycles)
+    return out
+
+
+class SensorChainArray:
+    """``SensorChain`` over arrays of runs (the batch simulator's): the same arithmetic,
+    run i drawing the noise of seed ``seeds[seed_index[i]]``."""
+
+    def __init__(self, cfg: SensorSim, seeds: list[int], seed_index: np.ndarray, n_cycles: int):
+        self.cfg = cfg
+        self.noise = noise_matrix(seeds, n_cycles) if cfg.noise_rms_v > 0.0 else None
+        self.seed_index = seed_index
+        self.lsb_v = (cfg.ai_max_v - cfg.ai_min_v) / (1 << cfg.bits)
+        self.top = float((1 << cfg.bits) - 1)
+
+    def ai_volts(self, level_v: np.ndarray, k: int) -> np.ndarray:
+        """Transmitter (clipped to its range), I/V, offset, noise of cycle k, the ADC."""
+        cfg = self.cfg
+        ma = LOOP_LOW_MA + level_v * MA_PER_V
+        ma = np.where(ma < LT_MIN_MA, LT_MIN_MA, np.where(ma > LT_MAX_MA, LT_MAX_MA, ma))
+        v = (ma - LOOP_LOW_MA) * V_PER_MA + cfg.offset_v
+        if self.noise is not None:
+            v = v + cfg.noise_rms_v * self.noise[k, self.seed_index]
+        code = np.where(v > cfg.ai_min_v, np.floor((v - cfg.ai_min_v) / self.lsb_v + 0.5), 0.0)
+        out: np.ndarray = cfg.ai_min_v + np.minimum(code, self.top) * self.lsb_v
+        return out
