@@ -147,6 +147,21 @@ def test_plot_writes_vectors_titled_from_the_log(
             assert needle in text, needle
 
 
+def test_plot_components_draws_the_laws_terms(
+    logs: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "terms.svg"
+    code, printed, _ = run(capsys, "plot", str(logs["ntsmc"]), "--components", "-o", str(out))
+    assert code == 0 and str(out) in printed
+    text = out.read_text()
+    for needle in ("equivalent control", "switching term"):
+        assert needle in text, needle
+    plain = tmp_path / "plain.svg"
+    assert run(capsys, "plot", str(logs["ntsmc"]), "-o", str(plain))[0] == 0
+    assert "switching term" not in plain.read_text()
+
+
 def test_figure_metadata_from_the_log(logs: dict[str, Path]) -> None:
     from tankctl.analysis.figure import from_log
     from tankctl.analysis.plot import title_of, zoom_window

@@ -434,3 +434,13 @@ def test_the_alarm_history_crosses_the_wire() -> None:
     assert data is not None
     got = decode_update(data, STATIC, TrendBuffer())
     assert got.alarm_history == (("L", False), ("H", True))
+
+
+def test_details_show_the_laws_terms() -> None:
+    nan = float("nan")
+    terms = (0.5, 1.25, -0.125, 2.0, nan, nan, nan)  # NTSMC: ff, eq, sw, y_ref
+    text = screen(snapshot(details=True, terms=terms))
+    assert "law terms (V; sum = u before the clamp):" in text
+    assert "ff 0.50 eq 1.25 sw -0.12 y_ref 40.0 %" in text
+    assert "law terms" not in screen(snapshot(details=True))  # a law without terms
+    assert "law terms" not in screen(snapshot(terms=terms))  # the summary view

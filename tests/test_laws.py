@@ -9,10 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tankctl.config import LAWS, OutputLimits, load_gains
+from tankctl.control.derivative import DerivativeFilter
+from tankctl.control.setpoint import SetpointPath
 from tankctl.core.units import clamp
 from tankctl.laws import LawInput, make_law
-from tankctl.laws.base import sig
-from tankctl.runtime.controller import DerivativeFilter, SetpointPath
+from tankctl.laws.base import NO_TERMS, TERM_FIELDS, LawTerms, law_terms, sig
 
 LIMITS = OutputLimits()
 GAIN_SETS = ["default", "tuned", "paper"]  # default: the shipped run.yaml gains
@@ -217,3 +218,32 @@ def test_setpoint_path_step_ramp_and_filter() -> None:
     assert r == pytest.approx(2.0 * (1 - math.exp(-1)))
     assert rd == pytest.approx((2.0 - r) / 10.0)
     assert rdd == pytest.approx(-rd / 10.0)
+
+
+@pytest.mark.parametrize(("gain_set", "law_name"), [(g, law) for g, law in CASES if g != "paper"])
+@settings(max_examples=100, deadline=None)
+@given(history=st.lists(inputs, min_size=1, max_size=8))
+def test_components_add_up_to_the_unclamped_output(
+    gain_set: str, law_name: str, history: list[LawInput]
+) -> None:
+    """docs/laws.md: each built-in law's terms (LawTerms) sum to its u_raw."""
+    law = make_law(law_name, load_gains(gain_set)[0], LIMITS)
+    for x in history:
+        out = law.update(x)
+        c = law.components  # type: ignore[attr-defined]
+        assert isinstance(c, LawTerms) and tuple(c) == law_terms(law)
+        parts = [c.u_p_v, c.u_i_v, c.u_d_v] if law_name == "pid" else [c.u_eq_v, c.u_sw_v]
+        if not math.isnan(c.u_ff_v):
+            parts.append(c.u_ff_v)
+        total = math.fsum(parts)
+        if math.isfinite(out.u_raw_v) and math.isfinite(total):
+            scale = max(1.0, *(abs(p) for p in parts))
+            assert total == pytest.approx(out.u_raw_v, abs=1e-9 * scale)
+        else:  # a non-finite output shows in its terms
+            assert not all(math.isfinite(p) for p in parts)
+    assert math.isnan(c.r_ref_v) == (getattr(law, "reference", None) is None)
+
+
+def test_a_law_without_terms_logs_none() -> None:
+    assert law_terms(object()) == NO_TERMS
+    assert len(NO_TERMS) == len(TERM_FIELDS) and all(math.isnan(v) for v in NO_TERMS)

@@ -12,6 +12,7 @@ from mcap.reader import make_reader
 from mcap_check import attachments, metadata, read_validated
 
 from tankctl.config import FaultSpec
+from tankctl.laws.base import TERM_FIELDS
 from tankctl.log.read import read_run
 from tankctl.log.schema import SAMPLE_FIELDS
 from tankctl.runtime.assembly import build_runtime
@@ -34,7 +35,8 @@ def test_every_cycle_is_one_valid_sample(tmp_path: Path) -> None:
     samples = topics["/tank/sample"]
     assert len(samples) == 1201
     assert [s["k"] for s in samples] == list(range(1201))
-    assert set(samples[0]) == set(SAMPLE_FIELDS)
+    # The law's terms are optional: present only where the law has them.
+    assert set(SAMPLE_FIELDS) - set(TERM_FIELDS) <= set(samples[0]) <= set(SAMPLE_FIELDS)
     assert all(0.0 <= s["u_v"] <= 5.0 for s in samples)
     stats = topics["/tank/stats"]
     assert 119 <= len(stats) <= 121  # once a second of run time
@@ -118,3 +120,24 @@ def test_read_run_of_a_cut_file_keeps_every_complete_chunk(tmp_path: Path) -> No
     n = len(part)
     assert list(part.samples["k"]) == list(whole.samples["k"][:n])
     assert part.run == whole.run  # metadata precedes the data
+
+
+@pytest.mark.parametrize(
+    ("law", "parts"),
+    [("ntsmc", ("u_ff_v", "u_eq_v", "u_sw_v")), ("pid", ("u_p_v", "u_i_v", "u_d_v"))],
+)
+def test_the_laws_terms_are_logged_and_add_up(
+    tmp_path: Path, law: str, parts: tuple[str, ...]
+) -> None:
+    """docs/log-format.md: the optional term fields of /tank/sample sum to u_unclamped_v."""
+    path = run_logged(tmp_path, setpoint_pct=40.0, duration_s=60.0, controller=law, gains="default")
+    samples = read_validated(path)["/tank/sample"]
+    auto = [s for s in samples if s["mode"] == "AUTO" and "u_unclamped_v" in s]
+    assert len(auto) > 500
+    for s in auto:
+        total = sum(s[name] for name in parts if name in s)
+        assert total == pytest.approx(s["u_unclamped_v"], abs=1e-9 * max(1.0, abs(total)))
+    absent = set(TERM_FIELDS) - set(parts) - {"r_ref_v"}
+    assert not any(name in s for s in auto for name in absent)
+    if law == "ntsmc":  # the default's reference model: its output is the law's setpoint
+        assert all("r_ref_v" in s for s in auto)

@@ -17,6 +17,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_check import attachments, metadata, read_validated
 
 from tankctl.core.errors import UsageError
+from tankctl.laws.base import NO_TERMS
 from tankctl.log import writer as writer_module
 from tankctl.log.read import read_run
 from tankctl.log.recover import Note, RecoverError, Salvage, recover, salvage
@@ -230,9 +231,11 @@ class FakeTime:
 
 
 def sample(k: int) -> tuple[Any, ...]:
-    return (k * 0.1, k, 40.0, 40.0, 2.0, 2.0, 3.0, 3.0, 0.0, 0.0, "AUTO", "ntsmc", "OK") + (
-        0.0,
-    ) * 6
+    return (
+        (k * 0.1, k, 40.0, 40.0, 2.0, 2.0, 3.0, 3.0, 0.0, 0.0, "AUTO", "ntsmc", "OK")
+        + (0.0,) * 6
+        + NO_TERMS
+    )
 
 
 def test_pending_samples_are_flushed_within_the_chunk_interval_without_new_ones(

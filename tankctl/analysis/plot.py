@@ -22,6 +22,7 @@ import numpy as np
 from tankctl.analysis.figure import S_UNITS, FigureRun
 from tankctl.core.errors import UsageError
 from tankctl.core.units import SPAN_V
+from tankctl.laws.base import TERM_FIELDS
 
 INSTALL_HINT = "plotting needs matplotlib: pip install 'tankctl[plot]' (or pip install matplotlib)"
 
@@ -116,8 +117,12 @@ def plot_runs(
     *,
     title: str = "",
     t_range_s: tuple[float, float] | None = None,
+    components: bool = False,
 ) -> Path:
-    """One figure of ``runs`` (one run: the paper's per-law layout)."""
+    """One figure of ``runs`` (one run: the paper's per-law layout); ``components``
+    draws the first run's law terms (``LawTerms``) on the output axis.
+
+    :raises UsageError: ``components`` and the first run has no law terms logged."""
     figure = figure_class()
     out = check_output(path)
     fig = figure(figsize=(12, 9))
@@ -127,6 +132,11 @@ def plot_runs(
     draw_traces(axes, runs, window, t_range_s, normalise=normalise)
     draw_marks(axes, runs[0], t_range_s)
     draw_zoom(axes, runs, window)
+    if components and not draw_components(axes, runs[0], t_range_s):
+        raise UsageError(
+            f"--components: {runs[0].source or 'the log'} has no law terms "
+            "(a user's law, or a log written before they were logged)"
+        )
     _label(axes, runs[0], normalise=normalise, overlaid=len(runs) > 1)
     fig.suptitle(title or title_of(runs))
     save(fig, out)
@@ -246,6 +256,48 @@ def draw_marks(axes: RunAxes, first: FigureRun, t_range_s: tuple[float, float] |
             ax.axhline(limit, color="0.5", lw=0.5, ls="--")
         ax.set_ylim(u_lo - 0.08 * (u_hi - u_lo), u_hi + 0.08 * (u_hi - u_lo))
     axes.e.axhline(0.0, color="0.5", lw=0.5)
+
+
+def draw_components(
+    axes: RunAxes, run: FigureRun, t_range_s: tuple[float, float] | None
+) -> list[str]:
+    """The law's terms that add up to u before the clamp, on the output axis (thin
+    lines; the axis widened to show them). Returns the names drawn."""
+    s = run.samples
+    t = s["t_s"]
+    sel = np.ones(len(t), dtype=bool)
+    if t_range_s is not None:
+        sel = (t >= t_range_s[0]) & (t <= t_range_s[1])
+    drawn, values = [], []
+    for i, name in enumerate(n for n in TERM_FIELDS if n != "r_ref_v"):
+        column = s.get(name)
+        if column is None or not np.isfinite(column[sel]).any():
+            continue
+        axes.u.plot(t[sel], column[sel], lw=0.6, color=f"C{i + 4}", label=TERM_LABELS[name])
+        drawn.append(name)
+        values.append(column[sel])
+    ref = s.get("r_ref_v")
+    if ref is not None and np.isfinite(ref[sel]).any():
+        axes.level.plot(t[sel], ref[sel] * PCT_PER_V, lw=0.8, color="C9", label="y_ref")
+        drawn.append("r_ref_v")
+    if values:
+        every = np.concatenate(values)
+        lo, hi = np.nanpercentile(every[np.isfinite(every)], (1, 99))
+        u_lo, u_hi = run.limits_v
+        lo, hi = min(float(lo), u_lo), max(float(hi), u_hi)
+        axes.u.set_ylim(lo - 0.08 * (hi - lo), hi + 0.08 * (hi - lo))
+        axes.u.legend(loc="upper right", fontsize="x-small", ncols=len(drawn))
+    return drawn
+
+
+TERM_LABELS = {
+    "u_ff_v": "feedforward",
+    "u_eq_v": "equivalent control",
+    "u_sw_v": "switching term",
+    "u_p_v": "P",
+    "u_i_v": "I",
+    "u_d_v": "D",
+}
 
 
 def draw_zoom(axes: RunAxes, runs: Sequence[FigureRun], window: tuple[float, float]) -> None:

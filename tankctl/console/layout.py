@@ -20,6 +20,8 @@ from tankctl.console.digits import big, big_width
 from tankctl.console.keys import LEGEND
 from tankctl.console.snapshot import Snapshot
 from tankctl.console.trend import Mark, braille_chart, nice_range
+from tankctl.core.units import v_to_pct
+from tankctl.laws.base import TERM_FIELDS
 
 LEVEL_STYLE = "bold green"
 SETPOINT_STYLE = "bold yellow"
@@ -467,19 +469,52 @@ def _pcts(p: object, name: str, samples: int = P99_MIN_SAMPLES) -> str:
     return f"{name} p50 {_us(p50)}  p99 {_us(p99)}  max {_us(mx)}"
 
 
+TERM_LABELS = {
+    "u_ff_v": "ff",
+    "u_eq_v": "eq",
+    "u_sw_v": "sw",
+    "r_ref_v": "y_ref",
+    "u_p_v": "P",
+    "u_i_v": "I",
+    "u_d_v": "D",
+}
+"""Short names of the law's terms (tankctl.laws.base.LawTerms) in the details view."""
+
+
+def law_terms_items(terms: tuple[float, ...]) -> list[str]:
+    """['ff 1.20', 'eq 0.31', 'sw -0.02', 'y_ref 39.8 %']: the terms the law has (V)."""
+    parts = []
+    for name, value in zip(TERM_FIELDS, terms, strict=True):
+        if math.isfinite(value):
+            if name == "r_ref_v":
+                parts.append(f"{TERM_LABELS[name]} {v_to_pct(value):.1f} %")
+            else:
+                parts.append(f"{TERM_LABELS[name]} {value:.2f}")
+    return parts
+
+
+def _wrapped(items: list[str]) -> list[Text]:
+    lines, line = [], Text(" ")
+    for item in items:
+        if line.cell_len > 1 and line.cell_len + len(item) + 1 > HEALTH_WIDTH - 1:
+            lines.append(line)
+            line = Text(" ")
+        line.append(f" {item}")
+    lines.append(line)
+    return lines
+
+
 def _health_lines(snap: Snapshot) -> list[Text]:
     """The details view, most wanted first (a narrow terminal shows the first lines)."""
     st, stats = snap.static, snap.stats
     hz = 1.0 / st.period_s if st.period_s > 0 else math.nan
     lines = [Text(" details (d: back to the summary)", "dim")]
     lines.append(Text(f" {snap.controller} gains ({st.gains_name}):", "dim"))
-    line = Text(" ")
-    for item in [f"{k}={_gain(v)}" for k, v in snap.gains.items()] or ["—"]:
-        if line.cell_len > 1 and line.cell_len + len(item) + 1 > HEALTH_WIDTH - 1:
-            lines.append(line)
-            line = Text(" ")
-        line.append(f" {item}")
-    lines.append(line)
+    lines += _wrapped([f"{k}={_gain(v)}" for k, v in snap.gains.items()] or ["—"])
+    terms = law_terms_items(snap.terms)
+    if terms:
+        lines.append(Text(" law terms (V; sum = u before the clamp):", "dim"))
+        lines += _wrapped(terms)
     if stats is not None:
         lines.append(Text(f" lateness, run time, last {stats.window_s:.0f} s:", "dim"))
         lines.append(Text(" " + _pcts(stats.lateness_us, "", stats.samples)))

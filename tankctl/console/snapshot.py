@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from tankctl.console.trend import TrendBuffer
 from tankctl.core.names import LAWS
+from tankctl.laws.base import NO_TERMS, TERM_FIELDS
 from tankctl.log.schema import SAMPLE_INDEX, Event, Stats
 
 if TYPE_CHECKING:
@@ -33,6 +34,7 @@ _T, _SP, _LEVEL, _U, _U_RAW, _S, _E, _STATUS = (
     _I["e_v"],
     _I["status"],
 )
+_TERMS = tuple(_I[name] for name in TERM_FIELDS)
 EVENTS_SHOWN = 30
 
 
@@ -96,6 +98,8 @@ class Snapshot:
     """Keys are read (False when stdin is not a terminal)."""
     details: bool = False
     """The details view (key d): loop health and the law's gains in full."""
+    terms: tuple[float, ...] = NO_TERMS
+    """The law's terms of the newest sample (``LawTerms`` order; NaN: none)."""
     alarm_history: tuple[tuple[str, bool], ...] = ()
     """(alarm, active) of the latest alarm event of each alarm in the recent events (the
     200 the publisher keeps, more than the events shown): cleared ones stay listed."""
@@ -206,6 +210,7 @@ def compose(
             "e": _f(sample[_E]),
         }
         status = str(sample[_STATUS])
+    terms = NO_TERMS if sample is None else tuple(_f(sample[i]) for i in _TERMS)
     return Snapshot(
         static=static,
         t_s=values["t"] if sample is not None else 0.0,
@@ -230,6 +235,7 @@ def compose(
         dropped=dropped,
         log_bytes=log_bytes,
         trend=trend,
+        terms=terms,
     )
 
 

@@ -71,6 +71,39 @@ class LawOutput(NamedTuple):
     """Sliding surface (for PID: the error)."""
 
 
+class LawTerms(NamedTuple):
+    """What a built-in law's unclamped output is made of (simple-pid's ``components``):
+    pump volts that add up to ``u_raw_v``, and the reference output; NaN where the law
+    has no such term. Logged as the optional ``/tank/sample`` fields of the same names."""
+
+    u_ff_v: float = math.nan
+    """Feedforward: the NTSMC's κ·u_ff from its reference model."""
+    u_eq_v: float = math.nan
+    """Equivalent control: the model-based part (SMC family: (r̈ + Aθ̇ + Bθ + …)/C with
+    the surface's continuous terms; SMCr: θ%/K + its proportional part)."""
+    u_sw_v: float = math.nan
+    """Switching (reaching) term: K·tanh(s/Ω)/C, ρ·sgn(s)/C, w·sat(s/Ω)/C, K_D·S/(|S|+δ)."""
+    r_ref_v: float = math.nan
+    """The setpoint the law regulates to: the NTSMC reference model's output y_ref (V)."""
+    u_p_v: float = math.nan
+    """PID: the proportional term Kp·e."""
+    u_i_v: float = math.nan
+    """PID: the integral term."""
+    u_d_v: float = math.nan
+    """PID: the derivative term −Kd·θ̇ (on the measurement)."""
+
+
+TERM_FIELDS: tuple[str, ...] = LawTerms._fields
+NO_TERMS: tuple[float, ...] = tuple(LawTerms())
+"""A law without terms (a user's law, MANUAL, a trip): every field absent from the log."""
+
+
+def law_terms(law: object) -> tuple[float, ...]:
+    """The last update's terms of ``law`` in TERM_FIELDS order; NO_TERMS if it has none."""
+    terms = getattr(law, "terms", None)
+    return terms() if terms is not None else NO_TERMS
+
+
 class Law(Protocol):
     name: str
     u_min_v: float

@@ -40,9 +40,19 @@ from tankctl.core.errors import ConfigError
 from tankctl.core.units import clamp
 from tankctl.laws import arrays
 from tankctl.laws.arrays import Array, Params
-from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or, sig
+from tankctl.laws.base import (
+    LawInput,
+    LawModel,
+    LawOutput,
+    LawTerms,
+    OutputLimits,
+    finite_or,
+    sig,
+)
 from tankctl.laws.levelfilter import LevelFilter, LevelFilterArray
 from tankctl.laws.reference import ReferenceModel
+
+_NAN = float("nan")
 
 
 @dataclass(frozen=True)
@@ -154,6 +164,7 @@ class Ntsmc:
                 gain_range=gains.reference_gain_range,
             )
         self.level_filter = LevelFilter(gains.level_tau_s) if gains.level_tau_s > 0.0 else None
+        self._eq = self._sw = self._u_ff = self._r_ref = _NAN
 
     def reset(self) -> None:
         self.integral = 0.0
@@ -190,6 +201,8 @@ class Ntsmc:
         # B acts on λb·θ + φ·r: φ is a feedforward of r (the model's steady-state input).
         b_level = g.model_weight_b * theta + g.feedforward_weight * r
         base = (r_ddot + m.a * g.model_weight_a * theta_dot + m.b * b_level) + g_out
+        self._eq, self._u_ff = base, u_ff
+        self._r_ref = r if self.reference is not None else _NAN
         if u_ff != 0.0:
             base += m.c * u_ff
         return g_int, e_dot, base
@@ -198,7 +211,8 @@ class Ntsmc:
         gains = self.gains
         g_term, e_dot, base = self._terms(x)
         s = e_dot + self.integral
-        u_raw = (base + gains.k * math.tanh(s / gains.omega)) / self.model.c
+        self._sw = sw = gains.k * math.tanh(s / gains.omega)
+        u_raw = (base + sw) / self.model.c
         high, low = u_raw > self.u_max_v, u_raw < self.u_min_v
         if gains.tracking_s > 0.0 and gains.k > 0.0 and (high or low):
             limit = self.u_max_v if high else self.u_min_v
@@ -217,6 +231,16 @@ class Ntsmc:
         if self.level_filter is not None:
             self.level_filter.commit()
         return LawOutput(u_v, u_raw, s)
+
+    def terms(self) -> tuple[float, ...]:
+        """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
+        c = self.model.c
+        ff = self._u_ff if self.reference is not None else _NAN
+        return (ff, self._eq / c, self._sw / c, self._r_ref, _NAN, _NAN, _NAN)
+
+    @property
+    def components(self) -> LawTerms:
+        return LawTerms(*self.terms())
 
     def initialize(self, u_v: float, x: LawInput) -> None:
         # Solve C·u = base + K·tanh((ė + I)/Ω) for I; if u is out of the law's reach

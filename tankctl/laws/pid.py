@@ -20,7 +20,9 @@ from tankctl.core.bounds import NONNEGATIVE, POSITIVE
 from tankctl.core.units import clamp
 from tankctl.laws import arrays
 from tankctl.laws.arrays import Array, Params
-from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or
+from tankctl.laws.base import LawInput, LawModel, LawOutput, LawTerms, OutputLimits, finite_or
+
+_NAN = float("nan")
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,7 @@ class Pid:
         self.u_min_v = limits.u_min_v
         self.u_max_v = limits.u_max_v
         self.integral = 0.0
+        self._pid = (_NAN, _NAN, -_NAN)
 
     def reset(self) -> None:
         self.integral = 0.0
@@ -63,7 +66,8 @@ class Pid:
     def update(self, x: LawInput) -> LawOutput:
         g = self.gains
         e = x.r_v - x.theta_v
-        u_raw = g.kp * e + self.integral - g.kd * x.theta_dot
+        self._pid = p, i, d = g.kp * e, self.integral, g.kd * x.theta_dot
+        u_raw = p + i - d
         u = clamp(u_raw, self.u_min_v, self.u_max_v)
         if g.tracking_s > 0.0:
             frac = min(1.0, x.dt_s / g.tracking_s)
@@ -72,6 +76,15 @@ class Pid:
         elif not ((u_raw > self.u_max_v and e > 0.0) or (u_raw < self.u_min_v and e < 0.0)):
             self.integral = finite_or(self.integral + g.ki * e * x.dt_s, self.integral)
         return LawOutput(u, u_raw, e)
+
+    def terms(self) -> tuple[float, ...]:
+        """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
+        p, i, d = self._pid
+        return (_NAN, _NAN, _NAN, _NAN, p, i, -d)
+
+    @property
+    def components(self) -> LawTerms:
+        return LawTerms(*self.terms())
 
     def initialize(self, u_v: float, x: LawInput) -> None:
         e = x.r_v - x.theta_v

@@ -15,7 +15,17 @@ from tankctl.core.bounds import NONNEGATIVE, POSITIVE
 from tankctl.core.units import clamp
 from tankctl.laws import arrays
 from tankctl.laws.arrays import Array, Params
-from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, sat, sgn
+from tankctl.laws.base import (
+    LawInput,
+    LawModel,
+    LawOutput,
+    LawTerms,
+    OutputLimits,
+    sat,
+    sgn,
+)
+
+_NAN = float("nan")
 
 
 @dataclass(frozen=True)
@@ -46,6 +56,7 @@ class Smc:
         self.model = model
         self.u_min_v = limits.u_min_v
         self.u_max_v = limits.u_max_v
+        self._eq = self._sw = _NAN
 
     def reset(self) -> None:
         pass  # stateless
@@ -59,10 +70,20 @@ class Smc:
         e_dot = x.r_dot - x.theta_dot
         s = e_dot + g.gamma * e
         switch = sgn(s) if g.phi == 0.0 else sat(s / g.phi)
-        u_raw = (
-            x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + g.gamma * e_dot + g.rho * switch
-        ) / m.c
+        # The same sum as one expression, in two named parts (bit-identical).
+        self._eq = eq = x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + g.gamma * e_dot
+        self._sw = sw = g.rho * switch
+        u_raw = (eq + sw) / m.c
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
+
+    def terms(self) -> tuple[float, ...]:
+        """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
+        c = self.model.c
+        return (_NAN, self._eq / c, self._sw / c, _NAN, _NAN, _NAN, _NAN)
+
+    @property
+    def components(self) -> LawTerms:
+        return LawTerms(*self.terms())
 
 
 class SmcArray:

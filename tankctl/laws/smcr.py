@@ -34,7 +34,9 @@ from tankctl.core.bounds import MAX_DEAD_TIME_S, MAX_PLANT_GAIN, NONNEGATIVE, PO
 from tankctl.core.units import PCT_PER_V, clamp
 from tankctl.laws import arrays
 from tankctl.laws.arrays import Array, Params
-from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or
+from tankctl.laws.base import LawInput, LawModel, LawOutput, LawTerms, OutputLimits, finite_or
+
+_NAN = float("nan")
 
 # Level and output both span 0–5 V = 0–100 % (PCT_PER_V of core.units).
 
@@ -105,6 +107,7 @@ class Smcr:
         self.u_max_v = limits.u_max_v
         self.integral = 0.0
         """∫e dt in %·s."""
+        self._eq = self._sw = _NAN
 
     def reset(self) -> None:
         self.integral = 0.0
@@ -122,10 +125,20 @@ class Smcr:
         t = self.tuning
         e, s_part, base = self._terms(x)
         s = t.sign_k * (s_part + t.lambda0 * self.integral)
-        u_raw = (base + t.kd * s / (abs(s) + t.delta)) / PCT_PER_V
+        sw = t.kd * s / (abs(s) + t.delta)
+        self._eq, self._sw = base, sw
+        u_raw = (base + sw) / PCT_PER_V
         if not ((u_raw > self.u_max_v and e > 0.0) or (u_raw < self.u_min_v and e < 0.0)):
             self.integral = finite_or(self.integral + x.dt_s * e, self.integral)
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
+
+    def terms(self) -> tuple[float, ...]:
+        """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
+        return (_NAN, self._eq / PCT_PER_V, self._sw / PCT_PER_V, _NAN, _NAN, _NAN, _NAN)
+
+    @property
+    def components(self) -> LawTerms:
+        return LawTerms(*self.terms())
 
     def initialize(self, u_v: float, x: LawInput) -> None:
         # Solve u% = base + K_D·z, z = S/(|S| + δ), for ∫e; |z| < 1 is reachable.

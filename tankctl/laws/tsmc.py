@@ -18,7 +18,17 @@ from tankctl.core.bounds import NONNEGATIVE, POSITIVE
 from tankctl.core.units import clamp
 from tankctl.laws import arrays
 from tankctl.laws.arrays import Array, Params
-from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, sat, sig
+from tankctl.laws.base import (
+    LawInput,
+    LawModel,
+    LawOutput,
+    LawTerms,
+    OutputLimits,
+    sat,
+    sig,
+)
+
+_NAN = float("nan")
 
 
 @dataclass(frozen=True)
@@ -57,6 +67,7 @@ class Tsmc:
         self.u_min_v = limits.u_min_v
         self.u_max_v = limits.u_max_v
         self._ratio = gains.q / gains.p
+        self._eq = self._sw = _NAN
 
     def reset(self) -> None:
         pass  # stateless
@@ -70,10 +81,19 @@ class Tsmc:
         e_dot = x.r_dot - x.theta_dot
         s = e_dot + g.beta * sig(e, ratio)
         terminal = g.beta * ratio * max(abs(e), g.eps) ** (ratio - 1.0) * e_dot
-        u_raw = (
-            x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + terminal + g.w * sat(s / g.omega)
-        ) / m.c
+        self._eq = eq = x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + terminal
+        self._sw = sw = g.w * sat(s / g.omega)
+        u_raw = (eq + sw) / m.c  # the one sum of the paper's expression, in two parts
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
+
+    def terms(self) -> tuple[float, ...]:
+        """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
+        c = self.model.c
+        return (_NAN, self._eq / c, self._sw / c, _NAN, _NAN, _NAN, _NAN)
+
+    @property
+    def components(self) -> LawTerms:
+        return LawTerms(*self.terms())
 
 
 class TsmcArray:

@@ -64,6 +64,15 @@ class Sample(msgspec.Struct):
     write_us: float
     publish_us: float
     """Time the previous cycle spent handing its sample to the log queue."""
+    # The law's terms (tankctl.laws.base.LawTerms, docs/log-format.md): absent when the
+    # law has no such term, in MANUAL and after a trip. Same order as LawTerms.
+    u_ff_v: float | None = None
+    u_eq_v: float | None = None
+    u_sw_v: float | None = None
+    r_ref_v: float | None = None
+    u_p_v: float | None = None
+    u_i_v: float | None = None
+    u_d_v: float | None = None
 
 
 SAMPLE_FIELDS: tuple[str, ...] = Sample.__struct_fields__

@@ -27,6 +27,7 @@ from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, EXIT_OK, ConfigErr
 from tankctl.core.units import clamp, pct_to_v, s_to_ns, v_to_pct
 from tankctl.hal import Rig
 from tankctl.hal.sim.faults import FaultSet
+from tankctl.laws.base import NO_TERMS, law_terms
 from tankctl.log.schema import Stats
 from tankctl.log.writer import LogSink
 from tankctl.runtime.clock import Clock, RealTimeClock
@@ -593,6 +594,7 @@ class Runtime:
 
             level_v = reading.level_v
             u_raw = s = _NAN
+            terms = NO_TERMS
             # A held (doubtful) reading never reaches the filter or the law.
             x = ctl.inputs(level_v, dt_s) if verdict is not hold and isfinite(level_v) else None
             r_v = x.r_v if x is not None else ctl.setpoint_v()
@@ -606,9 +608,11 @@ class Runtime:
                             raise _LawFault("simulated law exception")
                         out = ctl.update(x, self.u_v)
                         u, u_raw, s = out
+                        terms = law_terms(ctl.law)
                         if not isfinite(u_raw):
                             raise _LawFault(f"law output is not finite ({u_raw})")
                     except Exception as exc:
+                        terms = NO_TERMS
                         self._event("fault", f"control law failed: {exc}", law=ctl.name)
                         self._trip(f"control law failed: {exc}")
                         u = 0.0
@@ -647,6 +651,7 @@ class Runtime:
                     (t_law - t_read) / 1000.0,
                     (t_write - t_law) / 1000.0,
                     publish_us,
+                    *terms,
                 )
             )
             publish_us = (perf() - t_write) / 1000.0

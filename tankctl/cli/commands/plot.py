@@ -27,6 +27,12 @@ def register(sub: Any) -> None:
     p.add_argument("--from", dest="t_from", type=float, metavar="S", help="start time, s")
     p.add_argument("--to", dest="t_to", type=float, metavar="S", help="end time, s")
     p.add_argument("--title", help="figure title (default: from the logs' metadata)")
+    p.add_argument(
+        "--components",
+        action="store_true",
+        help="also draw the first log's law terms (feedforward, equivalent control, "
+        "switching term, reference output; PID: P, I, D)",
+    )
     p.set_defaults(handler=main)
 
 
@@ -48,6 +54,12 @@ def main(args: argparse.Namespace) -> int:
     t_range = None
     if args.t_from is not None or args.t_to is not None:
         t_range = (args.t_from or 0.0, math.inf if args.t_to is None else args.t_to)
-    plot_runs([from_log(d) for d in runs], out, title=args.title or "", t_range_s=t_range)
+    plot_runs(
+        [from_log(d) for d in runs],
+        out,
+        title=args.title or "",
+        t_range_s=t_range,
+        components=args.components,
+    )
     print(f"wrote {out}")
     return exit_code(0, *runs)
