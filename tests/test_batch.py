@@ -17,6 +17,7 @@ from tankctl.config import (
     LoadStep,
     PidGains,
     Plant,
+    PredictorModel,
     Profile,
     RunConfig,
     SecondOrderPlant,
@@ -312,3 +313,29 @@ def test_profile_setpoint_path_is_honoured_without_arguments() -> None:
     run = simulate(sim_plan(controller="ntsmc", gains=gains, profile=ramped, plant=EQ31))
     assert_same(batch, 0, run.samples)
     assert batch["r_v"][0][10] < 0.1  # 1 s into a 0.025 V/s ramp, not the 2 V step
+
+
+SMITH_EQ29 = PredictorModel(gain=0.64, tau_s=35.0, dead_time_s=4.0)
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_batch_equals_scalar_with_the_smith_predictor(law: str) -> None:
+    gains = load_gains("tuned")[0]
+    nominal = load_profile("paper")[0]
+    short = dataclasses.replace(nominal, duration_s=300.0)  # step and settling, cheap
+    for prof in (short, dataclasses.replace(short, plant=load_profile("paper-robust")[0].plant)):
+        plan = dataclasses.replace(
+            sim_plan(controller=law, gains=gains, profile=prof), predictor=SMITH_EQ29
+        )
+        scalar = simulate(plan).samples
+        batch = simulate_batch(
+            law,
+            [gains],
+            [prof.plant or RIG.hardware.plant],
+            rig=RIG,
+            profile=prof,
+            predictor=SMITH_EQ29,
+            record=("u_v", "level_v", "s"),
+        )
+        for col in ("u_v", "level_v", "s"):
+            assert np.max(np.abs(batch[col][0] - scalar[col])) <= 1e-9

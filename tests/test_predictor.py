@@ -1,4 +1,5 @@
-"""Smith predictor: scalar runtime (controller hook) against the batch, flags and files."""
+"""Smith predictor: the correction, the controller hook, flags and files (its batch
+parity test is in tests/test_batch.py)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tankctl.batch import simulate_batch
-from tankctl.config import LAWS, PredictorModel, load_gains, load_profile, load_rig
+from tankctl.config import PredictorModel, load_gains, load_rig
 from tankctl.control.predictor import SmithPredictor
 from tankctl.core.errors import ConfigError, UsageError
 from tankctl.runtime.lockstep import sim_plan, simulate
@@ -29,29 +29,6 @@ def test_correction_is_the_undelayed_minus_the_delayed_model() -> None:
     for _ in range(8000):
         last = p.correction(3.0, 0.1)
     assert abs(last) < 1e-9  # both models at rest at the same level
-
-
-@pytest.mark.parametrize("law", LAWS)
-def test_scalar_runtime_and_batch_agree_with_the_predictor(law: str) -> None:
-    gains = load_gains("tuned")[0]
-    nominal = load_profile("paper")[0]
-    short = dataclasses.replace(nominal, duration_s=300.0)  # step and settling, cheap
-    for prof in (short, dataclasses.replace(short, plant=load_profile("paper-robust")[0].plant)):
-        plan = dataclasses.replace(
-            sim_plan(controller=law, gains=gains, profile=prof), predictor=EQ29
-        )
-        scalar = simulate(plan).samples
-        batch = simulate_batch(
-            law,
-            [gains],
-            [prof.plant or RIG.hardware.plant],
-            rig=RIG,
-            profile=prof,
-            predictor=EQ29,
-            record=("u_v", "level_v", "s"),
-        )
-        for col in ("u_v", "level_v", "s"):
-            assert np.max(np.abs(batch[col][0] - scalar[col])) <= 1e-9
 
 
 def test_predictor_changes_what_the_law_sees() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -57,15 +58,39 @@ def register(sub: Any) -> None:
     p.set_defaults(handler=main)
 
 
-def main(args: argparse.Namespace) -> int:
-    import json
+@dataclass
+class Identified:
+    """What identify found, before it is rendered: the step, the fits, the law model."""
 
-    from tankctl.analysis.identify import fit_all, step_response, taylor_reduction
-    from tankctl.analysis.model_file import model_file, write_model
-    from tankctl.config import LawModel
-    from tankctl.core.errors import EXIT_FAULT, TankctlError, UsageError
-    from tankctl.log.read import exit_code, read_log
-    from tankctl.runtime.steptest import find_output_step, run_step_test
+    source: str
+    data: Any
+    """The log read (``tankctl.log.read.RunData``)."""
+    step: Any
+    """The output step (``tankctl.runtime.steptest.OutputStep``)."""
+    fits: list[Any]
+    chosen: Any
+    law: Any
+    """The law model (``LawModel``) from the chosen fit, or None (``law_error`` says why)."""
+    law_error: str = ""
+
+
+def main(args: argparse.Namespace) -> int:
+    from tankctl.core.errors import TankctlError
+    from tankctl.log.read import exit_code
+
+    _check(args)
+    found = _identify(args)
+    if isinstance(found, int):
+        return found  # the step test did not finish
+    if args.output and found.law is None:
+        raise TankctlError(f"cannot write a model file: {found.law_error}")
+    written = _write_outputs(args, found)
+    print(render_json(found) if args.json else render_text(found, written))
+    return exit_code(0, found.data)
+
+
+def _check(args: argparse.Namespace) -> None:
+    from tankctl.core.errors import UsageError
 
     if bool(args.log) == bool(args.run):
         raise UsageError("give a log with a MANUAL output step, or --run to run a step test")
@@ -80,6 +105,14 @@ def main(args: argparse.Namespace) -> int:
         from tankctl.analysis.plot import figure_class
 
         figure_class()
+
+
+def _identify(args: argparse.Namespace) -> Identified | int:
+    """The step (from the log, or a step test run now), its fits and the law model."""
+    from tankctl.analysis.identify import fit_all, taylor_reduction
+    from tankctl.core.errors import EXIT_FAULT, TankctlError
+    from tankctl.log.read import read_log
+    from tankctl.runtime.steptest import find_output_step, run_step_test
 
     if args.run:
         log_path, result = run_step_test(
@@ -122,60 +155,74 @@ def main(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise TankctlError(f"{source}: cannot fit the step at {step.t_step_s:g} s: {exc}") from None
     chosen = fits[1] if args.method == "least-squares" else fits[0]
-
-    if args.json:
-        doc: dict[str, Any] = {
-            "source": source,
-            "step": {"t_s": step.t_step_s, "u0_v": step.u0_v, "u1_v": step.u1_v,
-                     "y0_v": step.y0_v, "end_s": step.t_end_s, "ended_by": step.ended_by},
-            "fits": [{"method": f.method, "gain": f.model.gain, "tau_s": f.model.tau_s,
-                      "dead_time_s": f.model.dead_time_s, "rms_v": f.rms_v,
-                      "rms_pct_of_change": f.rms_pct_of_change} for f in fits],
-        }  # fmt: skip
-    else:
-        print(
-            f"open-loop step {step.u0_v:.3f} → {step.u1_v:.3f} V at {step.t_step_s:g} s "
-            f"(MANUAL), {step.t_end_s - step.t_step_s:.1f} s of response until "
-            f"{step.ended_by}; level before {step.y0_v:.4f} V"
-        )
-        print(f"  {'method':<18} {'K (V/V)':>8} {'T (s)':>8} {'t_d (s)':>8} "
-              f"{'fit RMS (V)':>12} {'% of change':>11}")  # fmt: skip
-        for f in fits:
-            m = f.model
-            print(f"  {f.method:<18} {m.gain:8.4f} {m.tau_s:8.2f} {m.dead_time_s:8.2f} "
-                  f"{f.rms_v:12.5f} {f.rms_pct_of_change:11.3f}")  # fmt: skip
-    law: LawModel | None = None
+    found = Identified(source, data, step, fits, chosen, None)
     try:
-        law = taylor_reduction(chosen.model)
-        law_line = (
-            f"law model from {chosen.method} (e^-Ls ≈ 1/(1+Ls)): "
+        found.law = taylor_reduction(chosen.model)
+    except ValueError as exc:
+        found.law_error = str(exc)
+    return found
+
+
+def render_json(found: Identified) -> str:
+    import json
+
+    step, law = found.step, found.law
+    doc: dict[str, Any] = {
+        "source": found.source,
+        "step": {"t_s": step.t_step_s, "u0_v": step.u0_v, "u1_v": step.u1_v,
+                 "y0_v": step.y0_v, "end_s": step.t_end_s, "ended_by": step.ended_by},
+        "fits": [{"method": f.method, "gain": f.model.gain, "tau_s": f.model.tau_s,
+                  "dead_time_s": f.model.dead_time_s, "rms_v": f.rms_v,
+                  "rms_pct_of_change": f.rms_pct_of_change} for f in found.fits],
+        "law_model": None if law is None else {"a": law.a, "b": law.b, "c": law.c},
+    }  # fmt: skip
+    return json.dumps(doc, indent=2)
+
+
+def render_text(found: Identified, written: list[str]) -> str:
+    step, law, chosen = found.step, found.law, found.chosen
+    lines = [
+        f"open-loop step {step.u0_v:.3f} → {step.u1_v:.3f} V at {step.t_step_s:g} s "
+        f"(MANUAL), {step.t_end_s - step.t_step_s:.1f} s of response until "
+        f"{step.ended_by}; level before {step.y0_v:.4f} V",
+        f"  {'method':<18} {'K (V/V)':>8} {'T (s)':>8} {'t_d (s)':>8} "
+        f"{'fit RMS (V)':>12} {'% of change':>11}",
+    ]
+    for f in found.fits:
+        m = f.model
+        lines.append(f"  {f.method:<18} {m.gain:8.4f} {m.tau_s:8.2f} {m.dead_time_s:8.2f} "
+                     f"{f.rms_v:12.5f} {f.rms_pct_of_change:11.3f}")  # fmt: skip
+    if law is None:
+        lines.append(f"  no law model: {found.law_error}")
+    else:
+        lines.append(
+            f"  law model from {chosen.method} (e^-Ls ≈ 1/(1+Ls)): "
             f"A = {law.a:.5g}, B = {law.b:.5g}, C = {law.c:.5g}"
         )
-    except ValueError as exc:
-        law_line = f"no law model: {exc}"
-        if args.output:
-            raise TankctlError(f"cannot write a model file: {exc}") from None
-    if args.json:
-        doc["law_model"] = None if law is None else {"a": law.a, "b": law.b, "c": law.c}
-    else:
-        print(f"  {law_line}")
+    return "\n".join([*lines, *written])
 
+
+def _write_outputs(args: argparse.Namespace, found: Identified) -> list[str]:
+    """The model file (-o) and the plot (--plot); the lines that say so."""
+    from tankctl.analysis.identify import step_response
+    from tankctl.analysis.model_file import model_file, write_model
+
+    written = []
+    step, source, fits = found.step, found.source, found.fits
     if args.output:
-        name = Path(args.output).stem
         mf = model_file(
             fits,
-            chosen,
-            name=name,
+            found.chosen,
+            name=Path(args.output).stem,
             description=f"identified by tankctl identify from {Path(source).name}",
             step={"log": source, "t_s": step.t_step_s, "u0_v": step.u0_v, "u1_v": step.u1_v},
         )
         write_model(mf, args.output)
-        if not args.json:
-            print(f"model written: {args.output}")
+        written.append(f"model written: {args.output}")
     if args.plot:
         from tankctl.analysis.plot import plot_fit
 
-        s = data.samples
+        s = found.data.samples
         span = step.t_end_s - step.t_step_s
         shown = (s["t_s"] >= step.t_step_s - max(10.0, 0.05 * span)) & (s["t_s"] <= step.t_end_s)
         t_shown = s["t_s"][shown]
@@ -193,8 +240,5 @@ def main(args: argparse.Namespace) -> int:
             args.plot,
             title=f"{Path(source).name}: open-loop step",
         )
-        if not args.json:
-            print(f"plot written: {args.plot}")
-    if args.json:
-        print(json.dumps(doc, indent=2))
-    return exit_code(0, data)
+        written.append(f"plot written: {args.plot}")
+    return written
