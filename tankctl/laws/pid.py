@@ -11,11 +11,18 @@ steps do not kick.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from tankctl.core.bounds import NONNEGATIVE, POSITIVE
 from tankctl.core.units import clamp
-from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or
+from tankctl.laws import arrays
+from tankctl.laws.arrays import Array, Params
+from tankctl.laws.base import LawInput, LawModel, LawOutput, LawTerms, OutputLimits, finite_or
+
+_NAN = float("nan")
 
 
 @dataclass(frozen=True)
@@ -51,6 +58,7 @@ class Pid:
         self.u_min_v = limits.u_min_v
         self.u_max_v = limits.u_max_v
         self.integral = 0.0
+        self._pid = (_NAN, _NAN, -_NAN)
 
     def reset(self) -> None:
         self.integral = 0.0
@@ -58,7 +66,8 @@ class Pid:
     def update(self, x: LawInput) -> LawOutput:
         g = self.gains
         e = x.r_v - x.theta_v
-        u_raw = g.kp * e + self.integral - g.kd * x.theta_dot
+        self._pid = p, i, d = g.kp * e, self.integral, g.kd * x.theta_dot
+        u_raw = p + i - d
         u = clamp(u_raw, self.u_min_v, self.u_max_v)
         if g.tracking_s > 0.0:
             frac = min(1.0, x.dt_s / g.tracking_s)
@@ -68,7 +77,43 @@ class Pid:
             self.integral = finite_or(self.integral + g.ki * e * x.dt_s, self.integral)
         return LawOutput(u, u_raw, e)
 
+    def terms(self) -> tuple[float, ...]:
+        """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
+        p, i, d = self._pid
+        return (_NAN, _NAN, _NAN, _NAN, p, i, -d)
+
+    @property
+    def components(self) -> LawTerms:
+        return LawTerms(*self.terms())
+
     def initialize(self, u_v: float, x: LawInput) -> None:
         e = x.r_v - x.theta_v
         start = u_v - self.gains.kp * e + self.gains.kd * x.theta_dot
         self.integral = finite_or(start, 0.0)
+
+
+class PidArray:
+    """``Pid`` over arrays of runs, expression for expression (tankctl/laws/arrays.py)."""
+
+    def __init__(self, gains: Sequence[PidGains], models: Sequence[LawModel], limits: OutputLimits):
+        self.p = Params(gains)
+        self.lo, self.hi = limits.u_min_v, limits.u_max_v
+        self.integral = np.zeros(len(gains))
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        p, keep = self.p, arrays.keep_finite
+        e = r - theta
+        u_raw = p.kp * e + self.integral - p.kd * theta_dot
+        u = arrays.clamp(u_raw, self.lo, self.hi)
+        freeze = ((u_raw > self.hi) & (e > 0.0)) | ((u_raw < self.lo) & (e < 0.0))
+        plain = np.where(freeze, self.integral, keep(self.integral + p.ki * e * dt, self.integral))
+        track = p.tracking_s > 0.0
+        if track.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                frac = np.minimum(1.0, dt / p.tracking_s)
+                moved = self.integral + p.ki * e * dt + frac * (u - u_raw)
+            plain = np.where(track, keep(moved, self.integral), plain)
+        self.integral = plain
+        return u, u_raw, e

@@ -6,11 +6,26 @@ u = (1/C)[r̈ + Aθ̇ + Bθ + γ ė + ρ sgn(s)]   (sat(s/φ) with a boundary la
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from tankctl.core.bounds import NONNEGATIVE, POSITIVE
 from tankctl.core.units import clamp
-from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, sat, sgn
+from tankctl.laws import arrays
+from tankctl.laws.arrays import Array, Params
+from tankctl.laws.base import (
+    LawInput,
+    LawModel,
+    LawOutput,
+    LawTerms,
+    OutputLimits,
+    sat,
+    sgn,
+)
+
+_NAN = float("nan")
 
 
 @dataclass(frozen=True)
@@ -41,6 +56,7 @@ class Smc:
         self.model = model
         self.u_min_v = limits.u_min_v
         self.u_max_v = limits.u_max_v
+        self._eq = self._sw = _NAN
 
     def reset(self) -> None:
         pass  # stateless
@@ -54,7 +70,37 @@ class Smc:
         e_dot = x.r_dot - x.theta_dot
         s = e_dot + g.gamma * e
         switch = sgn(s) if g.phi == 0.0 else sat(s / g.phi)
-        u_raw = (
-            x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + g.gamma * e_dot + g.rho * switch
-        ) / m.c
+        # The same sum as one expression, in two named parts (bit-identical).
+        self._eq = eq = x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + g.gamma * e_dot
+        self._sw = sw = g.rho * switch
+        u_raw = (eq + sw) / m.c
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
+
+    def terms(self) -> tuple[float, ...]:
+        """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
+        c = self.model.c
+        return (_NAN, self._eq / c, self._sw / c, _NAN, _NAN, _NAN, _NAN)
+
+    @property
+    def components(self) -> LawTerms:
+        return LawTerms(*self.terms())
+
+
+class SmcArray:
+    """``Smc`` over arrays of runs, expression for expression (tankctl/laws/arrays.py)."""
+
+    def __init__(self, gains: Sequence[SmcGains], models: Sequence[LawModel], limits: OutputLimits):
+        self.p, self.m = Params(gains), Params(models)
+        self.lo, self.hi = limits.u_min_v, limits.u_max_v
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        p, m = self.p, self.m
+        e = r - theta
+        e_dot = r_dot - theta_dot
+        s = e_dot + p.gamma * e
+        with np.errstate(divide="ignore", invalid="ignore"):
+            switch = np.where(p.phi == 0.0, arrays.sgn(s), arrays.sat(s / p.phi))
+        u_raw = (r_ddot + m.a * theta_dot + m.b * theta + p.gamma * e_dot + p.rho * switch) / m.c
+        return arrays.clamp(u_raw, self.lo, self.hi), u_raw, s
