@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from mcap_check import read_validated
 
 import tankctl
 from tankctl.cli.main import main
@@ -27,6 +28,7 @@ def without(monkeypatch: pytest.MonkeyPatch, *packages: str) -> None:
 def log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("extras") / "r.mcap"
     tankctl.run(setpoint_pct=40, speed="max", duration_s=5, log=path)
+    read_validated(path)
     return path
 
 
