@@ -187,7 +187,7 @@ def one_line(err: str) -> str:
         ("Exit2", ()),
         ("Exit130", ()),
         # real time: the log writer is a process of its own, the log finished from outside
-        ("Exit0", ("--speed", "10", "--period", "0.05")),
+        ("Exit0", ("--speed", "5", "--period", "0.1")),  # 20 ms cycles: load rarely trips it
     ],
 )
 def test_os_exit_in_update_gets_0_v_and_a_finished_log_from_the_supervisor(

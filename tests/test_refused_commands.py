@@ -164,7 +164,7 @@ def test_the_reported_fifo_case_never_drives_the_stale_manual_value(
     fifo, log, reg = tmp_path / "ctl", tmp_path / "run.mcap", tmp_path / "ao.reg"
     os.mkfifo(fifo)
     proc = subprocess.Popen(
-        [*tankctl_cmd, "run", "--setpoint", "40", "--no-console", "--speed", "10",
+        [*tankctl_cmd, "run", "--setpoint", "40", "--no-console", "--speed", "5",
          "--commands", str(fifo), "--log", str(log), "--sim-ao", str(reg)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=subprocess_env,
     )  # fmt: skip

@@ -32,9 +32,11 @@ SCRIPT = textwrap.dedent(
     opts = dict(speed="1", period_s=0.05, log=reg + ".mcap", sim_ao=reg)
 
     def body(rig, seconds):
+        ready = False
         for t in rig.clock(seconds):
             rig.set_output_v(5.0)  # the pump runs flat out
-            if 0.3 < t < 0.36:
+            if t > 0.3 and not ready:  # a loaded machine may skip cycles: no exact window
+                ready = True
                 print("ready", flush=True)
 
     if mode == "with":
@@ -64,8 +66,12 @@ def start(tmp_path: Path, mode: str, env: dict[str, str]) -> tuple[subprocess.Po
         cwd=tmp_path,
         env=env,
     )
-    assert proc.stdout is not None
-    assert proc.stdout.readline().strip() == "ready", proc.stderr.read() if proc.stderr else ""
+    assert proc.stdout is not None and proc.stderr is not None
+    line = proc.stdout.readline().strip()
+    if line != "ready":
+        proc.kill()
+        out, err = proc.communicate()
+        raise AssertionError(f"{line!r}, exit {proc.returncode}: {out} {err}")
     return proc, reg
 
 
