@@ -24,19 +24,24 @@ interpreter exit). After ``close()`` every command raises ``SessionClosedError``
 from __future__ import annotations
 
 import math
-import numbers
-import signal
 import threading
 import weakref
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from types import FrameType, TracebackType
+from types import TracebackType
 from typing import Any
 
+from tankctl.api.lifetime import (
+    SessionClosedError,
+    SessionLifetime,
+    SessionThreadError,
+    finalize_session,
+    real_number,
+)
 from tankctl.api.result import Run, read_run
 from tankctl.config import FaultSpec, OutputLimits
 from tankctl.core.bounds import MAX_RUN_S
-from tankctl.core.errors import EXIT_INTERRUPTED, TankctlError, UsageError
+from tankctl.core.errors import TankctlError, UsageError
 from tankctl.core.units import v_to_pct
 from tankctl.laws.base import LawInput, LawOutput
 from tankctl.runtime.assembly import build_runtime
@@ -48,26 +53,6 @@ __all__ = ["RigSession", "SessionClosedError", "SessionLaw", "SessionThreadError
 
 SESSION_LAW = "tankctl.api.session:SessionLaw"
 """How the session's law is named in the log (a user law: tankctl.laws.user)."""
-
-
-class SessionClosedError(TankctlError):
-    """A command to a session after ``close()`` (or after its loop ended)."""
-
-
-class SessionThreadError(TankctlError):
-    """A command from a thread other than the one that opened the session."""
-
-
-def _real(value: object, what: str) -> float:
-    """A number for a command, as a float: a str, None or a bool is a TypeError (it would
-    otherwise pass as a number: float("3.0"), True as 1 V)."""
-    if type(value) is float:
-        return value
-    if isinstance(value, bool):
-        pass
-    elif isinstance(value, numbers.Real):
-        return float(value)
-    raise TypeError(f"{what}: expected a number, got {value!r} ({type(value).__name__})")
 
 
 class _Handoff:
@@ -165,80 +150,6 @@ class _SessionClock:
         return getattr(self.inner, name)
 
 
-class _Lifetime:
-    """What stops a session's loop, apart from the session object itself: the finalizer
-    and the signal handlers hold this, so a session nobody refers to can be collected
-    (and its finalizer then stops the loop)."""
-
-    def __init__(self, runtime: Runtime, handoff: _Handoff) -> None:
-        self.runtime = runtime
-        self.handoff = handoff
-        self.result: RunResult | None = None
-        self.thread = threading.Thread(target=self._run, name="tankctl-session", daemon=True)
-        self.closed = False
-        self._signals: list[tuple[int, Any]] = []
-        self._on_signal: Callable[[int, FrameType | None], None] | None = None
-
-    def _run(self) -> None:
-        try:
-            self.result = self.runtime.run()  # every exit path: 0 V, log finished
-        finally:
-            self.handoff.stop(finished=True)
-
-    def stop(self, why: str, exit_code: int = 0) -> None:
-        """Ask the loop to stop (0 V, log finished); never waits."""
-        self.closed = True
-        self.runtime.request_stop(why, exit_code)
-        self.handoff.stop()
-
-    def close(self, why: str) -> RunResult | None:
-        """Stop the loop and wait for it; idempotent, from any thread."""
-        self.stop(why)
-        if self.thread.ident is not None and self.thread is not threading.current_thread():
-            self.thread.join()
-        self.restore_signals()
-        return self.result
-
-    def install_signals(self) -> None:
-        """SIGTERM and SIGHUP stop the loop at 0 V, then do what they did before (the
-        default: end the script, exit 130, its ``with`` blocks unwound). Only from the main
-        thread (Python's rule for handlers)."""
-        if threading.current_thread() is not threading.main_thread():
-            return
-
-        def on_signal(signum: int, frame: FrameType | None) -> None:
-            name = "hang-up (SIGHUP)" if signum == getattr(signal, "SIGHUP", None) else "SIGTERM"
-            self.stop(f"terminated ({name})", EXIT_INTERRUPTED)
-            previous = dict(self._signals).get(signum, signal.SIG_DFL)
-            self.restore_signals()
-            if callable(previous):
-                previous(signum, frame)
-            elif previous != signal.SIG_IGN:
-                # The default would end the process at once, the loop thread with it: end
-                # the script instead, so ``with`` and the finalizer wait for 0 V.
-                raise SystemExit(EXIT_INTERRUPTED)
-
-        self._on_signal = on_signal
-        for name in ("SIGTERM", "SIGHUP"):
-            signum = getattr(signal, name, None)
-            if signum is not None:
-                self._signals.append((signum, signal.signal(signum, on_signal)))
-
-    def restore_signals(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return  # a finalizer run by another thread: leave the handlers to exit
-        signals, self._signals = self._signals, []
-        for signum, previous in signals:
-            if signal.getsignal(signum) is self._on_signal:  # not replaced since
-                signal.signal(signum, previous)
-
-
-def _finalize(lifetime: _Lifetime) -> None:
-    """A session never closed: collected, or the interpreter exits with it open."""
-    if not lifetime.closed or lifetime.thread.is_alive():
-        lifetime.close("session never closed: stopped by its finalizer")
-
-
 class RigSession:
     """An open rig. ``clock(duration_s)`` yields t each cycle; in the body read the
     level and set the output. Use it as a context manager (``open_rig``); from the
@@ -276,7 +187,7 @@ class RigSession:
             faults=[parse_fault(f) if isinstance(f, str) else f for f in faults],
             sim_ao=None if sim_ao is None else str(sim_ao),
         )
-        self._lifetime: _Lifetime | None = None
+        self._lifetime: SessionLifetime | None = None
         self._owner: int | None = None
         self._handoff = _Handoff(None if lockstep else self.plan.run.period_s)
 
@@ -294,12 +205,12 @@ class RigSession:
         assert isinstance(law, UserLaw) and isinstance(law.inner, SessionLaw)
         law.inner.handoff = self._handoff
         runtime.clock = _SessionClock(clock, law.inner, self._handoff)
-        lifetime = self._lifetime = _Lifetime(runtime, self._handoff)
+        lifetime = self._lifetime = SessionLifetime(runtime, self._handoff)
         self._owner = threading.get_ident()
         lifetime.install_signals()
         # At garbage collection, or at interpreter exit with the session still open (a
         # script that never called close()): 0 V and the log finished.
-        weakref.finalize(self, _finalize, lifetime)
+        weakref.finalize(self, finalize_session, lifetime)
         lifetime.thread.start()
         return self
 
@@ -364,13 +275,13 @@ class RigSession:
         """The pump output for this cycle and after (clamped to the rig's limits by the
         loop; a non-finite value trips it, 0 V). Not a number (a str, None, a bool): a
         TypeError, and the output stays as it was."""
-        value = _real(u_v, "set_output_v")
+        value = real_number(u_v, "set_output_v")
         self._live()
         self._handoff.u_v = value
 
     def set_setpoint_pct(self, pct: float) -> None:
         """Log a setpoint (checked against the alarms; shown in the log and analyze)."""
-        value = _real(pct, "set_setpoint_pct")
+        value = real_number(pct, "set_setpoint_pct")
         self._live().commands.put(Command("setpoint", value, source="session"))
 
     @property
