@@ -475,3 +475,26 @@ def test_a_loop_past_its_exit_path_is_not_watched(
     )
     assert outcome.exit_code == EXIT_OK and not outcome.crashed and not lines
     assert read_register(register).writer_name == "loop"
+
+
+@pytest.mark.parametrize(("setpoint", "code"), [("40", EXIT_OK), ("400", EXIT_USAGE)])
+def test_a_loop_process_started_as_a_new_interpreter_marks_its_clean_end(
+    tmp_path: Path,
+    heartbeat: Path,
+    tankctl_cmd: list[str],
+    subprocess_env: dict[str, str],
+    setpoint: str,
+    code: int,
+) -> None:
+    """The spawn path (the rig, Windows): ``tankctl run --no-supervisor --heartbeat``
+    marks FINISHED after a run and after a one-line error of its own planning alike."""
+    from tankctl.runtime.heartbeat import FINISHED, read_beat
+
+    done = subprocess.run(
+        [*tankctl_cmd, "run", "--no-supervisor", "--heartbeat", str(heartbeat), "--setpoint",
+         setpoint, "--speed", "max", "--duration", "5", "--no-console", "--log",
+         str(tmp_path / "run.mcap")],
+        env=subprocess_env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == code, done.stderr
+    assert read_beat(heartbeat) == FINISHED

@@ -115,6 +115,19 @@ def register(sub: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.no_supervisor and args.heartbeat:
+        # A loop process started by a supervisor as a new interpreter: the handshake covers
+        # everything it does, planning included (an error there is its one line, exit 2).
+        from tankctl.cli.main import report_errors
+        from tankctl.runtime.heartbeat import mark_finished
+
+        code = report_errors("run", lambda: _main(args))
+        mark_finished(Path(args.heartbeat))
+        return code
+    return _main(args)
+
+
+def _main(args: argparse.Namespace) -> int:
     from tankctl.cli.main import report_errors
     from tankctl.console.terminal import console_possible
     from tankctl.hal.sim.faults import parse_fault
@@ -150,7 +163,7 @@ def main(args: argparse.Namespace) -> int:
             plan.heartbeat_path = Path(args.heartbeat)
         if args.supervisor_pid is not None:
             watch_supervisor(plan, args.supervisor_pid)
-        return finished(plan, report_errors("run", run_loop))
+        return run_loop()  # a supervised one marks its clean end in main
     from tankctl.config import DaqmxHardware
     from tankctl.runtime.supervisor import run_supervised
 
