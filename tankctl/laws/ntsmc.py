@@ -50,7 +50,7 @@ from tankctl.laws.base import (
     sig,
 )
 from tankctl.laws.levelfilter import LevelFilter, LevelFilterArray
-from tankctl.laws.reference import ReferenceModel
+from tankctl.laws.reference import Reference, ReferenceModel
 
 _NAN = float("nan")
 
@@ -164,7 +164,8 @@ class Ntsmc:
                 gain_range=gains.reference_gain_range,
             )
         self.level_filter = LevelFilter(gains.level_tau_s) if gains.level_tau_s > 0.0 else None
-        self._eq = self._sw = self._u_ff = self._r_ref = _NAN
+        self._base = self._s = _NAN
+        self._ref: Reference | None = None
 
     def reset(self) -> None:
         self.integral = 0.0
@@ -180,7 +181,7 @@ class Ntsmc:
         r, r_dot, r_ddot, theta, theta_dot = x.r_v, x.r_dot, x.r_ddot, x.theta_v, x.theta_dot
         u_ff = 0.0
         if self.reference is not None:
-            ref = self.reference.now(r, theta, x.dt_s)
+            self._ref = ref = self.reference.now(r, theta, x.dt_s)
             r, r_dot, r_ddot = ref.r_v, ref.r_dot, 0.0
             u_ff = g.reference_weight * ref.u_ff_v
         if self.level_filter is not None:
@@ -201,8 +202,6 @@ class Ntsmc:
         # B acts on λb·θ + φ·r: φ is a feedforward of r (the model's steady-state input).
         b_level = g.model_weight_b * theta + g.feedforward_weight * r
         base = (r_ddot + m.a * g.model_weight_a * theta_dot + m.b * b_level) + g_out
-        self._eq, self._u_ff = base, u_ff
-        self._r_ref = r if self.reference is not None else _NAN
         if u_ff != 0.0:
             base += m.c * u_ff
         return g_int, e_dot, base
@@ -211,8 +210,9 @@ class Ntsmc:
         gains = self.gains
         g_term, e_dot, base = self._terms(x)
         s = e_dot + self.integral
-        self._sw = sw = gains.k * math.tanh(s / gains.omega)
-        u_raw = (base + sw) / self.model.c
+        u_raw = (base + gains.k * math.tanh(s / gains.omega)) / self.model.c
+        self._base = base  # the terms are recomputed from these on demand
+        self._s = s
         high, low = u_raw > self.u_max_v, u_raw < self.u_min_v
         if gains.tracking_s > 0.0 and gains.k > 0.0 and (high or low):
             limit = self.u_max_v if high else self.u_min_v
@@ -234,9 +234,12 @@ class Ntsmc:
 
     def terms(self) -> tuple[float, ...]:
         """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
-        c = self.model.c
-        ff = self._u_ff if self.reference is not None else _NAN
-        return (ff, self._eq / c, self._sw / c, self._r_ref, _NAN, _NAN, _NAN)
+        g, c, ref = self.gains, self.model.c, self._ref
+        sw = g.k * math.tanh(self._s / g.omega) / c
+        if ref is None:
+            return (_NAN, self._base / c, sw, _NAN, _NAN, _NAN, _NAN)
+        ff = g.reference_weight * ref.u_ff_v
+        return (ff, (self._base - c * ff) / c, sw, ref.r_v, _NAN, _NAN, _NAN)
 
     @property
     def components(self) -> LawTerms:

@@ -58,7 +58,8 @@ class Pid:
         self.u_min_v = limits.u_min_v
         self.u_max_v = limits.u_max_v
         self.integral = 0.0
-        self._pid = (_NAN, _NAN, -_NAN)
+        self._x: LawInput | None = None
+        self._i = _NAN
 
     def reset(self) -> None:
         self.integral = 0.0
@@ -66,8 +67,9 @@ class Pid:
     def update(self, x: LawInput) -> LawOutput:
         g = self.gains
         e = x.r_v - x.theta_v
-        self._pid = p, i, d = g.kp * e, self.integral, g.kd * x.theta_dot
-        u_raw = p + i - d
+        u_raw = g.kp * e + self.integral - g.kd * x.theta_dot
+        self._x = x  # the terms are recomputed from these on demand
+        self._i = self.integral
         u = clamp(u_raw, self.u_min_v, self.u_max_v)
         if g.tracking_s > 0.0:
             frac = min(1.0, x.dt_s / g.tracking_s)
@@ -79,8 +81,10 @@ class Pid:
 
     def terms(self) -> tuple[float, ...]:
         """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
-        p, i, d = self._pid
-        return (_NAN, _NAN, _NAN, _NAN, p, i, -d)
+        x, g = self._x, self.gains
+        if x is None:
+            return (_NAN,) * 7
+        return (_NAN, _NAN, _NAN, _NAN, g.kp * (x.r_v - x.theta_v), self._i, -g.kd * x.theta_dot)
 
     @property
     def components(self) -> LawTerms:

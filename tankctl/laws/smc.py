@@ -56,7 +56,7 @@ class Smc:
         self.model = model
         self.u_min_v = limits.u_min_v
         self.u_max_v = limits.u_max_v
-        self._eq = self._sw = _NAN
+        self._x: LawInput | None = None
 
     def reset(self) -> None:
         pass  # stateless
@@ -70,16 +70,23 @@ class Smc:
         e_dot = x.r_dot - x.theta_dot
         s = e_dot + g.gamma * e
         switch = sgn(s) if g.phi == 0.0 else sat(s / g.phi)
-        # The same sum as one expression, in two named parts (bit-identical).
-        self._eq = eq = x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + g.gamma * e_dot
-        self._sw = sw = g.rho * switch
-        u_raw = (eq + sw) / m.c
+        u_raw = (
+            x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + g.gamma * e_dot + g.rho * switch
+        ) / m.c
+        self._x = x  # the terms are recomputed from it on demand: no cost per update
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
 
     def terms(self) -> tuple[float, ...]:
         """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
-        c = self.model.c
-        return (_NAN, self._eq / c, self._sw / c, _NAN, _NAN, _NAN, _NAN)
+        x = self._x
+        if x is None:
+            return (_NAN,) * 7
+        g, m = self.gains, self.model
+        e_dot = x.r_dot - x.theta_dot
+        s = e_dot + g.gamma * (x.r_v - x.theta_v)
+        switch = sgn(s) if g.phi == 0.0 else sat(s / g.phi)
+        eq = x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + g.gamma * e_dot
+        return (_NAN, eq / m.c, g.rho * switch / m.c, _NAN, _NAN, _NAN, _NAN)
 
     @property
     def components(self) -> LawTerms:

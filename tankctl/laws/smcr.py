@@ -107,7 +107,8 @@ class Smcr:
         self.u_max_v = limits.u_max_v
         self.integral = 0.0
         """∫e dt in %·s."""
-        self._eq = self._sw = _NAN
+        self._x: LawInput | None = None
+        self._s = _NAN
 
     def reset(self) -> None:
         self.integral = 0.0
@@ -125,16 +126,21 @@ class Smcr:
         t = self.tuning
         e, s_part, base = self._terms(x)
         s = t.sign_k * (s_part + t.lambda0 * self.integral)
-        sw = t.kd * s / (abs(s) + t.delta)
-        self._eq, self._sw = base, sw
-        u_raw = (base + sw) / PCT_PER_V
+        u_raw = (base + t.kd * s / (abs(s) + t.delta)) / PCT_PER_V
+        self._x = x  # the terms are recomputed from these on demand
+        self._s = s
         if not ((u_raw > self.u_max_v and e > 0.0) or (u_raw < self.u_min_v and e < 0.0)):
             self.integral = finite_or(self.integral + x.dt_s * e, self.integral)
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
 
     def terms(self) -> tuple[float, ...]:
         """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
-        return (_NAN, self._eq / PCT_PER_V, self._sw / PCT_PER_V, _NAN, _NAN, _NAN, _NAN)
+        x, t, s = self._x, self.tuning, self._s
+        if x is None:
+            return (_NAN,) * 7
+        base = self._terms(x)[2]
+        sw = t.kd * s / (abs(s) + t.delta)
+        return (_NAN, base / PCT_PER_V, sw / PCT_PER_V, _NAN, _NAN, _NAN, _NAN)
 
     @property
     def components(self) -> LawTerms:

@@ -67,7 +67,7 @@ class Tsmc:
         self.u_min_v = limits.u_min_v
         self.u_max_v = limits.u_max_v
         self._ratio = gains.q / gains.p
-        self._eq = self._sw = _NAN
+        self._x: LawInput | None = None
 
     def reset(self) -> None:
         pass  # stateless
@@ -81,15 +81,24 @@ class Tsmc:
         e_dot = x.r_dot - x.theta_dot
         s = e_dot + g.beta * sig(e, ratio)
         terminal = g.beta * ratio * max(abs(e), g.eps) ** (ratio - 1.0) * e_dot
-        self._eq = eq = x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + terminal
-        self._sw = sw = g.w * sat(s / g.omega)
-        u_raw = (eq + sw) / m.c  # the one sum of the paper's expression, in two parts
+        u_raw = (
+            x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + terminal + g.w * sat(s / g.omega)
+        ) / m.c
+        self._x = x  # the terms are recomputed from it on demand: no cost per update
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
 
     def terms(self) -> tuple[float, ...]:
         """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
-        c = self.model.c
-        return (_NAN, self._eq / c, self._sw / c, _NAN, _NAN, _NAN, _NAN)
+        x = self._x
+        if x is None:
+            return (_NAN,) * 7
+        g, m, ratio = self.gains, self.model, self._ratio
+        e = x.r_v - x.theta_v
+        e_dot = x.r_dot - x.theta_dot
+        s = e_dot + g.beta * sig(e, ratio)
+        terminal = g.beta * ratio * max(abs(e), g.eps) ** (ratio - 1.0) * e_dot
+        eq = x.r_ddot + m.a * x.theta_dot + m.b * x.theta_v + terminal
+        return (_NAN, eq / m.c, g.w * sat(s / g.omega) / m.c, _NAN, _NAN, _NAN, _NAN)
 
     @property
     def components(self) -> LawTerms:
