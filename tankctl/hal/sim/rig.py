@@ -98,10 +98,10 @@ class SimRig:
         self._clock = clock
         """The run's clock (``now_ns``): it dates the relay's heartbeat edges."""
         self.relay: SimRelay | None = None
+        """The modelled watchdog relay (``hardware.heartbeat``), made fresh by ``open``."""
         self._speed = speed
         """Run time per wall time: the relay file's timeout is in wall time."""
         self._relay_file: RelayFile | None = None
-        """The modelled watchdog relay (``hardware.heartbeat``), made fresh by ``open``."""
 
     def open(self) -> None:
         self.plant = make_plant(self.plant_cfg, self.period_s)
