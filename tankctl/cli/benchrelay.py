@@ -91,7 +91,7 @@ def heartbeat_row(figures: dict[str, float | None]) -> tuple[str, str, str, str]
     measured = (
         f"sim {figures['sim']:.2f}; daqmx {figures['daqmx']:.2f} "
         f"(with readback {figures['daqmx_readback']:.2f})"
-        + (f"; + nidaqmx Python layer {ni:.2f}" if ni is not None else "")
+        + (f"; through nidaqmx's Python layer {ni:.2f}" if ni is not None else "")
     )
     return (
         "heartbeat edge per cycle (µs, no driver C call: on the rig it is in write_us)",
