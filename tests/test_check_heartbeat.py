@@ -144,3 +144,71 @@ def test_on_the_virtual_tank_and_a_rig_without_relay(
     )
     assert out.returncode == 2 and out.stderr.count("\n") == 1
     assert "drives no heartbeat relay" in out.stderr
+
+
+def test_the_output_test_holds_the_relay_with_an_edge_after_each_write(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``check --output-test`` drives the pump through K1 as a run does: one edge after each
+    write, so the VFD has its enable during the test; 0 V and the line low after it."""
+    driver = FakeDriver()
+    lab, path = load_rig("lab-tank")
+    args = build_parser().parse_args(
+        ["check", "--rig", "lab-tank", "--reads", "5", "--output-test", "1.0", "--hold", "1"]
+    )
+    clock = VirtualClock()
+    driver.ai_override_v = 2.0
+    assert check._session(args, lab, path, DaqmxRig(lab, driver), clock, "19.5.0") == 0
+    names = [n for n in driver.call_names() if n in ("ao.write", "do.write")]
+    first = names.index("ao.write", names.index("do.write"))  # after the open's low
+    driving = names[first:]
+    assert driving[: 2 * 11] == ["ao.write", "do.write"] * 11  # 1 s at 0.1 s: 11 writes
+    assert driver.do_history[1:12] == [k % 2 == 0 for k in range(11)]
+    assert driver.ao_v == 0.0 and driver.do_history[-1] is False
+
+
+def test_a_relay_that_drops_ends_the_output_test_at_0_v() -> None:
+    from tankctl.runtime.rigcheck import OutputTestAborted, output_test
+
+    driver = FakeDriver()
+    lab = load_rig("lab-tank")[0]
+    hb = DaqmxHeartbeat(line=LINE, readback_line=BACK)
+    cfg = dataclasses.replace(lab, hardware=dataclasses.replace(lab.hardware, heartbeat=hb))
+    rig = DaqmxRig(cfg, driver)
+    rig.open()
+    clock = VirtualClock()
+    driver.clock = clock.now_ns
+    driver.k1_timeout_ns = 500_000_000
+    driver.ai_override_v = 2.0
+    real_read = rig.read
+
+    def read(t_ns: int):  # K1's contact opens 0.5 s into the test (a wiring fault)
+        if clock.now_ns() >= 500_000_000:
+            driver.k1_timeout_ns = 0
+        return real_read(t_ns)
+
+    rig.read = read  # type: ignore[method-assign]
+    with pytest.raises(OutputTestAborted, match="heartbeat relay on Dev1/port0/line0 dropped"):
+        output_test(rig, clock, 1.0, 2.0, lambda line: None)
+    assert driver.ao_v == 0.0
+    rig.close()
+
+
+def test_on_the_virtual_tank_the_output_test_runs_the_pump_through_the_relay(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from tankctl.config import SimHeartbeat
+    from tankctl.hal.sim.rig import SimRig
+
+    sim = load_rig("sim")[0]
+    cfg = dataclasses.replace(
+        sim, hardware=dataclasses.replace(sim.hardware, heartbeat=SimHeartbeat(0.5))
+    )
+    args = build_parser().parse_args(
+        ["check", "--reads", "50", "--output-test", "2.5", "--hold", "20", "--yes"]
+    )
+    clock = VirtualClock()
+    rig = SimRig(cfg, args.interval, spend=clock.spend, clock=clock.now_ns)
+    assert check._session(args, cfg, Path("sim.yaml"), rig, clock, "") == 0
+    assert rig.relay is not None and rig.relay.dropped_at_ns is None  # held throughout
+    assert rig.true_level_v > 0.3  # the pump filled the tank: the relay gave it power

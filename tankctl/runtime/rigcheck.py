@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from tankctl.core.errors import RigError
 from tankctl.core.units import s_to_ns, v_to_ma, v_to_pct
 from tankctl.hal import Reading, Rig, Status
+from tankctl.hal.relay import relay_of
 from tankctl.runtime.clock import Clock
 
 MAX_TEST_V = 2.5
@@ -115,7 +116,9 @@ def output_test(
     """Hold ``u_v`` for ``hold_s`` seconds, reading and showing the level; then 0 V.
 
     The 0 V write is in a ``finally``: Ctrl-C (KeyboardInterrupt), a read error or a
-    write error all end at 0 V before the exception goes on.
+    write error all end at 0 V before the exception goes on. A rig with a heartbeat relay
+    gets one edge after each write, as in a run, so K1 enables the pump for the test
+    (and a relay seen to drop ends the test at 0 V).
     """
     if not (math.isfinite(u_v) and 0.0 < u_v <= MAX_TEST_V):
         raise ValueError(f"output test voltage must be in (0, {MAX_TEST_V:g}] V, got {u_v:g}")
@@ -124,8 +127,14 @@ def output_test(
     every = max(1, round(show_every_s / interval_s))
     t0 = clock.now_ns()
     readings: list[Reading] = []
+    relay = relay_of(rig)
+    if relay is not None:
+        relay.rearm()  # K1 has been idle since open: the first edge picks it up
+    edge = relay.edge if relay is not None else _no_relay
     try:
         rig.write(u_v)
+        if not edge():
+            raise OutputTestAborted(relay.drop_detail() if relay else "")
         for k in range(1, steps + 1):
             clock.sleep_until(t0 + k * period_ns)
             r = rig.read(start_ns + k * period_ns)
@@ -133,6 +142,8 @@ def output_test(
             if r.status == Status.READ_ERROR:
                 raise OutputTestAborted(f"read failed during the output test: {r.message}")
             rig.write(u_v)
+            if not edge():
+                raise OutputTestAborted(relay.drop_detail() if relay else "")
             if k % every == 0 or k == steps:
                 show(
                     f"    t={k * interval_s:5.1f} s  pump {u_v:.3f} V  level "
@@ -141,6 +152,10 @@ def output_test(
     finally:
         rig.safe()
     return readings
+
+
+def _no_relay() -> bool:
+    return True
 
 
 class OutputTestAborted(RigError):
