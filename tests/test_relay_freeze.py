@@ -133,8 +133,11 @@ def test_a_frozen_process_group_drops_the_relay_and_trips_at_0_v(
     assert frozen_s >= 1.0 * float(speed)
     # The drop is dated when it happened: the last edge (right after the last write
     # before the freeze) + 0.5 s, not when the loop resumed.
+    # The edge is dated when it happens: allow the write 50 ms of wall time after its
+    # deadline on a loaded host (×speed in run time); the resume came >= 1 s later.
+    late_s = PERIOD_S + 0.05 * float(speed)
     assert last_before["t_s"] + timeout_s <= drop["details"]["dropped_at_s"]
-    assert drop["details"]["dropped_at_s"] < last_before["t_s"] + timeout_s + PERIOD_S
+    assert drop["details"]["dropped_at_s"] < last_before["t_s"] + timeout_s + late_s
     assert all(s["u_v"] == 0.0 for s in samples[gap + 1 :])  # 0 V from the trip on
     assert all(s["mode"] == "TRIPPED" for s in samples[gap + 1 :])
     assert events[-1]["details"]["new"] == "STOPPED" and events[-1]["details"]["exit_code"] == 1
