@@ -42,8 +42,8 @@ def test_the_examples_in_docs_api_md_run(lab: Path, capsys: pytest.CaptureFixtur
         except Exception as exc:
             raise AssertionError(f"docs/api.md block {i + 1} failed: {exc!r}\n{block}") from exc
     logs = sorted((lab / "runs").glob("*.mcap"))
-    assert len(logs) == 3  # run, session, tripped session
-    for log in logs:
+    assert len(logs) == 4  # run, session, tripped session, session refusing a str
+    for log in [*logs, lab / "live.mcap", lab / "plotted.mcap"]:  # + the Notebooks section's
         read_validated(log)
     assert "finished" in capsys.readouterr().out
 
@@ -124,8 +124,8 @@ def test_parquet_without_pyarrow_is_one_line_and_exit_2(
 
     assert main(["export", str(run.path), "--parquet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["tankctl export: --parquet needs pandas and pyarrow: pip install pandas "
-                   "pyarrow (or use --csv)"]  # fmt: skip
+    assert err == ["tankctl export: --parquet needs pandas and pyarrow: pip install "
+                   "'tankctl[data]' (or use --csv)"]  # fmt: skip
     assert not (lab / "r.parquet").exists()
 
 

@@ -12,10 +12,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tankctl.core.errors import UsageError
 from tankctl.core.provenance import __version__
 from tankctl.log.schema import SAMPLE_FIELDS, Stats
 from tankctl.log.writerprocess import CommandSink, Drained, RingPublisher, WriterView
-from tankctl.runtime.assembly import build_runtime, install_signals
+from tankctl.runtime.assembly import build_runtime, install_signals, make_rig
+from tankctl.runtime.clock import make_clock
 from tankctl.runtime.loop import RunResult, Runtime
 from tankctl.runtime.plan import RunPlan
 
@@ -147,13 +149,18 @@ class StatusLines:
 
 def summary(plan: RunPlan, runtime: Runtime, result: RunResult) -> str:
     size = ""
-    if plan.log_path is not None and plan.log_path.exists():
-        size = f" ({plan.log_path.stat().st_size / 1024:.0f} KiB)"
+    if plan.log_path is not None:
+        try:
+            size = f" ({plan.log_path.stat().st_size / 1024:.0f} KiB)"
+        except FileNotFoundError:
+            size = " (gone: deleted during the run)"
+        except OSError as exc:
+            size = f" ({exc.strerror or exc})"
     return "\n".join(
         [
             f"run ended: {result.reason} (exit {result.exit_code})",
             f"  samples {result.samples}  missed deadlines {result.misses}"
-            f"  dropped {result.dropped}  trips {result.trips}",
+            f"  dropped {result.dropped}  lost {result.lost}  trips {result.trips}",
             f"  final level {result.final_level_pct:.2f} %  setpoint {runtime.setpoint_pct:g} %"
             f"  mode {result.final_mode}",
             f"  log {plan.log_path}{size}" if plan.log_path else "  log: none",
@@ -184,6 +191,15 @@ def execute(
     terminal); otherwise plain status lines. ``commands_path``: a file or FIFO of
     operator command lines (tankctl.console.commandfile). ``foxglove``: (host, port)
     to stream the topics live (tankctl.console.foxglove)."""
+    clock = make_clock(plan.speed)
+    rig = make_rig(plan, clock)  # not opened: its description for the first line
+    if not console:
+        # The first line before the log or a process exists: standard output that cannot
+        # be written (> /dev/full) is one line and exit 2, with nothing left behind.
+        try:
+            _status_header(plan, rig.description)
+        except OSError as exc:
+            raise UsageError(f"standard output: cannot write: {exc.strerror or exc}") from None
     stream = None
     if foxglove is not None:
         from tankctl.console.foxglove import FoxgloveStream
@@ -211,7 +227,12 @@ def execute(
 
             file_feed = functools.partial(CommandFile, commands_path, wait_for_room=False)
         runtime, _ = build_runtime(
-            plan, log_process=stream is None, beside=beside, command_feed=file_feed
+            plan,
+            clock=clock,
+            rig=rig,
+            log_process=stream is None,
+            beside=beside,
+            command_feed=file_feed,
         )
     except BaseException:
         if stream is not None:
@@ -279,15 +300,18 @@ def _remove_supervisor_files(plan: RunPlan, supervisor_pid: int) -> None:
             path.unlink(missing_ok=True)
 
 
-def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
+def _status_header(plan: RunPlan, description: str) -> None:
     print(
-        f"tankctl {__version__}: {runtime.rig.description} · {plan.run.controller} "
+        f"tankctl {__version__}: {description} · {plan.run.controller} "
         f"(gains {plan.gains.name})"
         f"{' · Smith predictor' if plan.predictor is not None else ''}"
         f" · period {plan.run.period_s:g} s · speed {plan.run.speed} · "
         f"log {plan.log_path}",
         flush=True,
     )
+
+
+def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
     return StatusPrinter(
         runtime, plan.run.status_interval_s, lambda line: print(line, flush=True), plan.speed
     )

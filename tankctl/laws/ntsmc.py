@@ -29,14 +29,29 @@ Added to the paper's structure (docs/control.md; each is off at its default):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from tankctl.core.bounds import NONNEGATIVE, POSITIVE
 from tankctl.core.errors import ConfigError
 from tankctl.core.units import clamp
-from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or, sig
-from tankctl.laws.levelfilter import LevelFilter
-from tankctl.laws.reference import ReferenceModel
+from tankctl.laws import arrays
+from tankctl.laws.arrays import Array, Params
+from tankctl.laws.base import (
+    LawInput,
+    LawModel,
+    LawOutput,
+    LawTerms,
+    OutputLimits,
+    finite_or,
+    sig,
+)
+from tankctl.laws.levelfilter import LevelFilter, LevelFilterArray
+from tankctl.laws.reference import Reference, ReferenceArray, ReferenceModel
+
+_NAN = float("nan")
 
 
 @dataclass(frozen=True)
@@ -153,6 +168,8 @@ class Ntsmc:
                 offset_v=gains.reference_offset_v,
             )
         self.level_filter = LevelFilter(gains.level_tau_s) if gains.level_tau_s > 0.0 else None
+        self._base = self._s = _NAN
+        self._ref: Reference | None = None
 
     def reset(self) -> None:
         self.integral = 0.0
@@ -168,7 +185,7 @@ class Ntsmc:
         r, r_dot, r_ddot, theta, theta_dot = x.r_v, x.r_dot, x.r_ddot, x.theta_v, x.theta_dot
         u_ff = 0.0
         if self.reference is not None:
-            ref = self.reference.now(r, theta, x.dt_s)
+            self._ref = ref = self.reference.now(r, theta, x.dt_s)
             r, r_dot, r_ddot = ref.r_v, ref.r_dot, 0.0
             u_ff = g.reference_weight * ref.u_ff_v
         if self.level_filter is not None:
@@ -201,6 +218,8 @@ class Ntsmc:
             self._hand_over(gains.reference_weight * ref.handover_v)
         s = e_dot + self.integral
         u_raw = (base + gains.k * math.tanh(s / gains.omega)) / self.model.c
+        self._base = base  # the terms are recomputed from these on demand
+        self._s = s
         high, low = u_raw > self.u_max_v, u_raw < self.u_min_v
         if gains.tracking_s > 0.0 and gains.k > 0.0 and (high or low):
             limit = self.u_max_v if high else self.u_min_v
@@ -227,6 +246,19 @@ class Ntsmc:
         z = math.tanh(self.integral / g.omega) - self.model.c * u_v / g.k
         z = min(max(z, -0.999999), 0.999999)
         self.integral = finite_or(g.omega * math.atanh(z), self.integral)
+
+    def terms(self) -> tuple[float, ...]:
+        """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
+        g, c, ref = self.gains, self.model.c, self._ref
+        sw = g.k * math.tanh(self._s / g.omega) / c
+        if ref is None:
+            return (_NAN, self._base / c, sw, _NAN, _NAN, _NAN, _NAN)
+        ff = g.reference_weight * ref.u_ff_v
+        return (ff, (self._base - c * ff) / c, sw, ref.r_v, _NAN, _NAN, _NAN)
+
+    @property
+    def components(self) -> LawTerms:
+        return LawTerms(*self.terms())
 
     def initialize(self, u_v: float, x: LawInput) -> None:
         # Solve C·u = base + K·tanh((ė + I)/Ω) for I; if u is out of the law's reach
@@ -261,3 +293,88 @@ class Ntsmc:
             edge = g.omega * math.atanh(max(z_edge, -0.999999)) - e_dot
             return finite_or(min(0.0, edge) if edge >= target else target, target)
         return target
+
+
+class NtsmcArray:
+    """``Ntsmc`` over arrays of runs, expression for expression (tankctl/laws/arrays.py).
+
+    ``reference`` is the reference model's array form for the runs whose gains have
+    one (its ``on`` mask); None when no run has one."""
+
+    def __init__(
+        self,
+        gains: Sequence[NtsmcGains],
+        models: Sequence[LawModel],
+        limits: OutputLimits,
+        reference: ReferenceArray | None = None,
+    ):
+        self.p, self.m = Params(gains), Params(models)
+        self.lo, self.hi = limits.u_min_v, limits.u_max_v
+        self.reference = reference
+        self.integral = np.zeros(len(gains))
+        self.level_filter = LevelFilterArray(self.p.level_tau_s)
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        p, m, ref, sig = self.p, self.m, self.reference, arrays.sig
+        theta_raw = theta
+        if ref is not None:
+            u_ff, y_ref, y_ref_dot = ref.now(r, theta, dt)
+            r = np.where(ref.on, y_ref, r)
+            r_dot = np.where(ref.on, y_ref_dot, r_dot)
+            r_ddot = np.where(ref.on, 0.0, r_ddot)
+        if self.level_filter.on.any():
+            theta, theta_dot, r_f, r_dot_f = self.level_filter.update(
+                [theta, theta_dot, r, r_dot], dt
+            )
+            if ref is not None:
+                r = np.where(ref.on, r_f, r)
+                r_dot = np.where(ref.on, r_dot_f, r_dot)
+        e = r - theta
+        e_dot = r_dot - theta_dot
+        d_term = p.h4 * sig(e_dot, p.beta)
+        g = p.h1 * sig(e, p.alpha) + p.h2 * e + p.h3 * e * e * e + d_term
+        e_w = p.setpoint_weight * r - theta
+        g_out = p.h1 * sig(e_w, p.alpha) + p.h2 * e_w + p.h3 * e_w * e_w * e_w + d_term
+        b_level = p.model_weight_b * theta + p.feedforward_weight * r
+        base = (r_ddot + m.a * p.model_weight_a * theta_dot + m.b * b_level) + g_out
+        if ref is not None:
+            base = np.where(ref.on, base + m.c * u_ff, base)
+            ref.advance()
+            if ref.handing:
+                self._hand_over(ref.weight * ref.handover)
+        s = e_dot + self.integral
+        u_raw = (base + p.k * np.tanh(s / p.omega)) / m.c
+        self.integral = self._integrate(g, e_dot, base, u_raw, dt)
+        u = arrays.clamp(u_raw, self.lo, self.hi)
+        if ref is not None:
+            ref.observe(u, theta_raw, dt)
+        return u, u_raw, s
+
+    def _hand_over(self, u_v: Array) -> None:
+        """``Ntsmc._hand_over`` for the runs whose reference line changed."""
+        p = self.p
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.clip(
+                np.tanh(self.integral / p.omega) - self.m.c * u_v / p.k, -0.999999, 0.999999
+            )
+            moved = arrays.keep_finite(p.omega * np.arctanh(z), self.integral)
+        self.integral = np.where((u_v != 0.0) & (p.k > 0.0), moved, self.integral)
+
+    def _integrate(self, g: Array, e_dot: Array, base: Array, u_raw: Array, dt: float) -> Array:
+        """I after this cycle: the freeze rule, or back-calculation where tracking_s > 0."""
+        p, keep = self.p, arrays.keep_finite
+        high, low = u_raw > self.hi, u_raw < self.lo
+        freeze = (high & (g > 0.0)) | (low & (g < 0.0))
+        plain = np.where(freeze, self.integral, keep(self.integral + dt * g, self.integral))
+        track = (p.tracking_s > 0.0) & (p.k > 0.0) & (high | low)
+        if track.any():
+            with np.errstate(divide="ignore", invalid="ignore"):
+                limit = np.where(high, self.hi, self.lo)
+                z = np.clip((self.m.c * limit - base) / p.k, -TRACK_Z, TRACK_Z)
+                edge = p.omega * np.arctanh(z) - e_dot
+                frac = np.minimum(1.0, dt / p.tracking_s)
+                moved = self.integral + dt * g + frac * (edge - self.integral)
+            plain = np.where(track, keep(moved, self.integral), plain)
+        return plain

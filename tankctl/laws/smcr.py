@@ -25,14 +25,20 @@ clamped and e pushes further into the clamp (the NTSMC rule).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from tankctl.core.bounds import MAX_DEAD_TIME_S, MAX_PLANT_GAIN, NONNEGATIVE, POSITIVE, TAU
-from tankctl.core.units import SPAN_V, clamp
-from tankctl.laws.base import LawInput, LawModel, LawOutput, OutputLimits, finite_or
+import numpy as np
 
-PCT_PER_V = 100.0 / SPAN_V
-"""Level and output both span 0–5 V = 0–100 %."""
+from tankctl.core.bounds import MAX_DEAD_TIME_S, MAX_PLANT_GAIN, NONNEGATIVE, POSITIVE, TAU
+from tankctl.core.units import PCT_PER_V, clamp
+from tankctl.laws import arrays
+from tankctl.laws.arrays import Array, Params
+from tankctl.laws.base import LawInput, LawModel, LawOutput, LawTerms, OutputLimits, finite_or
+
+_NAN = float("nan")
+
+# Level and output both span 0–5 V = 0–100 % (PCT_PER_V of core.units).
 
 
 @dataclass(frozen=True)
@@ -101,6 +107,8 @@ class Smcr:
         self.u_max_v = limits.u_max_v
         self.integral = 0.0
         """∫e dt in %·s."""
+        self._x: LawInput | None = None
+        self._s = _NAN
 
     def reset(self) -> None:
         self.integral = 0.0
@@ -119,9 +127,24 @@ class Smcr:
         e, s_part, base = self._terms(x)
         s = t.sign_k * (s_part + t.lambda0 * self.integral)
         u_raw = (base + t.kd * s / (abs(s) + t.delta)) / PCT_PER_V
+        self._x = x  # the terms are recomputed from these on demand
+        self._s = s
         if not ((u_raw > self.u_max_v and e > 0.0) or (u_raw < self.u_min_v and e < 0.0)):
             self.integral = finite_or(self.integral + x.dt_s * e, self.integral)
         return LawOutput(clamp(u_raw, self.u_min_v, self.u_max_v), u_raw, s)
+
+    def terms(self) -> tuple[float, ...]:
+        """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
+        x, t, s = self._x, self.tuning, self._s
+        if x is None:
+            return (_NAN,) * 7
+        base = self._terms(x)[2]
+        sw = t.kd * s / (abs(s) + t.delta)
+        return (_NAN, base / PCT_PER_V, sw / PCT_PER_V, _NAN, _NAN, _NAN, _NAN)
+
+    @property
+    def components(self) -> LawTerms:
+        return LawTerms(*self.terms())
 
     def initialize(self, u_v: float, x: LawInput) -> None:
         # Solve u% = base + K_D·z, z = S/(|S| + δ), for ∫e; |z| < 1 is reachable.
@@ -158,3 +181,30 @@ class Smcr:
         z = min(max(z, -0.999999), 0.999999)
         s = z * t.delta / (1.0 - abs(z))
         return (t.sign_k * s - s_part) / t.lambda0
+
+
+class SmcrArray:
+    """``Smcr`` over arrays of runs, expression for expression (tankctl/laws/arrays.py)."""
+
+    def __init__(
+        self, gains: Sequence[SmcrGains], models: Sequence[LawModel], limits: OutputLimits
+    ):
+        self.t = Params([SmcrTuning(g) for g in gains])
+        self.lo, self.hi = limits.u_min_v, limits.u_max_v
+        self.integral = np.zeros(len(gains))
+
+    def update(
+        self, r: Array, r_dot: Array, r_ddot: Array, theta: Array, theta_dot: Array, dt: float
+    ) -> tuple[Array, Array, Array]:
+        t = self.t
+        theta_pct = theta * PCT_PER_V
+        e = (r - theta) * PCT_PER_V
+        s_part = -theta_dot * PCT_PER_V + t.lambda1 * e
+        base = theta_pct / t.k + t.p_gain * e
+        s = t.sign_k * (s_part + t.lambda0 * self.integral)
+        u_raw = (base + t.kd * s / (np.abs(s) + t.delta)) / PCT_PER_V
+        freeze = ((u_raw > self.hi) & (e > 0.0)) | ((u_raw < self.lo) & (e < 0.0))
+        self.integral = np.where(
+            freeze, self.integral, arrays.keep_finite(self.integral + dt * e, self.integral)
+        )
+        return arrays.clamp(u_raw, self.lo, self.hi), u_raw, s

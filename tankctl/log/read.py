@@ -245,6 +245,10 @@ class _Collector:
     def record(self, record: Any) -> None:
         from mcap.records import Attachment, Channel, Message, Metadata
 
+        if not self.topics and self.damage.headless:  # its channels were in the lost start
+            from tankctl.log.schema import LOG_CHANNELS
+
+            self.topics = {i: topic for i, (topic, _) in enumerate(LOG_CHANNELS, 1)}
         if isinstance(record, Message):
             topic = self.topics.get(record.channel_id)
             if topic is not None:
@@ -299,6 +303,15 @@ class _Collector:
             self.config = config
         else:
             self.config_problem = "config.yaml attachment is not a mapping"
+
+    def take(self, path: Path) -> RunData:
+        """What was collected since the last ``take``, as a ``RunData`` whose metadata,
+        config and problem counts are the whole file's so far; collecting goes on (the
+        order checks too). For a log read as it grows (``tankctl.log.tail``)."""
+        data = self.result(path)
+        self.columns = _Columns()
+        self.events, self.stats = [], []
+        return data
 
     def result(self, path: Path) -> RunData:
         samples, times = self.columns.result()

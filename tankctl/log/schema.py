@@ -38,6 +38,7 @@ EVENT_KINDS = (
     "operator",
     "overrun",
     "dropped",
+    "foxglove",
 )
 
 
@@ -64,6 +65,15 @@ class Sample(msgspec.Struct):
     write_us: float
     publish_us: float
     """Time the previous cycle spent handing its sample to the log queue."""
+    # The law's terms (tankctl.laws.base.LawTerms, docs/log-format.md): absent when the
+    # law has no such term, in MANUAL and after a trip. Same order as LawTerms.
+    u_ff_v: float | None = None
+    u_eq_v: float | None = None
+    u_sw_v: float | None = None
+    r_ref_v: float | None = None
+    u_p_v: float | None = None
+    u_i_v: float | None = None
+    u_d_v: float | None = None
 
 
 SAMPLE_FIELDS: tuple[str, ...] = Sample.__struct_fields__
@@ -102,6 +112,9 @@ class State(msgspec.Struct):
     """'sim' or 'daqmx'."""
     description: str
     """The rig's banner, e.g. 'SIMULATED TANK (fopdt)'."""
+    heartbeat_relay: str
+    """The heartbeat watchdog relay in the pump's enable: 'off' (none on this rig), 'held',
+    'toggling' (driven, not read back) or 'dropped' (the pump has no power)."""
 
 
 class Percentiles(msgspec.Struct):
@@ -126,6 +139,14 @@ class Stats(msgspec.Struct):
     """Samples dropped from the log queue since the start (must stay 0)."""
     queue_depth: int
 
+
+LOG_CHANNELS: tuple[tuple[str, type[msgspec.Struct]], ...] = (
+    (SAMPLE_TOPIC, Sample),
+    (EVENT_TOPIC, Event),
+    (STATS_TOPIC, Stats),
+)
+"""The log's channels in the order ``log.writer.RunLog`` registers them: schema and
+channel ids 1, 2, 3. A reader of a file whose start is gone (``log.scan``) uses it."""
 
 DESCRIPTIONS = {
     "t_s": "seconds since the start of the run (the cycle's deadline)",

@@ -6,6 +6,7 @@ The screen half of a run (console, status lines, summary) is ``tankctl.cli.sessi
 from __future__ import annotations
 
 import datetime as dt
+import os
 import platform
 import signal
 import sys
@@ -16,7 +17,7 @@ from pathlib import Path
 from types import FrameType
 
 from tankctl.config import SimHardware, typedload
-from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, UsageError
+from tankctl.core.errors import EXIT_FAULT, EXIT_INTERRUPTED, LogPathError, UsageError
 from tankctl.core.provenance import __version__, git_commit
 from tankctl.core.units import s_to_ns
 from tankctl.hal import Rig
@@ -50,6 +51,8 @@ def make_rig(plan: RunPlan, clock: Clock) -> Rig:
             seed=plan.seed,
             output_register=plan.sim_ao_path,
             valves=[(v.t_s, v.outflow_factor) for v in valves],
+            clock=clock.now_ns,
+            speed=plan.speed,
         )
     from tankctl.hal.daqmx.driver import load_driver
     from tankctl.hal.daqmx.rig import DaqmxRig
@@ -80,6 +83,9 @@ def run_metadata(plan: RunPlan, rig: Rig, start_utc: str) -> dict[str, str]:
         "speed": plan.run.speed,
         "profile": plan.profile.name if plan.profile else "",
         "host": platform.node(),
+        # The process that runs the loop: a reader following the log while it is written
+        # (tankctl.follow) tells a writer gone from one that is only quiet.
+        "pid": str(os.getpid()),
         "python": platform.python_version(),
         "start_utc": start_utc,
     }
@@ -118,15 +124,22 @@ def build_runtime(
     log = None
     if plan.log_path is not None:
         log = RunLog(plan.log_path, library=f"tankctl {__version__}")
-        log.metadata("run", run_metadata(plan, rig, start_utc))
-        log.attach(
-            "config.yaml",
-            "application/yaml",
-            yaml.dump(
-                plan.resolved(), Dumper=_no_alias_dumper(), sort_keys=False, allow_unicode=True
-            ).encode(),
-            wall0,
-        )
+        try:
+            log.metadata("run", run_metadata(plan, rig, start_utc))
+            log.attach(
+                "config.yaml",
+                "application/yaml",
+                yaml.dump(
+                    plan.resolved(), Dumper=_no_alias_dumper(), sort_keys=False, allow_unicode=True
+                ).encode(),
+                wall0,
+            )
+            log.flush()  # on disk now: a full file system is found here, before the rig
+        except OSError as exc:
+            _discard(log)
+            raise LogPathError(
+                f"--log {plan.log_path}: cannot write the log: {exc.strerror or exc}"
+            ) from None
     run = plan.run
     controller = Controller(
         plan.gains,
@@ -187,11 +200,19 @@ def build_runtime(
     return runtime, log
 
 
+def _discard(log: RunLog) -> None:
+    """A log that could not even take its header: closed and removed (no stub left)."""
+    import contextlib
+
+    with contextlib.suppress(Exception):
+        log.close_here()
+    with contextlib.suppress(OSError):
+        log.path.unlink()
+
+
 def _can_fork_writer() -> bool:
     """POSIX fork, and no other thread yet (a fork copies only the calling thread).
     Windows keeps the in-process writer thread."""
-    import os
-
     return sys.platform != "win32" and hasattr(os, "fork") and threading.active_count() == 1
 
 

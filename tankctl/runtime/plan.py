@@ -24,6 +24,7 @@ from tankctl.config import (
     RigConfig,
     RunConfig,
     SimHardware,
+    heartbeat_period_refusal,
     load_gains,
     load_profile,
     load_rig,
@@ -35,7 +36,7 @@ from tankctl.core.bounds import MAX_SEED
 from tankctl.core.errors import ConfigError, LogPathError, UsageError
 from tankctl.core.names import LAWS
 from tankctl.core.provenance import __version__
-from tankctl.laws.user import is_user_law, load_law_class
+from tankctl.laws.user import UserLaw, is_user_law, load_law_class
 from tankctl.runtime.flags import FLAG_OF, RUN_FLAGS
 from tankctl.runtime.safety import setpoint_refusal
 
@@ -60,6 +61,8 @@ class RunPlan:
     flags: dict[str, Any] = field(default_factory=dict)
     sim_ao_path: Path | None = None
     """Sim only: the file that holds the virtual analog output (``tankctl.hal.sim.register``)."""
+    sim_ao_claim: Any = None
+    """The ``RegisterClaim`` (flock) on ``sim_ao_path`` held for the run: one run per register."""
     predictor: PredictorModel | None = None
     """The Smith predictor's model (``--predictor smith``), None without one."""
     heartbeat_path: Path | None = None
@@ -126,6 +129,7 @@ def plan_run(
     sim_ao: str | None = None,
     predictor: str | None = None,
     predictor_model: str | None = None,
+    claim_sim_ao: bool = True,
 ) -> RunPlan:
     # Flags first, before any file is read: an empty value is a mistake (a shell variable
     # that was not set), not "use the default" (--rig '' would pick $TANKCTL_RIG: the rig).
@@ -189,9 +193,11 @@ def plan_run(
     rig_cfg, rig_path = load_rig(run.rig)
     gain_set, gains_path = load_gains(run.gains)
     if is_user_law(run.controller):
-        # Imported now: a missing module or class is one line before any rig opens.
+        # Imported and built once now: a missing module or class, or one that fails or
+        # exits while imported or built, is one line before any child or rig starts (the
+        # loop process builds its own, as it would any law).
         try:
-            load_law_class(run.controller)
+            UserLaw(run.controller, load_law_class(run.controller), rig_cfg.output)
         except ConfigError as exc:
             raise UsageError(f"--controller: {exc}") from None
     else:
@@ -215,11 +221,15 @@ def plan_run(
     all_faults = tuple(prof.faults if prof else ()) + tuple(faults)
     if all_faults and not sim:
         raise UsageError("--fault: faults can only be injected into the virtual tank")
-    sim_ao_path = None
+    sim_ao_path = sim_ao_claim = None
     if sim_ao is not None:
         if not sim:
             raise UsageError("--sim-ao: only the virtual tank has a file for its output")
-        sim_ao_path = _check_register_path(Path(sim_ao))
+        sim_ao_path, sim_ao_claim = _check_register_path(Path(sim_ao), claim_sim_ao)
+
+    relay_refusal = heartbeat_period_refusal(rig_cfg.hardware.heartbeat, run.period_s)
+    if relay_refusal is not None:
+        raise ConfigError(relay_refusal, file=str(rig_path))
 
     setpoints = setpoint_schedule(run.setpoint_pct, prof)
     for _, pct in setpoints:
@@ -264,6 +274,7 @@ def plan_run(
         log_path=log_path,
         flags=recorded_flags,
         sim_ao_path=sim_ao_path,
+        sim_ao_claim=sim_ao_claim,
         predictor=model,
     )
 
@@ -309,11 +320,30 @@ def _unique(path: Path) -> Path:
     return candidate
 
 
-def _check_register_path(path: Path) -> Path:
-    from tankctl.hal.sim.register import MAGIC, RegisterError, read_register
+def _check_register_path(path: Path, claim: bool = True) -> tuple[Path, Any]:
+    """The register path checked, and its claim (``RegisterClaim``: held for the run; None
+    with ``claim=False``, a loop whose supervisor holds it)."""
+    from tankctl.hal.sim.register import (
+        MAGIC,
+        RegisterClaim,
+        RegisterError,
+        RegisterInUseError,
+        read_register,
+    )
     from tankctl.runtime.parentwatch import pid_alive
 
-    if path.exists():
+    held = None
+    if claim:
+        if not path.exists() and (not path.parent.is_dir() or not os.access(path.parent, os.W_OK)):
+            raise UsageError(f"--sim-ao {path}: directory {path.parent} is not writable")
+        # The lock first, then the checks: two runs started at once cannot both pass.
+        try:
+            held = RegisterClaim(path)
+        except RegisterInUseError:
+            raise UsageError(f"--sim-ao {path}: in use by another run") from None
+        except RegisterError as exc:
+            raise UsageError(f"--sim-ao {exc}") from None
+    if path.exists() and path.stat().st_size > 0:
         try:
             with open(path, "rb") as f:
                 ok = f.read(len(MAGIC)) == MAGIC
@@ -326,12 +356,13 @@ def _check_register_path(path: Path) -> Path:
         except RegisterError as exc:
             raise UsageError(f"--sim-ao {path}: {exc}") from None
         # The register holds the pid of its last writer (or creator): a live one other
-        # than us (or our supervisor, that created it) is another run's pump output.
+        # than us (or our supervisor, that created it) is another run's pump output (the
+        # check that is left where there is no flock).
         if holder not in (0, os.getpid(), os.getppid()) and pid_alive(holder):
             raise UsageError(f"--sim-ao {path}: in use by another run (pid {holder})")
-    elif not path.parent.is_dir() or not os.access(path.parent, os.W_OK):
+    elif not claim and (not path.parent.is_dir() or not os.access(path.parent, os.W_OK)):
         raise UsageError(f"--sim-ao {path}: directory {path.parent} is not writable")
-    return path
+    return path, held
 
 
 MAX_NAME_BYTES = 255

@@ -70,6 +70,11 @@ def register(sub: Any) -> None:
         action="store_true",
         help="print the gains comparison table (Markdown; -o writes it to a file)",
     )
+    p.add_argument(
+        "--write-docs",
+        action="store_true",
+        help="with --report: rewrite the generated tables of docs/tuning.md (in a clone)",
+    )
     p.set_defaults(handler=main)
 
 
@@ -92,6 +97,10 @@ def main(args: argparse.Namespace) -> int:
         raise UsageError("--budget: must be at least 1")
     if args.popsize is not None and args.popsize < 2:
         raise UsageError("--popsize: must be at least 2")
+    try:
+        import cma  # noqa: F401 - the search itself imports it (batch/tune.py)
+    except ImportError:
+        raise UsageError("tune needs the cma package: pip install 'tankctl[tune]'") from None
     return _run_tune(args)
 
 

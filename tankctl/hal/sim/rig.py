@@ -20,11 +20,13 @@ from tankctl.config import Plant, RigConfig, SimHardware
 from tankctl.core.errors import WriteError
 from tankctl.core.units import SPAN_V, pct_to_v, s_to_ns
 from tankctl.hal import Reading, Status
+from tankctl.hal.relay import SimRelay
 from tankctl.hal.scaling import to_reading
 from tankctl.hal.sim.actuator import Actuator
 from tankctl.hal.sim.faults import FaultSet
 from tankctl.hal.sim.plants import PlantModel, make_plant, outflow_factor_at
 from tankctl.hal.sim.register import LOOP, OutputRegister
+from tankctl.hal.sim.relayfile import RelayFile, relay_path
 from tankctl.hal.sim.sensor import SensorChain
 
 
@@ -54,6 +56,8 @@ class SimRig:
         seed: int | None = None,
         output_register: Path | None = None,
         valves: Sequence[tuple[float, float]] = (),
+        clock: Callable[[], int] | None = None,
+        speed: float = 1.0,
     ):
         hw = rig.hardware
         assert isinstance(hw, SimHardware)
@@ -91,6 +95,13 @@ class SimRig:
         self._latency_ns = s_to_ns(hw.sensor.latency_s)
         self.register_path = output_register
         self._register: OutputRegister | None = None
+        self._clock = clock
+        """The run's clock (``now_ns``): it dates the relay's heartbeat edges."""
+        self.relay: SimRelay | None = None
+        """The modelled watchdog relay (``hardware.heartbeat``), made fresh by ``open``."""
+        self._speed = speed
+        """Run time per wall time: the relay file's timeout is in wall time."""
+        self._relay_file: RelayFile | None = None
 
     def open(self) -> None:
         self.plant = make_plant(self.plant_cfg, self.period_s)
@@ -99,6 +110,16 @@ class SimRig:
         )
         self._outflow_factor = 1.0
         self._n = 0
+        # A new run re-arms the relay.
+        hb = self.hw.heartbeat
+        self.relay = None
+        if hb is not None:
+            mirror = None
+            if self.register_path is not None:
+                wall_ns = round(hb.timeout_s / self._speed * 1e9) if self._speed < math.inf else 0
+                self._relay_file = RelayFile.create(relay_path(self.register_path), wall_ns)
+                mirror = self._relay_file.edge
+            self.relay = SimRelay(hb.timeout_s, self._clock, mirror)
         self._quiet_until_s = -math.inf if self.faults else math.inf
         if self.register_path is not None:
             path = self.register_path
@@ -122,7 +143,7 @@ class SimRig:
         assert plant is not None, "read before open"
         target = t_ns // self.period_ns
         pump_faults, load_faults = self._pump_faults, self._load_faults
-        actuator, valves = self.actuator, self.valves
+        actuator, valves, relay = self.actuator, self.valves, self.relay
         while self._n < target:
             self._n += 1
             t_s = self._n * self.period_s
@@ -132,7 +153,10 @@ class SimRig:
                     self._outflow_factor = factor
                     plant.set_outflow_factor(factor)
             u_plant_v = self.u_v if actuator is None else actuator.step(self.u_v)
-            if pump_faults and self.faults.active("pump_failure", t_s) is not None:
+            pump_down = pump_faults and self.faults.active("pump_failure", t_s) is not None
+            if relay is not None and not relay.powered((self._n - 1) * self.period_ns):
+                pump_down = True  # the relay cut the pump's enable, whatever the AO holds
+            if pump_down:
                 u_plant_v = 0.0
             if load_faults:
                 # A load adds at the plant's input (lost inflow or extra outflow): it is
@@ -140,6 +164,8 @@ class SimRig:
                 u_plant_v += self.faults.active("load", t_s) or 0.0
             plant.step(u_plant_v)
         self._t_s = t_s = target * self.period_s
+        if relay is not None:
+            relay.sync(target * self.period_ns)
         if self._latency_ns:
             self.spend(self._latency_ns)
         if t_s >= self._quiet_until_s:  # never without faults
@@ -204,6 +230,11 @@ class SimRig:
 
     def close(self) -> None:
         self.is_open = False
+        if self.relay is not None:
+            self.relay.stop()
+        if self._relay_file is not None:
+            self._relay_file.close()
+            self._relay_file = None
         if self._register is not None:
             self._register.close()
             self._register = None
