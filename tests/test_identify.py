@@ -60,8 +60,9 @@ def test_identify_run_recovers_eq29_within_5_percent(
 ) -> None:
     """The Done-when check: a simulated open-loop step of the Eq 29 plant (noise, 12-bit)."""
     log, model, png = tmp_path / "step.mcap", tmp_path / "rig.yaml", tmp_path / "fit.png"
-    code, out, err = run(capsys, "identify", "--run", "--log", str(log), "-o", str(model),
-                         "--json", *(["--plot", str(png)] if _mpl() else []))  # fmt: skip
+    plot = ["--plot", str(png)] if _mpl() else []
+    code, out, err = run(capsys, "identify", "--run", "--single-step", "--log", str(log),
+                         "-o", str(model), "--json", *plot)  # fmt: skip
     assert code == 0, err
     doc = json.loads(out)
     assert doc["step"]["u0_v"] == 0.0 and doc["step"]["u1_v"] == 3.5
@@ -140,8 +141,8 @@ def test_the_step_test_runs_with_the_safety_checks_active(
     profile = tmp_path / "big.yaml"
     profile.write_text("plant: {model: fopdt, gain: 1.0, tau_s: 20.0, dead_time_s: 1.0}\n")
     log = tmp_path / "trip.mcap"
-    code, out, _ = run(capsys, "identify", "--run", "--profile", str(profile), "--u1", "5",
-                       "--log", str(log), "--duration", "200")  # fmt: skip
+    code, out, _ = run(capsys, "identify", "--run", "--single-step", "--profile", str(profile),
+                       "--u1", "5", "--log", str(log), "--duration", "200")  # fmt: skip
     assert code == 1 and "TRIPPED" in out
     samples = read_validated(log)["/tank/sample"]
     tripped = [s for s in samples if s["mode"] == "TRIPPED"]
@@ -154,11 +155,11 @@ def test_the_step_test_runs_with_the_safety_checks_active(
     [
         (["identify"], "give a log"),
         (["identify", "x.mcap", "--run"], "give a log"),
-        (["identify", "--run", "--u1", "6"], "--u1 6: outside the output limits"),
-        (["identify", "--run", "--u1", "0"], "no step"),
-        (["identify", "--run", "--step-at", "400"], "--step-at"),
-        (["identify", "--run", "--step-at", "0"], "after its start"),
-        (["identify", "--run", "-o", "/nonexistent/m.yaml"], "does not exist"),
+        (["identify", "--run", "--single-step", "--u1", "6"], "--u1 6: outside the output limits"),
+        (["identify", "--run", "--single-step", "--u1", "0"], "no step"),
+        (["identify", "--run", "--single-step", "--step-at", "400"], "--step-at"),
+        (["identify", "--run", "--single-step", "--step-at", "0"], "after its start"),
+        (["identify", "--run", "--single-step", "-o", "/nonexistent/m.yaml"], "does not exist"),
     ],
 )
 def test_identify_bad_input_is_one_line(

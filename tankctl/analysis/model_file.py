@@ -5,6 +5,12 @@
     provenance: {...}               # the step, both fits, their errors
     plant: {model: fopdt, gain: 0.64, tau_s: 35.0, dead_time_s: 4.0}
     model: {a: 0.2786, b: 0.00714, c: 0.00457}
+    chosen: sqrt-dead-zone          # from a staircase; absent (fopdt) in single-step files
+    tank: {dead_zone_v: 0.8, inflow_per_s: 0.031, outflow_per_s: 0.072, dead_time_s: 7.2,
+           full_scale_v: 5.0, rms_v: 0.0049}
+    fopdt_rms_v: 0.48              # the whole-staircase FOPDT's error, beside the tank's
+    points: [{u0_v: 0, u1_v: 2, y0_v: 0, y1_v: 0.37, gain: 0.19, tau_s: 14, dead_time_s: 8.3,
+              rms_v: 0.0057}, ...]  # one FOPDT per step of the staircase
 
 ``plant`` has exactly the keys of a profile's or rig file's ``plant:`` block
 (the virtual tank loads it) and ``model`` those of a gain set's ``model:``
@@ -16,10 +22,48 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from tankctl.analysis.identify import Fit, taylor_reduction
 from tankctl.config import FopdtPlant, LawModel, load_named, typedload
+
+_POS = {"gt": 0.0}
+_NONNEG = {"ge": 0.0}
+
+
+@dataclass(frozen=True)
+class TankModel:
+    """The √h tank with a pump dead zone fitted over a staircase
+    (``tankctl.analysis.tankfit.SqrtTank``): dh/dt = a·f(u(t − L)) − b·√h."""
+
+    dead_zone_v: float = field(default=0.0, metadata={"ge": 0.0, "lt": 100.0})
+    inflow_per_s: float = field(default=1.0, metadata=_POS)
+    outflow_per_s: float = field(default=1.0, metadata=_POS)
+    dead_time_s: float = field(default=0.0, metadata={"ge": 0.0, "le": 300.0})
+    full_scale_v: float = field(default=5.0, metadata={"gt": 0.0, "le": 100.0})
+    rms_v: float = field(default=0.0, metadata=_NONNEG)
+
+    def check(self) -> None:
+        if self.dead_zone_v >= self.full_scale_v:
+            raise ValueError("dead_zone_v must be below full_scale_v")
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """One step of a staircase and the FOPDT fitted to it (local K, T, t_d)."""
+
+    u0_v: float
+    u1_v: float
+    y0_v: float
+    y1_v: float
+    gain: float
+    tau_s: float = field(metadata=_POS)
+    dead_time_s: float = field(metadata=_NONNEG)
+    rms_v: float = field(default=0.0, metadata=_NONNEG)
+
+    def check(self) -> None:
+        if self.u0_v == self.u1_v:
+            raise ValueError("u0_v and u1_v are equal: not a step")
 
 
 @dataclass(frozen=True)
@@ -29,6 +73,15 @@ class ModelFile:
     provenance: dict[str, Any] = field(default_factory=dict)
     plant: FopdtPlant = field(default_factory=FopdtPlant)
     model: LawModel = field(default_factory=LawModel)
+    chosen: Literal["fopdt", "sqrt-dead-zone"] = "fopdt"
+    """Which model fitted the staircase best (``plant`` is always the FOPDT)."""
+    tank: TankModel | None = None
+    fopdt_rms_v: float | None = field(default=None, metadata=_NONNEG)
+    points: tuple[OperatingPoint, ...] = ()
+
+    def check(self) -> None:
+        if self.chosen == "sqrt-dead-zone" and self.tank is None:
+            raise ValueError("chosen: sqrt-dead-zone needs a tank: block")
 
 
 def load_model(name: str) -> tuple[ModelFile, Path]:
@@ -71,11 +124,63 @@ def model_file(
     )
 
 
+def staircase_model_file(fit: Any, *, name: str, description: str, log: str) -> ModelFile:
+    """The model file of a staircase (``tankctl.analysis.staircase.StaircaseFit``):
+    the √h tank, the choice and the per-point table. ``plant``/``model`` are the
+    whole-staircase FOPDT when it is chosen; with the √h tank chosen (no one FOPDT fits)
+    they are the middle operating point's FOPDT, the law's local model there."""
+
+    k = fit.fopdt if fit.chosen == "fopdt" else fit.points[len(fit.points) // 2].model
+    law = taylor_reduction(k)
+    t = fit.tank
+    r = _rounded
+    return ModelFile(
+        name=name,
+        description=description,
+        provenance={
+            "method": "staircase: least squares over every step",
+            "plant": "the whole staircase"
+            if fit.chosen == "fopdt"
+            else f"operating point {len(fit.points) // 2 + 1} of {len(fit.points)}",
+            "reduction": "e^-Ls ~ 1/(1+Ls): A = (T+L)/(T·L), B = 1/(T·L), C = K/(T·L)",
+            "log": log,
+        },
+        plant=FopdtPlant(gain=r(k.gain), tau_s=r(k.tau_s), dead_time_s=r(k.dead_time_s)),
+        model=LawModel(a=r(law.a), b=r(law.b), c=r(law.c)),
+        chosen=fit.chosen,
+        tank=TankModel(
+            dead_zone_v=r(t.dead_zone_v),
+            inflow_per_s=r(t.inflow_per_s),
+            outflow_per_s=r(t.outflow_per_s),
+            dead_time_s=r(t.dead_time_s),
+            full_scale_v=r(t.full_scale_v),
+            rms_v=r(fit.tank_rms_v),
+        ),
+        fopdt_rms_v=r(fit.fopdt_rms_v),
+        points=tuple(
+            OperatingPoint(
+                u0_v=r(p.u0_v),
+                u1_v=r(p.u1_v),
+                y0_v=r(p.y0_v),
+                y1_v=r(p.y1_v),
+                gain=r(p.model.gain),
+                tau_s=r(p.model.tau_s),
+                dead_time_s=r(p.model.dead_time_s),
+                rms_v=r(p.rms_v),
+            )
+            for p in fit.points
+        ),
+    )
+
+
 def dump(model: ModelFile) -> str:
     import yaml
 
     doc = typedload.to_plain(model)
     doc["plant"].pop("initial_level_pct", None)  # a property of a run, not of the plant
+    if model.tank is None and not model.points:  # a single step: the old form exactly
+        for key in ("chosen", "tank", "fopdt_rms_v", "points"):
+            doc.pop(key, None)
     header = (
         "# Model file written by tankctl identify. `plant` loads as the virtual tank's\n"
         "# plant (a profile's or rig file's plant: block), `model` as a gain set's model:\n"

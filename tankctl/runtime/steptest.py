@@ -84,6 +84,14 @@ def find_output_step(samples: dict[str, np.ndarray], at_s: float | None = None) 
     )
 
 
+def output_steps(samples: dict[str, np.ndarray]) -> list[OutputStep]:
+    """Every output step made in MANUAL, in order (a staircase's operating points)."""
+    t, u, mode = samples["t_s"], samples["u_v"], samples["mode"]
+    changed = np.zeros(len(t), dtype=bool)
+    changed[1:] = (u[1:] != u[:-1]) & (mode[1:] == "MANUAL") & (mode[:-1] == "MANUAL")
+    return [find_output_step(samples, float(t[i])) for i in np.flatnonzero(changed)]
+
+
 def default_log_path(log_dir: str = "runs") -> Path:
     stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%dT%H%M%SZ")
     return Path(log_dir) / f"{stamp}-step.mcap"

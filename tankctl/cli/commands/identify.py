@@ -22,8 +22,37 @@ def register(sub: Any) -> None:
         "--step-at, every safety check active (lock-step on the virtual tank).",
     )
     p.add_argument("log", nargs="?", metavar="RUN.mcap", help="a log with a MANUAL output step")
+    p.add_argument(
+        "--single-step",
+        action="store_true",
+        help="with --run: one step --u0 → --u1 instead of the staircase",
+    )
+    p.add_argument(
+        "--staircase",
+        action="store_true",
+        help="with a log: fit every MANUAL output step of it as a staircase",
+    )
+    p.add_argument(
+        "--levels",
+        metavar="V,V,...",
+        help="the staircase's output levels (default 40,55,75,90,65 %% of the output range)",
+    )
+    p.add_argument(
+        "--min-hold", type=float, default=60.0, metavar="S", help="staircase: hold ≥ S (60)"
+    )
+    p.add_argument(
+        "--max-hold",
+        type=float,
+        default=400.0,
+        metavar="S",
+        help="staircase: a step not settled after S seconds ends anyway (400)",
+    )
     p.add_argument("--at", type=float, metavar="S", help="use the first output step at/after S")
-    p.add_argument("--run", action="store_true", help="run the step test instead of reading a log")
+    p.add_argument(
+        "--run",
+        action="store_true",
+        help="run the test instead of reading a log (a staircase unless --single-step)",
+    )
     p.add_argument("--rig", metavar="NAME|PATH", help="rig for --run (default: sim)")
     p.add_argument("--profile", metavar="NAME|PATH", help="profile for --run (its plant, faults)")
     p.add_argument("--u0", type=float, default=0.0, metavar="V", help="output before the step")
@@ -79,6 +108,10 @@ def main(args: argparse.Namespace) -> int:
     from tankctl.log.read import exit_code
 
     _check(args)
+    if (args.run and not args.single_step) or (args.log and args.staircase):
+        from tankctl.cli.commands.identify_staircase import staircase_main
+
+        return staircase_main(args)
     found = _identify(args)
     if isinstance(found, int):
         return found  # the step test did not finish
@@ -94,6 +127,10 @@ def _check(args: argparse.Namespace) -> None:
 
     if bool(args.log) == bool(args.run):
         raise UsageError("give a log with a MANUAL output step, or --run to run a step test")
+    if args.single_step and not args.run:
+        raise UsageError("--single-step goes with --run (a log's single step is the default)")
+    if args.staircase and args.run:
+        raise UsageError("--staircase reads a log; --run runs a staircase by default")
     for flag, value in (("--at", args.at), ("--final-window", args.final_window),
                         ("--duration", args.duration), ("--smooth", args.smooth)):  # fmt: skip
         if value is not None and (not math.isfinite(value) or value < 0):

@@ -1,0 +1,89 @@
+"""Identification from a staircase of open-loop output steps (``identify --run``).
+
+Each step is one operating point: an FOPDT is fitted to its segment with the
+single-step fits (``tankctl.analysis.identify.fit_all``, least squares). Over the
+whole staircase one FOPDT and one √h tank with a dead zone are fitted
+(``tankctl.analysis.tankfit``); the model with the lower RMS of simulated vs measured
+level is chosen, the √h tank (one parameter more) only if its RMS is below
+``PARSIMONY`` times the FOPDT's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tankctl.analysis import tankfit
+from tankctl.analysis.identify import Fopdt, fit_all
+
+PARSIMONY = 0.8
+"""The √h tank is chosen only if its RMS is below this share of the FOPDT's."""
+
+FOPDT = "fopdt"
+SQRT = "sqrt-dead-zone"
+
+
+@dataclass(frozen=True)
+class PointFit:
+    """One operating point: the step and the FOPDT fitted to its segment."""
+
+    u0_v: float
+    u1_v: float
+    y0_v: float
+    y1_v: float
+    """The level at the end of the segment (mean of its last 10 s)."""
+    model: Fopdt
+    rms_v: float
+
+
+@dataclass(frozen=True)
+class StaircaseFit:
+    points: list[PointFit]
+    fopdt: Fopdt
+    fopdt_rms_v: float
+    tank: tankfit.SqrtTank
+    tank_rms_v: float
+    chosen: str
+
+    @property
+    def chosen_rms_v(self) -> float:
+        return self.tank_rms_v if self.chosen == SQRT else self.fopdt_rms_v
+
+
+def fit_staircase(
+    samples: dict[str, np.ndarray], output_steps: Sequence[Any], full_scale_v: float = 5.0
+) -> StaircaseFit:
+    """The per-point table and both whole-staircase fits (ValueError: nothing to fit).
+
+    ``output_steps`` are the log's MANUAL output steps in order
+    (``tankctl.runtime.steptest.output_steps``); ``full_scale_v`` the dead zone's."""
+    steps = [s for s in output_steps if s.t_end_s - s.t_step_s >= 10.0]
+    if len(steps) < 2:
+        raise ValueError(f"{len(steps)} output step(s) of 10 s or more: a staircase needs 2")
+    points = []
+    for s in steps:
+        ls = fit_all(s.t_s, s.level_v, s.du_v, t_step_s=s.t_step_s, y0=s.y0_v)[1]
+        tail = s.level_v[s.t_s >= s.t_end_s - 10.0]
+        y1 = float(np.nanmean(tail))
+        points.append(PointFit(s.u0_v, s.u1_v, s.y0_v, y1, ls.model, ls.rms_v))
+    t, u, y = samples["t_s"], samples["u_v"], samples["level_v"]
+    inside = (t >= steps[0].t_step_s - 5.0) & (t <= steps[-1].t_end_s)
+    trace = tankfit.resample(t[inside], u[inside], y[inside])
+    dead = float(np.median([p.model.dead_time_s for p in points]))
+    first = points[len(points) // 2].model
+    k, tau, dead_f = tankfit.fit_fopdt(trace, (first.gain, first.tau_s, dead))
+    fopdt = Fopdt(k, tau, dead_f)
+    fopdt_rms = tankfit.rms_v(trace, tankfit.simulate_fopdt(trace, k, tau, dead_f))
+    start = tankfit.sqrt_start(
+        [(p.u1_v, p.y1_v) for p in points if p.y1_v > 0.0],
+        [(0.5 * (p.y0_v + p.y1_v), p.model.tau_s) for p in points if p.y0_v > 0.0],
+        dead,
+        full_scale_v,
+    )
+    tank = tankfit.fit_sqrt(trace, start)
+    tank_rms = tankfit.rms_v(trace, tankfit.simulate_sqrt(trace, tank))
+    chosen = SQRT if tank_rms < PARSIMONY * fopdt_rms else FOPDT
+    return StaircaseFit(points, fopdt, fopdt_rms, tank, tank_rms, chosen)
