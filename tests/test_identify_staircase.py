@@ -6,6 +6,7 @@ each is asserted against the plant the rig file builds."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -65,7 +66,11 @@ def test_a_fopdt_tank_chooses_the_fopdt_and_recovers_k_t_l(
 def test_a_sqrt_tank_with_a_dead_zone_chooses_it_and_recovers_the_dead_zone(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    doc, log, model, _ = _identify(tmp_path, capsys, "sim-real")
+    png = tmp_path / "staircase.png"
+    plot = ["--plot", str(png)] if importlib.util.find_spec("matplotlib") else []
+    doc, log, model, _ = _identify(tmp_path, capsys, "sim-real", *plot)
+    if plot:
+        assert png.read_bytes()[:4] == b"\x89PNG"
     rig, _ = load_rig("sim-real")
     area, k_pump, k_valve, _dead = torricelli_constants(rig.hardware.plant)  # type: ignore[union-attr]
     true = SqrtTank(0.8, k_pump / area, k_valve / area, 0.0)

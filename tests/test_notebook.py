@@ -14,8 +14,11 @@ LOGS = {
     # notebook: (logs it writes, samples each, None: not fixed — a real-time run)
     "two-laws.ipynb": (2, 3001),
     "live-run.ipynb": (1, None),
-    "commissioning.ipynb": (4, 3001),  # the step test, then three runs of 300 s
+    "commissioning.ipynb": (4, 3001),  # the staircase, then three runs of 300 s
 }
+STAIRCASE = {"staircase.mcap": 10963}
+"""Logs whose length is their own: identify's staircase ends when its last step settles
+(lock-step on sim-real with its seed: deterministic)."""
 
 
 @pytest.mark.slow
@@ -39,7 +42,8 @@ def test_the_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.Monke
     assert len(logs) == count
     for log in logs:
         n = len(read_validated(log)["/tank/sample"])
-        assert n == samples or (samples is None and n > 100)
+        expected = STAIRCASE.get(log.name, samples)
+        assert n == expected or (expected is None and n > 100), log.name
 
 
 def test_there_is_a_notebook() -> None:

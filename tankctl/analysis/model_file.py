@@ -79,6 +79,19 @@ class ModelFile:
     fopdt_rms_v: float | None = field(default=None, metadata=_NONNEG)
     points: tuple[OperatingPoint, ...] = ()
 
+    @property
+    def reference_offset_v(self) -> float:
+        """u₀ of the affine reference model y = K·(u − u₀) at ``plant``'s operating
+        point: the line through the middle step's two steady points (its local K), so
+        the feedforward carries the dead zone and the √h curvature there; 0 for an
+        FOPDT chosen over the whole staircase (a line through the origin)."""
+        if self.chosen != "sqrt-dead-zone" or not self.points:
+            return 0.0
+        p = self.points[len(self.points) // 2]
+        if p.gain <= 0.0:
+            return 0.0
+        return _rounded(min(max(p.u1_v - p.y1_v / p.gain, -5.0), 5.0))
+
     def check(self) -> None:
         if self.chosen == "sqrt-dead-zone" and self.tank is None:
             raise ValueError("chosen: sqrt-dead-zone needs a tank: block")

@@ -159,9 +159,11 @@ def from_model(
     name: str,
     source: str,
     law_model: LawModel | None = None,
+    reference_offset_v: float = 0.0,
 ) -> GainSet:
     """A gain set for every law from the model (see the module doc); ``law_model``: the
-    model file's own A, B, C (default: the reduction of ``model``)."""
+    model file's own A, B, C (default: the reduction of ``model``); ``reference_offset_v``
+    the reference model's u₀ (a staircase's, ``ModelFile.reference_offset_v``)."""
     _checked(model)
     law_model = law_model or taylor_reduction(model)
     sigma = time_scale(model, base)
@@ -172,6 +174,7 @@ def from_model(
         "tool": "tankctl tune --from-model",
         "model_file": source,
         "model": {"gain": model.gain, "tau_s": model.tau_s, "dead_time_s": model.dead_time_s},
+        **({"reference_offset_v": round(reference_offset_v, 6)} if reference_offset_v else {}),
     }
     for law in ("ntsmc", "tsmc", "smc"):
         section = getattr(base, law)
@@ -187,6 +190,7 @@ def from_model(
                 reference_gain=model.gain,
                 reference_tau_s=model.tau_s,
                 reference_dead_time_s=model.dead_time_s,
+                reference_offset_v=reference_offset_v,
                 # A share κ < 1 hedges a plant gain unlike the model's (the default's
                 # grid around Eq 29); a rig's own identified model feeds forward fully.
                 reference_weight=1.0,

@@ -47,6 +47,8 @@ class StaircaseFit:
     tank: tankfit.SqrtTank
     tank_rms_v: float
     chosen: str
+    trace: tankfit.Trace
+    """The staircase the whole-staircase models were fitted to (for a plot)."""
 
     @property
     def chosen_rms_v(self) -> float:
@@ -86,4 +88,4 @@ def fit_staircase(
     tank = tankfit.fit_sqrt(trace, start)
     tank_rms = tankfit.rms_v(trace, tankfit.simulate_sqrt(trace, tank))
     chosen = SQRT if tank_rms < PARSIMONY * fopdt_rms else FOPDT
-    return StaircaseFit(points, fopdt, fopdt_rms, tank, tank_rms, chosen)
+    return StaircaseFit(points, fopdt, fopdt_rms, tank, tank_rms, chosen, trace)

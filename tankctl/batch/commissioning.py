@@ -67,7 +67,12 @@ def formula_gains(model_path: str, gains: str | None, name: str) -> GainSet:
     base, _ = load_gains(gains or default_gains_name())
     try:
         return from_model(
-            base, _fopdt(model.plant), name=name, source=model_path, law_model=model.model
+            base,
+            _fopdt(model.plant),
+            name=name,
+            source=model_path,
+            law_model=model.model,
+            reference_offset_v=model.reference_offset_v,
         )
     except ValueError as exc:
         raise UsageError(f"{model_path}: {exc}") from None

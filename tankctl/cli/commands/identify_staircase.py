@@ -88,8 +88,28 @@ def staircase_main(args: argparse.Namespace) -> int:
         )
         write_model(mf, args.output)
         written.append(f"model written: {args.output}")
+    if args.plot:
+        written.append(_plot(fit, source, args.plot))
     print(render_json(fit, source) if args.json else render_text(fit, written))
     return exit_code(0, data)
+
+
+def _plot(fit: Any, source: str, path: str) -> str:
+    from tankctl.analysis.plot import plot_fit
+    from tankctl.analysis.tankfit import simulate_fopdt, simulate_sqrt
+
+    tr, k, t = fit.trace, fit.fopdt, fit.tank
+    models = [
+        (f"FOPDT: K={k.gain:.3f} T={k.tau_s:.1f} s t_d={k.dead_time_s:.2f} s "
+         f"(RMS {fit.fopdt_rms_v * 1000:.1f} mV)",
+         simulate_fopdt(tr, k.gain, k.tau_s, k.dead_time_s)),
+        (f"√h + dead zone: u_dz={t.dead_zone_v:.2f} V t_d={t.dead_time_s:.1f} s "
+         f"(RMS {fit.tank_rms_v * 1000:.1f} mV)",
+         simulate_sqrt(tr, t)),
+    ]  # fmt: skip
+    title = f"{Path(source).name}: staircase, chosen {fit.chosen}"
+    plot_fit(tr.t_s, tr.level_v, tr.u_v, models, path, title=title)
+    return f"plot written: {path}"
 
 
 def render_text(fit: Any, written: list[str]) -> str:
