@@ -154,3 +154,34 @@ def test_staircase_bad_input_is_one_line(
 ) -> None:
     code, _, err = run(capsys, *argv)
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_the_fitted_tank_as_a_virtual_tank_gives_the_same_fit_again(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``TankModel.as_sim``: the model file's √h tank built as the virtual tank's plant
+    and pump drive; its own staircase fits back to it (the conversion is the inverse
+    of the rig file's calibration)."""
+
+    import yaml
+
+    from tankctl.config import typedload
+
+    doc, _, model, _ = _identify(tmp_path, capsys, "sim-real")
+    mf, _ = load_model(str(model))
+    assert mf.tank is not None
+    plant, actuator = mf.tank.as_sim()
+    assert plant.identified_gain == pytest.approx(0.64, rel=0.02)  # sim-real's calibration
+    assert plant.identified_tau_s == pytest.approx(35.0, rel=0.02)
+    root = Path(__file__).resolve().parent.parent
+    rig = yaml.safe_load((root / "hardware" / "sim-real.yaml").read_text())
+    rig["name"] = "refit"
+    rig["hardware"]["plant"] = typedload.to_plain(plant)
+    rig["hardware"]["actuator"] = typedload.to_plain(actuator)
+    path = tmp_path / "refit.yaml"
+    path.write_text(yaml.safe_dump(rig))
+    again, _, _, _ = _identify(tmp_path, capsys, str(path))
+    assert again["chosen"] == "sqrt-dead-zone"
+    for key in ("inflow_per_s", "outflow_per_s", "dead_time_s"):
+        assert again["tank"][key] == pytest.approx(doc["tank"][key], rel=0.03), key
+    assert again["tank"]["dead_zone_v"] == pytest.approx(doc["tank"]["dead_zone_v"], abs=0.05)

@@ -20,12 +20,21 @@ loaded with ``load_model`` (named files live in ``config/models/``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from tankctl.analysis.identify import Fit, taylor_reduction
-from tankctl.config import FopdtPlant, LawModel, load_named, typedload
+from tankctl.config import (
+    ActuatorSim,
+    FopdtPlant,
+    LawModel,
+    TorricelliPlant,
+    load_named,
+    typedload,
+)
+from tankctl.core.units import F28, F63
 
 _POS = {"gt": 0.0}
 _NONNEG = {"ge": 0.0}
@@ -46,6 +55,31 @@ class TankModel:
     def check(self) -> None:
         if self.dead_zone_v >= self.full_scale_v:
             raise ValueError("dead_zone_v must be below full_scale_v")
+
+    def as_sim(self, step_v: float = 3.5) -> tuple[TorricelliPlant, ActuatorSim]:
+        """The virtual tank's √h plant and pump drive that are this tank (no ramp: the
+        fit's L holds it): ``torricelli_constants`` inverted, with k_pump = 1, so
+        area = 1/a and k_valve = b/a, and the identified K, T, t_d of a ``step_v``
+        step from empty (tankctl/hal/sim/plants.py) computed from them."""
+        a, b = self.inflow_per_s, self.outflow_per_s
+        h_inf = (a * step_v / b) ** 2
+        c = 2.0 * h_inf / (a * step_v)  # 2·area·h∞/q
+        g28, g63 = _fill_shape(F28), _fill_shape(F63)
+        tau = 1.5 * c * (g63 - g28)
+        plant = TorricelliPlant(
+            identified_gain=h_inf / step_v,
+            identified_tau_s=tau,
+            identified_dead_time_s=self.dead_time_s + c * g63 - tau,
+            step_v=step_v,
+        )
+        return plant, ActuatorSim(dead_zone_v=self.dead_zone_v, full_scale_v=self.full_scale_v)
+
+
+def _fill_shape(fraction: float) -> float:
+    """As ``tankctl.hal.sim.plants._empty_fill_shape``: a √h tank's time from empty to
+    ``fraction`` of h∞, in units of 2·area·h∞/q."""
+    x = math.sqrt(fraction)
+    return -x - math.log(1.0 - x)
 
 
 @dataclass(frozen=True)
