@@ -192,3 +192,25 @@ def test_a_loop_killed_while_its_writer_is_stopped_leaves_no_process_behind(
     size = log.stat().st_size
     time.sleep(0.2)
     assert log.stat().st_size == size
+
+
+def test_sigterm_with_the_writer_stopped_ends_promptly_and_names_the_writer(
+    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
+) -> None:
+    """D5: a SIGTERM with the writer stopped took 45 s, exited 130 and blamed the loop."""
+    proc, log, reg, loop_pid, writer = start(tmp_path, tankctl_cmd, subprocess_env)
+    os.kill(writer, signal.SIGSTOP)
+    proc.send_signal(signal.SIGTERM)  # to the supervisor: forwarded to the loop
+    t0 = time.monotonic()
+    to_zero_s = _wait_zero(reg, 10.0)
+    out, err = proc.communicate(timeout=60)
+    took_s = time.monotonic() - t0
+    print(f"SIGTERM, writer stopped: 0 V after {to_zero_s} s, exit after {took_s:.1f} s")
+    assert to_zero_s is not None and to_zero_s < 1.0
+    assert proc.returncode == 130, err
+    assert took_s < 15.0  # the stall limit at the end (5 s), not the supervisor's grace
+    ended = next(line for line in out.splitlines() if line.startswith("run ended"))
+    assert "terminated (SIGTERM)" in ended and f"log writer process (pid {writer})" in ended
+    assert read_register(reg).u_v == 0.0
+    assert _gone(writer) and _gone(loop_pid)
+    assert read_validated(log)["/tank/event"][-1]["details"]["new"] == "STOPPED"
