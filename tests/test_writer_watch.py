@@ -108,11 +108,19 @@ def test_a_stopped_writer_stops_the_loop_at_0_v_and_is_killed_not_orphaned(
     assert after.u_v == 0.0 and after.writer_name == "loop"
     assert _gone(writer) and _gone(loop_pid)
     assert f"log writer process (pid {writer}) stopped draining" in out
-    events = read_validated(log)["/tank/event"]  # finished by the loop's exit path
+    topics = read_validated(log)  # finished by the loop's exit path
+    events = topics["/tank/event"]
     faults = [e for e in events if e["kind"] == "fault"]
     assert len(faults) == 1  # one event, not two (D12)
     assert f"pid {writer}" in faults[0]["message"]
-    assert faults[0]["details"]["lost"] >= 0
+    details = faults[0]["details"]
+    # the 2 s the writer was stopped are in the ring: rescued into the file, in order
+    assert details["rescued_from_ring"] >= 20
+    ks = [s["k"] for s in topics["/tank/sample"]]
+    assert len(ks) == details["samples_in_log"] and ks == sorted(set(ks))
+    made = int(out.split("samples ")[1].split()[0])
+    assert made == len(ks) + details["lost"]
+    print(f"stopped writer: {details['rescued_from_ring']} samples rescued, {details['lost']} lost")
     assert events[-1]["details"]["new"] == "STOPPED"
     # the killed writer never writes into the finished file afterwards
     size = log.stat().st_size

@@ -127,8 +127,12 @@ class Note:
     details: dict[str, Any] = field(default_factory=dict)
 
 
-def recover(src: Path, dst: Path, notes: Sequence[Note] = ()) -> Salvage:
-    """Write every complete record of ``src`` (and ``notes``) to a finished ``dst``."""
+def recover(
+    src: Path, dst: Path, notes: Sequence[Note] = (), samples: Sequence[tuple[int, bytes]] = ()
+) -> Salvage:
+    """Write every complete record of ``src`` (and ``notes``) to a finished ``dst``.
+    ``samples``: (log time, JSON) of samples that never reached ``src`` (the ring of a
+    dead writer), added after its own."""
     if not src.is_file():
         raise UsageError(f"{src}: no such file")
     if dst.exists():
@@ -139,7 +143,7 @@ def recover(src: Path, dst: Path, notes: Sequence[Note] = ()) -> Salvage:
     report = Salvage()
     try:
         with open(src, "rb") as f, open(partial, "wb") as out:
-            _copy(f, out, report, notes)
+            _copy(f, out, report, notes, samples)
             out.flush()
             os.fsync(out.fileno())
         os.replace(partial, dst)
@@ -149,7 +153,13 @@ def recover(src: Path, dst: Path, notes: Sequence[Note] = ()) -> Salvage:
     return report
 
 
-def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) -> None:
+def _copy(
+    f: IO[bytes],
+    out: IO[bytes],
+    report: Salvage,
+    notes: Sequence[Note],
+    samples: Sequence[tuple[int, bytes]] = (),
+) -> None:
     from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
     from mcap.writer import CompressionType, Writer
 
@@ -158,6 +168,7 @@ def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) 
     schemas: dict[int, int] = {}
     channels: dict[int, int] = {}
     event_channel: int | None = None
+    sample_channel: int | None = None
     last_ns = 0  # the latest log time copied: notes go after it
 
     def start(profile: str = "", library: str = "") -> None:
@@ -182,6 +193,8 @@ def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) 
                 )
                 if topic == EVENT_TOPIC:
                     event_channel = channels[i]
+                elif topic == SAMPLE_TOPIC:
+                    sample_channel = channels[i]
         start()
         if isinstance(record, Schema):
             # a finished file repeats schemas and channels in its summary: register once
@@ -199,6 +212,8 @@ def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) 
                 )
                 if record.topic == EVENT_TOPIC:
                     event_channel = channels[record.id]
+                elif record.topic == SAMPLE_TOPIC:
+                    sample_channel = channels[record.id]
         elif isinstance(record, Message):
             if record.channel_id in channels:
                 last_ns = max(last_ns, record.log_time)
@@ -222,6 +237,14 @@ def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) 
     if report.records == 0:
         raise RecoverError(f"nothing to recover: {report.stopped or 'empty file'}")
     start()
+    if samples and sample_channel is not None:
+        for log_ns, data in samples:
+            writer.add_message(
+                channel_id=sample_channel, log_time=log_ns, data=data, publish_time=log_ns
+            )
+            last_ns = max(last_ns, log_ns)
+        report.samples += len(samples)
+        report.messages += len(samples)
     if notes:
         if event_channel is None:
             schema_id = writer.register_schema(
@@ -247,11 +270,13 @@ def _copy(f: IO[bytes], out: IO[bytes], report: Salvage, notes: Sequence[Note]) 
     writer.finish()  # type: ignore[no-untyped-call]
 
 
-def recover_in_place(path: Path, notes: Sequence[Note] = ()) -> tuple[Salvage, Path]:
+def recover_in_place(
+    path: Path, notes: Sequence[Note] = (), samples: Sequence[tuple[int, bytes]] = ()
+) -> tuple[Salvage, Path]:
     """Recover ``path`` to a finished file at the same path; the raw file is kept
     beside it as ``<name>.broken``. Returns the report and the raw file's new path."""
     fixed = path.with_name(path.name + ".recovered")
-    report = recover(path, fixed, notes)
+    report = recover(path, fixed, notes, samples)
     broken = path.with_name(path.name + ".broken")
     os.replace(path, broken)
     os.replace(fixed, path)

@@ -590,16 +590,23 @@ class RingPublisher:
         if not wait_for_writer(self.log.path, 5.0):
             self.lost = max(0, self.rings.get("sample_w") - self.rings.get("sample_r"))
             return
-        # Events the loop stored that the dead writer never took: they belong in the file.
+        # Events and samples the loop stored that the dead writer never took: they belong
+        # in the file (what it took but had not written is lost with it).
         left = [(self.wall0_ns + s_to_ns(ev.t_s), ev) for _, ev in self.rings.drain_events()]
         after = left + self._after_death
+        rescued = self._rescue_samples()
         try:
-            in_file = samples_in(self.log.path)
+            in_file = samples_in(self.log.path) + len(rescued)
         except Exception:
             in_file = self.rings.get("sample_r")
         self.lost = max(0, self.rings.get("sample_w") - in_file)
         notes = [Note(ns, ev.kind, ev.message, dict(ev.details)) for ns, ev in after]
-        lost = {"lost": self.lost, "samples_in_log": in_file, "writer_pid": self.pid}
+        lost = {
+            "lost": self.lost,
+            "samples_in_log": in_file,
+            "rescued_from_ring": len(rescued),
+            "writer_pid": self.pid,
+        }
         logged = next((n for n in notes if n.kind == "fault" and n.message == self._failed), None)
         if logged is not None:  # the loop logged it: one event, with the counts
             logged.details.update(lost)
@@ -608,7 +615,20 @@ class RingPublisher:
             at_ns = after[0][0] - 1 if after else time.time_ns()
             notes.insert(0, Note(at_ns, "fault", self._failed or "log writer died", lost))
         with contextlib.suppress(Exception):  # the raw file stays; the exit code says why
-            recover_in_place(self.log.path, notes)
+            recover_in_place(self.log.path, notes, rescued)
+
+    def _rescue_samples(self) -> list[tuple[int, bytes]]:
+        """The samples still in the ring (the writer is dead: this process is the only
+        reader now), as (log time, JSON) for the finished file."""
+        from tankctl.log.schema import SAMPLE_INDEX, MessageEncoder, Sample
+
+        k_at = SAMPLE_INDEX["k"]
+        enc = MessageEncoder()
+        out = []
+        while batch := self.rings.drain(4096):
+            for item in batch:
+                out.append((self.wall0_ns + item[k_at] * self.period_ns, enc.encode(Sample(*item))))
+        return out
 
 
 _F64 = struct.Struct("<d")
