@@ -18,7 +18,8 @@ from tankctl.core.errors import LogError
 from tankctl.log.recover import recover_in_place
 from tankctl.log.schema import SAMPLE_FIELDS, SAMPLE_INDEX
 from tankctl.log.writer import RunLog
-from tankctl.log.writerprocess import RingPublisher, wait_for_writer
+from tankctl.log.writerlock import wait_for_writer
+from tankctl.log.writerprocess import RingPublisher
 
 PERIOD_NS = 10_000_000
 

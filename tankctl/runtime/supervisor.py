@@ -481,7 +481,7 @@ def _note_in_log(
 
     from tankctl.core.errors import TankctlError
     from tankctl.log.recover import Note, recover_in_place
-    from tankctl.log.writerprocess import wait_for_writer
+    from tankctl.log.writerlock import wait_for_writer
 
     # A log writer process outlives the loop: it drains what the loop stored, flushes
     # and exits (releasing the file's lock); recover what it wrote, not half of it. One
