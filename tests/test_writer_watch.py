@@ -108,11 +108,19 @@ def test_a_stopped_writer_stops_the_loop_at_0_v_and_is_killed_not_orphaned(
     assert after.u_v == 0.0 and after.writer_name == "loop"
     assert _gone(writer) and _gone(loop_pid)
     assert f"log writer process (pid {writer}) stopped draining" in out
-    events = read_validated(log)["/tank/event"]  # finished by the loop's exit path
+    topics = read_validated(log)  # finished by the loop's exit path
+    events = topics["/tank/event"]
     faults = [e for e in events if e["kind"] == "fault"]
     assert len(faults) == 1  # one event, not two (D12)
     assert f"pid {writer}" in faults[0]["message"]
-    assert faults[0]["details"]["lost"] >= 0
+    details = faults[0]["details"]
+    # the 2 s the writer was stopped are in the ring: rescued into the file, in order
+    assert details["rescued_from_ring"] >= 20
+    ks = [s["k"] for s in topics["/tank/sample"]]
+    assert len(ks) == details["samples_in_log"] and ks == sorted(set(ks))
+    made = int(out.split("samples ")[1].split()[0])
+    assert made == len(ks) + details["lost"]
+    print(f"stopped writer: {details['rescued_from_ring']} samples rescued, {details['lost']} lost")
     assert events[-1]["details"]["new"] == "STOPPED"
     # the killed writer never writes into the finished file afterwards
     size = log.stat().st_size
@@ -192,3 +200,25 @@ def test_a_loop_killed_while_its_writer_is_stopped_leaves_no_process_behind(
     size = log.stat().st_size
     time.sleep(0.2)
     assert log.stat().st_size == size
+
+
+def test_sigterm_with_the_writer_stopped_ends_promptly_and_names_the_writer(
+    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
+) -> None:
+    """D5: a SIGTERM with the writer stopped took 45 s, exited 130 and blamed the loop."""
+    proc, log, reg, loop_pid, writer = start(tmp_path, tankctl_cmd, subprocess_env)
+    os.kill(writer, signal.SIGSTOP)
+    proc.send_signal(signal.SIGTERM)  # to the supervisor: forwarded to the loop
+    t0 = time.monotonic()
+    to_zero_s = _wait_zero(reg, 10.0)
+    out, err = proc.communicate(timeout=60)
+    took_s = time.monotonic() - t0
+    print(f"SIGTERM, writer stopped: 0 V after {to_zero_s} s, exit after {took_s:.1f} s")
+    assert to_zero_s is not None and to_zero_s < 1.0
+    assert proc.returncode == 130, err
+    assert took_s < 15.0  # the stall limit at the end (5 s), not the supervisor's grace
+    ended = next(line for line in out.splitlines() if line.startswith("run ended"))
+    assert "terminated (SIGTERM)" in ended and f"log writer process (pid {writer})" in ended
+    assert read_register(reg).u_v == 0.0
+    assert _gone(writer) and _gone(loop_pid)
+    assert read_validated(log)["/tank/event"][-1]["details"]["new"] == "STOPPED"
