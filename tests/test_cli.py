@@ -170,13 +170,18 @@ def test_unwritable_log_is_refused_before_the_rig(
 
 
 def test_realtime_run_reports_lateness(
-    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
+    tmp_path: Path,
+    tankctl_cmd: list[str],
+    subprocess_env: dict[str, str],
+    load_tolerant_config: Path,
 ) -> None:
     log = tmp_path / "rt.mcap"
     out = run_cli(
         tankctl_cmd,
         subprocess_env,
         "run",
+        "--config",
+        str(load_tolerant_config),
         "--speed",
         "1",
         "--period",

@@ -69,9 +69,17 @@ def pane(tmp_path: Path, subprocess_env: dict[str, str]) -> Iterator[Pane]:
     )
 
 
-def test_console_in_tmux(pane: Pane, tmp_path: Path, tankctl_cmd: list[str]) -> None:
+def test_console_in_tmux(
+    pane: Pane, tmp_path: Path, tankctl_cmd: list[str], load_tolerant_config: Path
+) -> None:
     log = tmp_path / "console.mcap"
-    run = shlex.join([*tankctl_cmd, "run", "--speed", "10", "--setpoint", "40", "--log", str(log)])
+    run = shlex.join(
+        [
+            *tankctl_cmd,
+            *("run", "--config", str(load_tolerant_config)),
+            *("--speed", "10", "--setpoint", "40", "--log", str(log)),
+        ]
+    )
     # After tankctl: its exit code and the terminal mode, to check it was restored.
     shell = f"{run}; echo tankctl-exit=$?; stty -a | tr -s ' \\n' ' '; echo; echo stty-done; read _"
     pane.tmux("new-session", "-d", "-x", "120", "-y", "40", "-s", "run", shell)
@@ -129,13 +137,19 @@ def test_console_in_tmux(pane: Pane, tmp_path: Path, tankctl_cmd: list[str]) -> 
 
 
 def test_regulation_view_zoom_cleared_alarm_and_a_whole_header_at_80x24(
-    pane: Pane, tmp_path: Path, tankctl_cmd: list[str]
+    pane: Pane, tmp_path: Path, tankctl_cmd: list[str], load_tolerant_config: Path
 ) -> None:
     """From an empty tank to 40 %: the L alarm is active, then cleared (grey, not in the
     active style); once the level has settled the trend zooms around the setpoint and
     says so; at 80 × 24 the header is whole."""
     log = tmp_path / "regulate.mcap"
-    run = shlex.join([*tankctl_cmd, "run", "--speed", "10", "--setpoint", "40", "--log", str(log)])
+    run = shlex.join(
+        [
+            *tankctl_cmd,
+            *("run", "--config", str(load_tolerant_config)),
+            *("--speed", "10", "--setpoint", "40", "--log", str(log)),
+        ]
+    )
     pane.tmux("new-session", "-d", "-x", "80", "-y", "24", "-s", "run", f"{run}; read _")
     screen = pane.wait_for(" AUTO ", "full range")
     first, second = screen.splitlines()[:2]
