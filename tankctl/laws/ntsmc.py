@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
@@ -50,7 +49,7 @@ from tankctl.laws.base import (
     sig,
 )
 from tankctl.laws.levelfilter import LevelFilter, LevelFilterArray
-from tankctl.laws.reference import Reference, ReferenceModel
+from tankctl.laws.reference import Reference, ReferenceArray, ReferenceModel
 
 _NAN = float("nan")
 
@@ -102,9 +101,13 @@ class NtsmcGains:
     """τ of a first-order filter on the level and its derivative the law sees, and on
     the reference with a reference model (s; added, laws/levelfilter.py); 0: off."""
     reference_gain_range: float = field(default=1.0, metadata={"ge": 1.0, "le": 4.0})
-    """> 1: at each setpoint change (after ≥ T of a steady one) the reference model's K
-    becomes the plant's apparent static gain (mean level / mean output), within
-    [K/range, K·range] (laws/reference.py); 1: the model's K throughout."""
+    """> 1: the reference model is scheduled over the run's settled setpoints: at each
+    setpoint change its line is the one through the two settled points (mean output,
+    mean level) around the new setpoint, the slope within [K/range, K·range]
+    (laws/reference.py); 1: the model's K and u₀ throughout."""
+    reference_offset_v: float = field(default=0.0, metadata={"ge": -5.0, "le": 5.0})
+    """u₀ of the affine reference model y = K·(u − u₀): the input at which the model's
+    level is zero (a pump's dead zone; V); 0: through the origin (Eq 29)."""
     reference_weight: float = field(default=1.0, metadata={"ge": 0.0, "le": 1.0})
     """κ: share of the reference model's input fed forward (u gains κ·u_ff); below 1
     the integral carries the rest, which tolerates a plant gain above the model's."""
@@ -162,6 +165,7 @@ class Ntsmc:
                     else (gains.derivative_tau_s or 1.0)
                 ),
                 gain_range=gains.reference_gain_range,
+                offset_v=gains.reference_offset_v,
             )
         self.level_filter = LevelFilter(gains.level_tau_s) if gains.level_tau_s > 0.0 else None
         self._base = self._s = _NAN
@@ -209,6 +213,9 @@ class Ntsmc:
     def update(self, x: LawInput) -> LawOutput:
         gains = self.gains
         g_term, e_dot, base = self._terms(x)
+        ref = self.reference
+        if ref is not None and ref.handover_v != 0.0 and gains.k > 0.0:
+            self._hand_over(gains.reference_weight * ref.handover_v)
         s = e_dot + self.integral
         u_raw = (base + gains.k * math.tanh(s / gains.omega)) / self.model.c
         self._base = base  # the terms are recomputed from these on demand
@@ -226,11 +233,19 @@ class Ntsmc:
             self.integral = finite_or(self.integral + x.dt_s * g_term, self.integral)
         u_v = clamp(u_raw, self.u_min_v, self.u_max_v)
         if self.reference is not None:
-            self.reference.observe(u_v, x.theta_v)
+            self.reference.observe(u_v, x.theta_v, x.dt_s)
             self.reference.advance(x.dt_s)
         if self.level_filter is not None:
             self.level_filter.commit()
         return LawOutput(u_v, u_raw, s)
+
+    def _hand_over(self, u_v: float) -> None:
+        """The feedforward now carries ``u_v`` more of the steady input: take it off the
+        integral's share K·tanh(I/Ω)/C (the steady part, ė = 0)."""
+        g = self.gains
+        z = math.tanh(self.integral / g.omega) - self.model.c * u_v / g.k
+        z = min(max(z, -0.999999), 0.999999)
+        self.integral = finite_or(g.omega * math.atanh(z), self.integral)
 
     def terms(self) -> tuple[float, ...]:
         """The last update's ``LawTerms`` (as a plain tuple: the loop logs it)."""
@@ -280,19 +295,6 @@ class Ntsmc:
         return target
 
 
-class ReferenceArray(Protocol):
-    """The reference model's array form, as ``NtsmcArray`` uses it (built by the batch
-    simulator: ``tankctl.batch.laws.BatchReference``)."""
-
-    on: Array
-
-    def now(self, r: Array, theta: Array, dt: float) -> tuple[Array, Array, Array]: ...
-
-    def advance(self) -> None: ...
-
-    def observe(self, u: Array, theta: Array) -> None: ...
-
-
 class NtsmcArray:
     """``Ntsmc`` over arrays of runs, expression for expression (tankctl/laws/arrays.py).
 
@@ -340,13 +342,25 @@ class NtsmcArray:
         if ref is not None:
             base = np.where(ref.on, base + m.c * u_ff, base)
             ref.advance()
+            if ref.handing:
+                self._hand_over(ref.weight * ref.handover)
         s = e_dot + self.integral
         u_raw = (base + p.k * np.tanh(s / p.omega)) / m.c
         self.integral = self._integrate(g, e_dot, base, u_raw, dt)
         u = arrays.clamp(u_raw, self.lo, self.hi)
         if ref is not None:
-            ref.observe(u, theta_raw)
+            ref.observe(u, theta_raw, dt)
         return u, u_raw, s
+
+    def _hand_over(self, u_v: Array) -> None:
+        """``Ntsmc._hand_over`` for the runs whose reference line changed."""
+        p = self.p
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.clip(
+                np.tanh(self.integral / p.omega) - self.m.c * u_v / p.k, -0.999999, 0.999999
+            )
+            moved = arrays.keep_finite(p.omega * np.arctanh(z), self.integral)
+        self.integral = np.where((u_v != 0.0) & (p.k > 0.0), moved, self.integral)
 
     def _integrate(self, g: Array, e_dot: Array, base: Array, u_raw: Array, dt: float) -> Array:
         """I after this cycle: the freeze rule, or back-calculation where tracking_s > 0."""
