@@ -147,6 +147,7 @@ def test_old_model_files_load_and_bad_ones_are_one_line(
         (["identify", "--run", "--max-hold", "5"], "--max-hold"),
         (["identify", "x.mcap", "--single-step"], "--single-step goes with --run"),
         (["identify", "--run", "--staircase"], "--staircase reads a log"),
+        (["identify", "--run", "--u1", "4"], "--u1 is for --single-step"),
     ],
 )
 def test_staircase_bad_input_is_one_line(

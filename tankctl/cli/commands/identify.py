@@ -55,10 +55,12 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--rig", metavar="NAME|PATH", help="rig for --run (default: sim)")
     p.add_argument("--profile", metavar="NAME|PATH", help="profile for --run (its plant, faults)")
-    p.add_argument("--u0", type=float, default=0.0, metavar="V", help="output before the step")
-    p.add_argument("--u1", type=float, default=3.5, metavar="V", help="output after (default 3.5)")
-    p.add_argument("--step-at", type=float, default=10.0, metavar="S", help="step time (10 s)")
-    p.add_argument("--duration", type=float, default=300.0, metavar="S", help="run length (300 s)")
+    # The single step's flags default to None so that giving one to the staircase is
+    # an error rather than silently ignored (SINGLE_STEP holds their defaults).
+    p.add_argument("--u0", type=float, metavar="V", help="single step: output before (0)")
+    p.add_argument("--u1", type=float, metavar="V", help="single step: output after (3.5)")
+    p.add_argument("--step-at", type=float, metavar="S", help="single step: step time (10 s)")
+    p.add_argument("--duration", type=float, metavar="S", help="single step: run length (300 s)")
     p.add_argument("--seed", type=int, metavar="N", help="sim noise seed")
     p.add_argument("--log", dest="log_out", metavar="PATH", help="log of the --run step test")
     p.add_argument(
@@ -85,6 +87,9 @@ def register(sub: Any) -> None:
     p.add_argument("--plot", metavar="PNG", help="plot the models against the data")
     p.add_argument("--json", action="store_true", help="print the fits as JSON")
     p.set_defaults(handler=main)
+
+
+SINGLE_STEP = {"u0": 0.0, "u1": 3.5, "step_at": 10.0, "duration": 300.0}
 
 
 @dataclass
@@ -131,6 +136,14 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError("--single-step goes with --run (a log's single step is the default)")
     if args.staircase and args.run:
         raise UsageError("--staircase reads a log; --run runs a staircase by default")
+    if args.run and not args.single_step:
+        given = [k for k in SINGLE_STEP if getattr(args, k) is not None]
+        if given:
+            flag = "--" + given[0].replace("_", "-")
+            raise UsageError(f"{flag} is for --single-step (the staircase takes --levels)")
+    for key, value in SINGLE_STEP.items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
     for flag, value in (("--at", args.at), ("--final-window", args.final_window),
                         ("--duration", args.duration), ("--smooth", args.smooth)):  # fmt: skip
         if value is not None and (not math.isfinite(value) or value < 0):
