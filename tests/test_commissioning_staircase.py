@@ -27,12 +27,22 @@ PROFILE = "name: stairs\nduration_s: 1600\nsetpoints:\n" + "".join(
 )
 
 
-def test_identify_from_model_run_meets_overshoot_and_steady_at_every_step(
-    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
-) -> None:
-    model, gains = tmp_path / "m.yaml", tmp_path / "g.yaml"
+@pytest.fixture(scope="module")
+def staircase_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    tmp = tmp_path_factory.mktemp("stairs")
+    model = tmp / "m.yaml"
     assert cli.main(["identify", "--run", "--rig", "sim-real", "--seed", "1",
-                     "--log", str(tmp_path / "stairs.mcap"), "-o", str(model)]) == 0  # fmt: skip
+                     "--log", str(tmp / "stairs.mcap"), "-o", str(model)]) == 0  # fmt: skip
+    return model
+
+
+def test_identify_from_model_run_meets_overshoot_and_steady_at_every_step(
+    staircase_model: Path,
+    tmp_path: Path,
+    tankctl_cmd: list[str],
+    subprocess_env: dict[str, str],
+) -> None:
+    model, gains = staircase_model, tmp_path / "g.yaml"
     mf, _ = load_model(str(model))
     assert mf.chosen == "sqrt-dead-zone"
     p = mf.points[len(mf.points) // 2]
@@ -63,3 +73,35 @@ def test_identify_from_model_run_meets_overshoot_and_steady_at_every_step(
     metrics = analyze(read_run(log).samples, steps=list(STEPS), disturbances=[])
     overshoot = [st.overshoot_pct for st in metrics.steps]
     assert all(o <= 5.0 for o in overshoot), overshoot
+
+
+def test_tune_plants_adds_the_sqrt_tank_with_its_dead_zone(staircase_model: Path) -> None:
+    """``tune --plants m.yaml`` on a √h model file: the tank itself (``as_sim``) beside
+    the local FOPDT and its corners, simulated with its own drive (the search itself is
+    measured in docs/commissioning.md: 66 s for a budget of 100)."""
+    import argparse
+
+    from tankctl.batch.commissioning import around_models
+    from tankctl.batch.plantset import parse_weighted_plants
+    from tankctl.batch.tune import Study
+    from tankctl.config import load_profile, load_rig
+
+    args = argparse.Namespace(uncertainty=None, gains=None, output=None, rig="sim")
+    weighted, around = around_models(parse_weighted_plants(str(staircase_model)), args)
+    assert around is not None and around.actuators is not None
+    names = [n for n, _, _ in weighted]
+    assert len(names) == 6 and names[-1].endswith("sqrt(h) tank")
+    assert len(around.actuators) == 6
+    assert around.actuators[-1].dead_zone_v == pytest.approx(0.8, abs=0.15)
+    assert all(a is not None and a.dead_zone_v == 0.0 for a in around.actuators[:-1])
+    rig, _ = load_rig("sim")
+    profile, _ = load_profile("paper")
+    tank = [(names[-1], weighted[-1][1])]
+
+    def steps(actuators: list | None) -> dict:  # type: ignore[type-arg]
+        study = Study("ntsmc", around.base, tank, [1], rig, profile, actuators=actuators)
+        return study.evaluate([around.base])[1]
+
+    with_zone, without = steps([around.actuators[-1]]), steps(None)
+    # The same tank without its dead zone is another plant: the drive reaches the runs.
+    assert with_zone["iae_target"][0, 0, 0] != pytest.approx(without["iae_target"][0, 0, 0])

@@ -39,6 +39,9 @@ class Around:
     start: str
     popsize: int = MODEL_POPSIZE
     sigma: float = MODEL_SIGMA
+    actuators: tuple[Any, ...] | None = None
+    """One pump drive (``ActuatorSim``) per plant tuned on, when a √h model file adds
+    its tank with its dead zone; None: the rig's drive for every plant."""
 
 
 def _fopdt(plant: FopdtPlant) -> Any:
@@ -106,6 +109,17 @@ def around_models(
             out += [(n, p, weight * (MODEL_WEIGHT if n == name else 1.0)) for n, p in around]
         else:
             out.append((name, plant, weight))
+    actuators = None
+    mf = model_file_of(models[0])
+    if mf is not None and mf.chosen == "sqrt-dead-zone" and mf.tank is not None:
+        # The chosen model itself beside the local FOPDT and its corners, with its drive.
+        from tankctl.config import SimHardware, load_rig
+
+        rig, _ = load_rig(getattr(args, "rig", None) or "sim")
+        drive = rig.hardware.actuator if isinstance(rig.hardware, SimHardware) else None
+        tank, tank_drive = mf.tank.as_sim()
+        actuators = (*(drive for _ in out), tank_drive)
+        out.append((f"{models[0]} sqrt(h) tank", tank, MODEL_WEIGHT))
     out_name = Path(args.output).stem if getattr(args, "output", None) else "tuned-model"
     base = formula_gains(models[0], args.gains, out_name)
     return out, Around(
@@ -114,6 +128,7 @@ def around_models(
         uncertainty="none" if spread is None else spread.describe(),
         start=f"tankctl tune --from-model {models[0]}"
         + (f" --gains {args.gains}" if args.gains else ""),
+        actuators=actuators,
     )
 
 

@@ -36,7 +36,7 @@ import numpy as np
 from tankctl.batch.judge import judge
 from tankctl.batch.metrics import compute, disturbance_starts
 from tankctl.batch.sim import simulate_batch
-from tankctl.config import GainSet, Plant, Profile, RigConfig
+from tankctl.config import ActuatorSim, GainSet, Plant, Profile, RigConfig
 
 # Search space per law: parameter -> (low, high), searched in log10.
 SPACES: dict[str, dict[str, tuple[float, float]]] = {
@@ -123,6 +123,8 @@ class Study:
     weights: Weights = field(default_factory=Weights)
     plant_weights: Sequence[float] | None = None
     """Weight of each plant in the mean (default equal)."""
+    actuators: Sequence[ActuatorSim | None] | None = None
+    """One pump drive per plant (None in it: the ideal drive); None: the rig's."""
 
     def gain_set(self, values: dict[str, float]) -> GainSet:
         section = self.base.for_law(self.law)
@@ -138,6 +140,9 @@ class Study:
             rig=self.rig,
             profile=self.profile,
             period_s=self.period_s,
+            actuators=None
+            if self.actuators is None
+            else [a if a is not None else ActuatorSim() for a in self.actuators],
         )
         m = compute(res, disturbance_starts_s=disturbance_starts(self.profile))
         m.update(

@@ -151,7 +151,8 @@ def _run_tune(args: argparse.Namespace) -> int:
     if not profile.setpoints or profile.duration_s is None:
         raise UsageError(f"--profile {args.profile}: needs setpoints and a duration")
     weights = Weights()
-    study = Study(law, base, plants, seeds, rig, profile, args.period, weights, plant_weights)
+    study = Study(law, base, plants, seeds, rig, profile, args.period, weights, plant_weights,
+                  actuators=around.actuators if around is not None else None)  # fmt: skip
     sigma0 = around.sigma if around is not None else SIGMA0
 
     from rich.console import Console
