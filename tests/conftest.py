@@ -67,7 +67,8 @@ def load_tolerant_config(tmp_path: Path) -> Path:
     """The shipped run config with ``max_consecutive_misses`` raised to 1000, for real-time
     tests about what a run shows (lateness, the console), not about the miss trip: on a
     shared, loaded host ten late cycles in a row happen, and a trip would hide what the
-    test looks at. The trip itself is tested on the virtual clock (tests/test_runtime.py, tests/test_fault_matrix.py)."""
+    test looks at. The trip itself is tested on the virtual clock (tests/test_runtime.py,
+    tests/test_fault_matrix.py)."""
     text = (ROOT / "config" / "run.yaml").read_text()
     path = tmp_path / "run-load-tolerant.yaml"
     path.write_text(text.replace("max_consecutive_misses: 10", "max_consecutive_misses: 1000"))

@@ -20,8 +20,15 @@ from tankctl.core.docblock import Block, blocks, replace_block
 ROOT = Path(__file__).resolve().parent.parent
 
 CONTROL_TABLE = "python scripts/control_table.py --write-docs"
-REGENERATED = {CONTROL_TABLE}
+REPRODUCE = "tankctl reproduce --write-docs"
+ROBUSTNESS = "tankctl study robustness --write-docs"
+GRID = "python scripts/grid_eval.py --write-docs"
+REGENERATED = {CONTROL_TABLE, REPRODUCE, ROBUSTNESS, GRID}
 EXCLUDED = {
+    "tankctl study robustness --per-plant --laws ntsmc,tsmc,smc,smcr --write-docs": (
+        "6 controllers × 44 plants of 1000 s, each law computed from every plant's model: "
+        "about 55 s of CPU"
+    ),
     "tankctl tune --report --write-docs": (
         "54 batch runs of 1000 s (18 gain × plant rows, with and without a Smith predictor): "
         "about 30 s of CPU, longer than every other test file here"
@@ -44,6 +51,14 @@ def _script(name: str) -> ModuleType:
     return module
 
 
+def _stale(command: str, fresh: str) -> list[str]:
+    return [
+        f"{p.relative_to(ROOT)}:{b.line}"
+        for p, b in doc_blocks()
+        if b.command == command and b.body != fresh
+    ]
+
+
 def test_every_generated_block_names_a_known_command() -> None:
     found = doc_blocks()
     assert {b.command for _, b in found} >= REGENERATED  # the regenerated ones are there
@@ -61,15 +76,58 @@ def test_control_table_in_the_docs_is_what_the_script_computes() -> None:
     script = _script("control_table")
     assert script.COMMAND == CONTROL_TABLE
     fresh = script.table()
-    stale = [
-        f"{p.relative_to(ROOT)}:{b.line}"
-        for p, b in doc_blocks()
-        if b.command == CONTROL_TABLE and b.body != fresh
-    ]
+    stale = _stale(CONTROL_TABLE, fresh)
     assert not stale, f"tables that drifted from the code: {stale}; run `{CONTROL_TABLE}`\n{fresh}"
     assert {str(p.relative_to(ROOT)) for p, b in doc_blocks() if b.command == CONTROL_TABLE} == (
         set(script.DOCS)
     )
+
+
+def test_reproduce_tables_in_the_docs_are_what_reproduce_computes() -> None:
+    # 24 lock-step runs of 1000 s, about 6 s of CPU on one process.
+    from tankctl.experiments.report import DOC, DOCS_COMMAND, docs_text
+    from tankctl.experiments.reproduce import reproduce
+
+    assert DOCS_COMMAND == REPRODUCE
+    fresh = docs_text(reproduce(jobs=1))
+    stale = _stale(REPRODUCE, fresh)
+    assert not stale, f"tables that drifted from the code: {stale}; run `{REPRODUCE}`\n{fresh}"
+    assert {str(p.relative_to(ROOT)) for p, b in doc_blocks() if b.command == REPRODUCE} == {DOC}
+
+
+def test_grid_table_in_the_docs_is_what_the_script_computes() -> None:
+    # 6 gain sets × 44 plants in two batches, about 11 s of CPU.
+    script = _script("grid_eval")
+    assert script.COMMAND == GRID
+    fresh = script.table()
+    stale = _stale(GRID, fresh)
+    assert not stale, f"tables that drifted from the code: {stale}; run `{GRID}`\n{fresh}"
+    assert {str(p.relative_to(ROOT)) for p, b in doc_blocks() if b.command == GRID} == {script.DOC}
+
+
+def test_robustness_table_in_the_docs_is_what_the_study_computes() -> None:
+    # 3 controllers × 44 plants on the batch simulator, about 16 s of CPU; the study's
+    # defaults, as the command loads them (tankctl/cli/commands/study.py).
+    from tankctl.analysis.identify import Fopdt
+    from tankctl.analysis.model_file import load_model
+    from tankctl.batch.commissioning import default_gains_name
+    from tankctl.cli.commands.study import DOC
+    from tankctl.config import FopdtPlant, load_gains, load_profile, load_rig
+    from tankctl.experiments.robustness import docs_command, markdown_table, run_study
+
+    assert docs_command(per_plant=False, laws=["ntsmc"]) == ROBUSTNESS
+    model = load_model("eq29")[0].plant
+    assert isinstance(model, FopdtPlant)
+    study = run_study(
+        load_gains(default_gains_name())[0],
+        rig=load_rig("sim")[0],
+        profile=load_profile("paper")[0],
+        model=Fopdt(model.gain, model.tau_s, model.dead_time_s),
+    )
+    fresh = markdown_table(study)
+    stale = _stale(ROBUSTNESS, fresh)
+    assert not stale, f"tables that drifted from the code: {stale}; run `{ROBUSTNESS}`\n{fresh}"
+    assert {str(p.relative_to(ROOT)) for p, b in doc_blocks() if b.command == ROBUSTNESS} == {DOC}
 
 
 def test_replace_block_rewrites_only_the_block() -> None:

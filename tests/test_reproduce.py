@@ -149,3 +149,13 @@ def test_reference_pi_rows_are_computed_from_the_model(
     out = capsys.readouterr().out
     assert "SIMC PI" in out and "λ-PI" in out and "from the Eq 29 model" in out
     assert [r[0] for r in nominal.rows] == ["SIMC PI", "λ-PI"]
+
+
+def test_write_docs_refuses_another_seed(capsys: pytest.CaptureFixture[str]) -> None:
+    from tankctl.cli import main as cli
+
+    # The docs quote the rig file's seed; refused before any run.
+    assert cli.main(["reproduce", "--write-docs", "--seed", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "--write-docs: the docs quote the rig file's seed" in err
+    assert len(err.strip().splitlines()) == 1, err

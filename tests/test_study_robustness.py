@@ -87,6 +87,10 @@ def test_study_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
         (["--laws", "xyz"], "--laws 'xyz'"),
         (["--gains", "paper", "--laws", "pid"], "no pid section"),
         (["--model", "nope"], "no model named 'nope'"),
+        # The docs quote the defaults: another option with --write-docs is refused.
+        (["--write-docs", "--seed", "2"], "--write-docs: the docs quote the defaults; drop --seed"),
+        (["--write-docs", "--profile", "paper-robust"], "drop --profile"),
+        (["--write-docs", "--laws", "smc"], "has no table of `tankctl study robustness --laws smc"),
     ):
         assert cli.main(["study", "robustness", *argv]) == 2
         err = capsys.readouterr().err

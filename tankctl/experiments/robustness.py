@@ -399,7 +399,22 @@ NOTES = (
 )
 
 
-def markdown(study: Study) -> str:
+def markdown_table(study: Study) -> str:
+    """The table alone, as docs/commissioning.md quotes it (its prose has the notes)."""
     lines = ["| " + " | ".join(COLUMNS) + " |", "|---|" + "---:|" * (len(COLUMNS) - 1)]
     lines += ["| " + " | ".join(r) + " |" for r in table_rows(study)]
-    return "\n".join(lines) + "\n\n" + NOTES + "\n"
+    return "\n".join(lines) + "\n"
+
+
+def markdown(study: Study) -> str:
+    return markdown_table(study) + "\n" + NOTES + "\n"
+
+
+def docs_command(*, per_plant: bool, laws: Sequence[str]) -> str:
+    """The command line that names a block of DOC: the study's defaults but these two."""
+    words = ["tankctl study robustness"]
+    if per_plant:
+        words.append("--per-plant")
+    if list(laws) != ["ntsmc"]:
+        words.append("--laws " + ",".join(laws))
+    return " ".join([*words, "--write-docs"])

@@ -24,6 +24,11 @@ def register(sub: Any) -> None:
     p.add_argument("--no-figures", action="store_true", help="do not write figures")
     p.add_argument("--json", action="store_true", help="print the tables as JSON")
     p.add_argument(
+        "--write-docs",
+        action="store_true",
+        help="rewrite the generated tables of docs/experiments.md (in a clone; rig-file seed)",
+    )
+    p.add_argument(
         "--jobs",
         type=int,
         metavar="N",
@@ -38,13 +43,15 @@ def main(args: argparse.Namespace) -> int:
     from tankctl.analysis.render import print_table
     from tankctl.batch.parallel import default_jobs
     from tankctl.core.errors import LogPathError, UsageError
-    from tankctl.experiments.report import tables_json, write_figures, write_report
+    from tankctl.experiments.report import tables_json, write_docs, write_figures, write_report
     from tankctl.experiments.reproduce import reproduce
 
     start = time.perf_counter()
     jobs = default_jobs() if args.jobs is None else args.jobs
     if jobs < 1:
         raise UsageError(f"--jobs {jobs}: expected a number of processes >= 1")
+    if args.write_docs and args.seed is not None:
+        raise UsageError("--write-docs: the docs quote the rig file's seed; drop --seed")
     out = Path(args.out) if args.out else None
     if out is not None:
         if out.exists() and not out.is_dir():
@@ -54,7 +61,9 @@ def main(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise LogPathError(f"--out {out}: cannot create ({exc.strerror})") from None
     repro = reproduce(seed=args.seed, jobs=jobs)
-    if args.json:
+    if args.write_docs:
+        print(write_docs(repro))
+    elif args.json:
         print(tables_json(repro))
     else:
         for table in repro.tables:

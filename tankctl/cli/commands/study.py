@@ -3,9 +3,16 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from tankctl.core.names import LAWS
+
+DOC = "docs/commissioning.md"
+"""The doc quoting the study's tables, one block per command line (in a clone)."""
+
+if TYPE_CHECKING:
+    from tankctl.experiments.robustness import Study
 
 
 def register(sub: Any) -> None:
@@ -43,13 +50,18 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=1, metavar="N", help="noise seed (default 1)")
     p.add_argument("--json", action="store_true", help="print the study as JSON")
     p.add_argument("--out", metavar="DIR", help="write robustness.json and robustness.md here")
+    p.add_argument(
+        "--write-docs",
+        action="store_true",
+        help="rewrite this study's table in docs/commissioning.md (in a clone; defaults "
+        "but --per-plant and --laws)",
+    )
     p.set_defaults(handler=main)
 
 
 def main(args: argparse.Namespace) -> int:
     import json
     import sys
-    from pathlib import Path
 
     from tankctl.analysis.identify import Fopdt
     from tankctl.analysis.model_file import load_model
@@ -62,6 +74,8 @@ def main(args: argparse.Namespace) -> int:
     bad = [x for x in laws if x not in LAWS]
     if bad or not laws:
         raise UsageError(f"--laws {args.laws!r}: expected names from {', '.join(LAWS)}")
+    if args.write_docs:
+        _check_docs_args(args, laws)
     out = Path(args.out) if args.out else None
     if out is not None:
         try:
@@ -96,7 +110,9 @@ def main(args: argparse.Namespace) -> int:
         progress=progress,
     )
     doc = study.to_dict()
-    if args.json:
+    if args.write_docs:
+        print(_write_docs(study, per_plant=args.per_plant, laws=laws), file=err)
+    elif args.json:
         print(json.dumps(doc, indent=2))
     else:
         from rich.console import Console
@@ -120,3 +136,40 @@ def main(args: argparse.Namespace) -> int:
         print(f"wrote {out}/robustness.json, robustness.md", file=err)
     print(f"{len(study.summaries)} controllers × 44 plants in {study.seconds:.1f} s", file=err)
     return 0
+
+
+def _check_docs_args(args: argparse.Namespace, laws: list[str]) -> None:
+    """The docs quote the study's defaults: refuse any other option with --write-docs, and
+    a command line whose table the doc does not have, before the study runs."""
+    from tankctl.core.docblock import begin
+    from tankctl.core.errors import UsageError
+    from tankctl.experiments.robustness import docs_command
+
+    changed = [
+        f"--{name.replace('_', '-')}"
+        for name, default in (("gains", None), ("model", "eq29"), ("profile", "paper"), ("seed", 1))
+        if getattr(args, name) != default
+    ]
+    if changed:
+        raise UsageError(f"--write-docs: the docs quote the defaults; drop {', '.join(changed)}")
+    command = docs_command(per_plant=args.per_plant, laws=laws)
+    if begin(command) not in _doc().read_text(encoding="utf-8"):
+        raise UsageError(f"--write-docs: {DOC} has no table of `{command}`")
+
+
+def _doc() -> Path:
+    doc = Path(__file__).resolve().parents[3] / DOC
+    if not doc.is_file():
+        from tankctl.core.errors import UsageError
+
+        raise UsageError(f"--write-docs needs a clone of the repository ({DOC} not found)")
+    return doc
+
+
+def _write_docs(study: Study, *, per_plant: bool, laws: list[str]) -> str:
+    from tankctl.core.docblock import write_block
+    from tankctl.experiments.robustness import docs_command, markdown_table
+
+    command = docs_command(per_plant=per_plant, laws=laws)
+    changed = write_block(_doc(), command, markdown_table(study))
+    return f"{DOC}: {'rewritten' if changed else 'unchanged'}"
