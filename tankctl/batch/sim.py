@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from tankctl.batch.laws import BATCH_LAWS, BatchLaw, ScalarLaws, ntsmc_array
-from tankctl.batch.plants import BatchPlants, FopdtGroup
+from tankctl.batch.plants import BatchPlants
 from tankctl.config import (
     ActuatorSim,
     GainSet,
@@ -35,10 +35,11 @@ from tankctl.config import (
 from tankctl.control.derivative import DerivativeArray
 from tankctl.control.predictor import SmithArray, predictor_models
 from tankctl.control.setpoint import SetpointArray
+from tankctl.core.ondelay import OnDelayArray
 from tankctl.core.units import NE43_HIGH_V, NE43_LOW_V, PCT_PER_V, SPAN_V, pct_to_v
 from tankctl.hal.sim.actuator import ActuatorArray
 from tankctl.hal.sim.faults import FaultSet
-from tankctl.hal.sim.plants import outflow_factor_at
+from tankctl.hal.sim.plants import FopdtArray, outflow_factor_at
 from tankctl.hal.sim.sensor import SensorChainArray
 
 Array = np.ndarray
@@ -161,7 +162,7 @@ class _Loop:
     sc_gain: float
     sc_offset: float
     hh_pct: float
-    hh_delay: float
+    hh: OnDelayArray
     derivative: DerivativeArray
     path: SetpointArray
     smith: SmithArray | None
@@ -170,7 +171,6 @@ class _Loop:
     u_prev: Array
     tripped: Array
     unmodelled: Array
-    hh_since: Array
     nan: Array
 
 
@@ -306,7 +306,7 @@ def _setup(
         batch_law = ScalarLaws(law, gain_rows, rig.output)
     smith = None
     if predictor is not None:
-        fast, slow = (FopdtGroup([m] * n, period_s) for m in predictor_models(predictor))
+        fast, slow = (FopdtArray([m] * n, period_s) for m in predictor_models(predictor))
         smith = SmithArray(fast, slow, tau_d)
     # Per run: the run's filter, else (no ramp either) the gain set's own for the law.
     if setpoint_tau_s == 0.0 and setpoint_ramp_v_per_s == 0.0:
@@ -327,7 +327,7 @@ def _setup(
         sc_gain=rig.scaling.gain,
         sc_offset=rig.scaling.offset_v,
         hh_pct=rig.alarms.hh_pct,
-        hh_delay=rig.alarms.delay_s,
+        hh=OnDelayArray(n, rig.alarms.delay_s),
         derivative=DerivativeArray(tau_d),
         path=SetpointArray(tau_r, setpoint_ramp_v_per_s, period_s),
         smith=smith,
@@ -336,7 +336,6 @@ def _setup(
         u_prev=np.zeros(n),
         tripped=np.zeros(n, dtype=bool),
         unmodelled=np.zeros(n, dtype=bool),
-        hh_since=np.full(n, np.nan),
         nan=np.full(n, np.nan),
     )
 
@@ -357,11 +356,9 @@ def _cycle(st: _Loop, k: int) -> None:
     theta = st.sc_gain * (ai - st.sc_offset)  # tankctl.hal.scaling.to_reading
     st.unmodelled |= (ai < NE43_LOW_V) | (ai > NE43_HIGH_V)
 
-    # HH alarm with its on-delay (SafetyMonitor._check_alarms): trips, latched.
-    t_now = st.t_s[k]
-    beyond = theta * PCT_PER_V > st.hh_pct
-    st.hh_since = np.where(beyond, np.where(np.isnan(st.hh_since), t_now, st.hh_since), np.nan)
-    st.tripped |= beyond & (t_now - st.hh_since >= st.hh_delay)
+    # HH alarm with its on-delay (the rule of tankctl/core/ondelay.py, as
+    # SafetyMonitor's alarms run it): trips, latched.
+    st.tripped |= st.hh.update(theta * PCT_PER_V > st.hh_pct, float(st.t_s[k]))
 
     dt = st.dt
     theta_dot = st.derivative.update(theta, dt)

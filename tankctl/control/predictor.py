@@ -71,7 +71,7 @@ class SmithPredictor:
 
 
 class PlantGroup(Protocol):
-    """A group of plant models stepped together (``tankctl.batch.plants.FopdtGroup``)."""
+    """A group of plant models stepped together (``tankctl.hal.sim.plants.FopdtArray``)."""
 
     level_v: Array
 

@@ -30,11 +30,13 @@ from enum import IntEnum
 from typing import Any
 
 from tankctl.config import Alarms, RigConfig
+from tankctl.core.ondelay import EPS_S, OnDelay
 from tankctl.core.units import pct_to_v, v_to_ma, v_to_pct
 from tankctl.hal import Reading, Status
 
-_EPS_S = 1e-9
-"""Times are sums of periods: 10.3 − 9.8 must count as 0.5 s."""
+_EPS_S = EPS_S
+"""Times are sums of periods: 10.3 − 9.8 must count as 0.5 s (the alarms' on-delay
+rule, tankctl/core/ondelay.py, uses the same)."""
 
 
 class Verdict(IntEnum):
@@ -52,8 +54,9 @@ class _Alarm:
     name: str
     limit_pct: float
     high: bool
+    delay: OnDelay
+    """The on-delay (one rule with the batch's HH trip: tankctl/core/ondelay.py)."""
     active: bool = False
-    since_s: float | None = None
 
 
 SafetyEvent = tuple[str, str, dict[str, Any]]
@@ -71,10 +74,10 @@ class SafetyMonitor:
         self.no_response_drop_v = pct_to_v(v.no_response_drop_pct)
         a = rig.alarms
         self.alarms = [
-            _Alarm("HH", a.hh_pct, True),
-            _Alarm("H", a.h_pct, True),
-            _Alarm("L", a.l_pct, False),
-            _Alarm("LL", a.ll_pct, False),
+            _Alarm("HH", a.hh_pct, True, OnDelay(a.delay_s)),
+            _Alarm("H", a.h_pct, True, OnDelay(a.delay_s)),
+            _Alarm("L", a.l_pct, False, OnDelay(a.delay_s)),
+            _Alarm("LL", a.ll_pct, False, OnDelay(a.delay_s)),
         ]
         self._low_pct = a.l_pct
         self._high_pct = a.h_pct
@@ -208,7 +211,6 @@ class SafetyMonitor:
 
     def _check_alarms(self, level_pct: float, t_s: float) -> tuple[Verdict, str]:
         band = self.alarms_cfg.deadband_pct
-        delay = self.alarms_cfg.delay_s
         for alarm in self.alarms:
             beyond = level_pct > alarm.limit_pct if alarm.high else level_pct < alarm.limit_pct
             if alarm.active:
@@ -219,7 +221,7 @@ class SafetyMonitor:
                 )
                 if back:
                     alarm.active = False
-                    alarm.since_s = None
+                    alarm.delay.reset()
                     self._emit(
                         "alarm",
                         f"{alarm.name} cleared at {level_pct:.1f} %",
@@ -227,22 +229,17 @@ class SafetyMonitor:
                         active=False,
                         level_pct=level_pct,
                     )
-            elif beyond:
-                if alarm.since_s is None:
-                    alarm.since_s = t_s
-                if t_s - alarm.since_s >= delay - _EPS_S:
-                    alarm.active = True
-                    side = "above" if alarm.high else "below"
-                    self._emit(
-                        "alarm",
-                        f"{alarm.name} level {level_pct:.1f} % {side} {alarm.limit_pct:g} %",
-                        alarm=alarm.name,
-                        active=True,
-                        level_pct=level_pct,
-                    )
-            else:
-                alarm.since_s = None
-        self._idle = not any(a.active or a.since_s is not None for a in self.alarms)
+            elif alarm.delay.update(beyond, t_s):
+                alarm.active = True
+                side = "above" if alarm.high else "below"
+                self._emit(
+                    "alarm",
+                    f"{alarm.name} level {level_pct:.1f} % {side} {alarm.limit_pct:g} %",
+                    alarm=alarm.name,
+                    active=True,
+                    level_pct=level_pct,
+                )
+        self._idle = not any(a.active or a.delay.since_s is not None for a in self.alarms)
         if self.alarms[0].active:
             return Verdict.TRIP, f"HH level alarm ({self.alarms[0].limit_pct:g} %)"
         return _OK
