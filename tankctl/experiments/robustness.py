@@ -142,20 +142,20 @@ class LawSummary:
             ts_known = [x for x in ts if x is not None]
             out[f"step{n + 1}"] = {
                 "judged": len(ov),
-                "overshoot_median_pct": _median(ov_known),
+                "overshoot_median_pct": median_or_none(ov_known),
                 "overshoot_max_pct": max(ov_known, default=None),
-                "settling_median_s": _median(ts_known) if len(ts_known) == len(ts) else None,
+                "settling_median_s": median_or_none(ts_known) if len(ts_known) == len(ts) else None,
                 "settling_max_s": max(ts_known) if len(ts_known) == len(ts) else None,
                 "unsettled": len(ts) - len(ts_known),
             }
         iae = [p.iae_v_s for p in self.plants]
-        out["iae_median_v_s"] = _median(iae)
+        out["iae_median_v_s"] = median_or_none(iae)
         out["iae_max_v_s"] = max(iae)
-        out["tv_median_v_per_s"] = _median([p.tv_v_per_s for p in self.plants])
+        out["tv_median_v_per_s"] = median_or_none([p.tv_v_per_s for p in self.plants])
         return out
 
 
-def _median(xs: Sequence[float]) -> float | None:
+def median_or_none(xs: Sequence[float]) -> float | None:
     return float(statistics.median(xs)) if xs else None
 
 
@@ -345,7 +345,7 @@ def run_study(
     return Study(summaries, setup, time.perf_counter() - start)
 
 
-def _cell(x: float | None, digits: int = 1) -> str:
+def cell(x: float | None, digits: int = 1) -> str:
     return "—" if x is None else f"{x:.{digits}f}"
 
 
@@ -367,11 +367,11 @@ def table_rows(study: Study) -> list[list[str]]:
     for s in study.summaries:
         d = s.summary()
         cells = [d["controller"], f"{d['limit_cycles']} / {d['plants']}",
-                 _cell(d["worst_limit_cycle_pct"], 2)]  # fmt: skip
+                 cell(d["worst_limit_cycle_pct"], 2)]  # fmt: skip
         for n in (1, 2):
             st = d.get(f"step{n}")
-            cells.append("—" if st is None else f"{_cell(st['overshoot_median_pct'])} / "
-                         f"{_cell(st['overshoot_max_pct'])} ({st['judged']})")  # fmt: skip
+            cells.append("—" if st is None else f"{cell(st['overshoot_median_pct'])} / "
+                         f"{cell(st['overshoot_max_pct'])} ({st['judged']})")  # fmt: skip
         for n in (1, 2):
             st = d.get(f"step{n}")
             if st is None:
@@ -379,10 +379,10 @@ def table_rows(study: Study) -> list[list[str]]:
             elif st["unsettled"]:
                 cells.append(f"{st['unsettled']} not settled")
             else:
-                cells.append(f"{_cell(st['settling_median_s'], 0)} / "
-                             f"{_cell(st['settling_max_s'], 0)}")  # fmt: skip
-        cells.append(f"{_cell(d['iae_median_v_s'])} / {_cell(d['iae_max_v_s'])}")
-        cells.append(_cell(d["tv_median_v_per_s"], 3))
+                cells.append(f"{cell(st['settling_median_s'], 0)} / "
+                             f"{cell(st['settling_max_s'], 0)}")  # fmt: skip
+        cells.append(f"{cell(d['iae_median_v_s'])} / {cell(d['iae_max_v_s'])}")
+        cells.append(cell(d["tv_median_v_per_s"], 3))
         rows.append(cells)
     return rows
 

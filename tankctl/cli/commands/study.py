@@ -1,8 +1,10 @@
-"""``tankctl study robustness``: fixed gains over a grid of 44 plants (paper protocol)."""
+"""``tankctl study robustness`` (fixed gains over 44 plants, paper protocol) and ``tankctl
+study realism`` (the default on √h/FOPDT tanks with dead zone, VFD ramp and noise)."""
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from typing import Any
 
 from tankctl.core.names import LAWS
@@ -11,13 +13,17 @@ from tankctl.core.names import LAWS
 def register(sub: Any) -> None:
     p = sub.add_parser(
         "study",
-        help="studies on the batch simulator: robustness (44 plants, default gains vs PI)",
+        help="studies on the batch simulator: robustness (44 plants, default gains vs PI), "
+        "realism (36 tanks with dead zone, VFD ramp and noise, staircase)",
         description="robustness: the default gain set (the run config's) and two textbook "
         "PI tunings computed from the model (SIMC, lambda = 3 dead times) on 36 FOPDT "
         "plants and 8 sqrt(h) tanks around Eq 29, paper protocol; a table per controller "
-        "of limit cycles, overshoot, settling and IAE (see docs/commissioning.md).",
+        "of limit cycles, overshoot, settling and IAE. realism: the same controllers on sqrt(h) "
+        "and FOPDT tanks identified as Eq 29 x pump dead zone x VFD ramp x noise (36 plants), "
+        "staircase 25/35/55/70 %%; overshoot and settling per step, limit cycle, steady error "
+        "(see docs/commissioning.md).",
     )
-    p.add_argument("name", choices=("robustness",), help="which study")
+    p.add_argument("name", choices=("robustness", "realism"), help="which study")
     p.add_argument(
         "--gains", metavar="NAME|PATH", help="gain set (default: the run config's default set)"
     )
@@ -39,11 +45,42 @@ def register(sub: Any) -> None:
         help="compute every controller from each plant's own model instead (tune "
         "--from-model on every plant: the commissioning path)",
     )
-    p.add_argument("--profile", default="paper", metavar="NAME|PATH", help="(default paper)")
+    p.add_argument(
+        "--profile",
+        metavar="NAME|PATH",
+        help="robustness only (default paper; realism runs its staircase)",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="realism only: 4 of the 36 plants (both tanks, no drive and 1 V dead zone with "
+        "the 0.25 V/s ramp, 2 mV)",
+    )
     p.add_argument("--seed", type=int, default=1, metavar="N", help="noise seed (default 1)")
     p.add_argument("--json", action="store_true", help="print the study as JSON")
-    p.add_argument("--out", metavar="DIR", help="write robustness.json and robustness.md here")
+    p.add_argument("--out", metavar="DIR", help="write <study>.json and <study>.md here")
     p.set_defaults(handler=main)
+
+
+def wide_console() -> Any:
+    from rich.console import Console
+
+    console = Console(highlight=False)
+    if not console.is_terminal:
+        console.width = 160
+    return console
+
+
+def rich_table(title: str, columns: Sequence[str], rows: list[list[str]]) -> Any:
+    """A study table: the first column left, the figures right."""
+    from rich.table import Table
+
+    table = Table(title=title, title_justify="left")
+    for n, col in enumerate(columns):
+        table.add_column(col, justify="left" if n == 0 else "right")
+    for row in rows:
+        table.add_row(*row)
+    return table
 
 
 def main(args: argparse.Namespace) -> int:
@@ -76,7 +113,16 @@ def main(args: argparse.Namespace) -> int:
     if not isinstance(model_file.plant, FopdtPlant):
         raise UsageError(f"--model {args.model}: needs an FOPDT plant")
     mp = model_file.plant
-    profile, _ = load_profile(args.profile)
+    model = Fopdt(mp.gain, mp.tau_s, mp.dead_time_s)
+    if args.name == "realism":
+        if args.profile is not None:
+            raise UsageError("--profile: study realism runs its own staircase (25/35/55/70 %)")
+        from tankctl.cli.commands.study_realism import run_realism
+
+        return run_realism(args, gains, laws, model, out)
+    if args.quick:
+        raise UsageError("--quick: only for study realism")
+    profile, _ = load_profile(args.profile or "paper")
     if len(profile.setpoints) < 1 or profile.duration_s is None:
         raise UsageError(f"--profile {args.profile}: needs setpoints and a duration")
     rig, _ = load_rig("sim")
@@ -90,7 +136,7 @@ def main(args: argparse.Namespace) -> int:
         rig=rig,
         profile=profile,
         laws=laws,
-        model=Fopdt(mp.gain, mp.tau_s, mp.dead_time_s),
+        model=model,
         per_plant=args.per_plant,
         seed=args.seed,
         progress=progress,
@@ -99,18 +145,9 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(doc, indent=2))
     else:
-        from rich.console import Console
-        from rich.table import Table
-
-        console = Console(highlight=False)
-        if not console.is_terminal:
-            console.width = 160
-        table = Table(title=f"robustness over 44 plants — gains {gains.name}", title_justify="left")
-        for n, col in enumerate(COLUMNS):
-            table.add_column(col, justify="left" if n == 0 else "right")
-        for row in table_rows(study):
-            table.add_row(*row)
-        console.print(table)
+        console = wide_console()
+        console.print(rich_table(f"robustness over 44 plants — gains {gains.name}", COLUMNS,
+                                 table_rows(study)))  # fmt: skip
         console.print(f"[dim]{NOTES}[/]")
     if out is not None:
         (out / "robustness.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
