@@ -346,8 +346,8 @@ NOTES = (
     "simulator. Ov in % of the step on the level smoothed over 1 s, (n) plants judged: a "
     "step beyond the pump's 5 V is unreachable and not judged. Ts into ±2 % of the step. "
     "Limit cycle: half peak-to-peak of the raw level over the last 200 s of each step, above "
-    "0.5 % of span. Steady: the largest |5 s mean of e| in the last 100 s before each step "
-    "and the end (% of span). The PI references run on tankctl's PID law."
+    "0.5 % of span. Steady: the largest |5 s mean of e| in the last 100 s of each reachable "
+    "step (% of span). The PI references run on tankctl's PID law."
 )
 
 
