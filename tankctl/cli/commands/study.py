@@ -20,7 +20,7 @@ def register(sub: Any) -> None:
         "plants and 8 sqrt(h) tanks around Eq 29, paper protocol; a table per controller "
         "of limit cycles, overshoot, settling and IAE. realism: the same controllers on sqrt(h) "
         "and FOPDT tanks identified as Eq 29 x pump dead zone x VFD ramp x noise (36 plants), "
-        "staircase 25/35/55/70 %%; overshoot and settling per step, limit cycle, steady error "
+        "staircase 25/35/55/70 %; overshoot and settling per step, limit cycle, steady error "
         "(see docs/commissioning.md).",
     )
     p.add_argument("name", choices=("robustness", "realism"), help="which study")
