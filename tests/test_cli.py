@@ -202,7 +202,9 @@ def test_realtime_run_reports_lateness(
     ks = [s["k"] for s in samples]
     misses = stats[-1]["misses"]
     assert ks[-1] == 250 and len(ks) + misses == 251  # every deadline ran or was counted
-    assert "late p50/p99/max" in out.stdout
+    # p99 is shown once a 1 s window holds 100 samples (cli.session.P99_MIN_SAMPLES); a
+    # window with a missed deadline on a loaded host holds 99 and shows p50/max.
+    assert "late p50/p99/max" in out.stdout or "late p50/max" in out.stdout
 
 
 # SIGINT / SIGTERM / SIGKILL: tests/test_fault_matrix.py (supervised and unsupervised)
