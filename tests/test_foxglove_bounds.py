@@ -64,12 +64,22 @@ def test_a_huge_frame_is_refused_before_it_is_buffered(
         loop_pid = read_register(tmp_path / "ao.reg").pid
         before = _rss_kib(loop_pid)
         with ws_client.connect(url, subprotocols=["foxglove.websocket.v1"], open_timeout=10) as ws:
-            with contextlib.suppress(ConnectionClosed, OSError):
+            ended: BaseException | None = None
+            try:
                 ws.send(b"\0" * (64 << 20))  # 64 MiB: the relay takes 1 MiB at most
                 ws.recv(timeout=10)
                 ws.recv(timeout=10)
-            assert ws.protocol.close_rcvd is not None
-            assert ws.protocol.close_rcvd.code == 1009  # message too big
+            except TimeoutError:
+                raise  # the relay neither closed nor answered: a failure
+            except (ConnectionClosed, OSError) as exc:
+                ended = exc
+            # The relay closes with 1009 once it has read its limit. The client sees that
+            # close frame or, when the close races the rest of the 64 MiB still being
+            # sent, a reset connection; either way the relay ended it.
+            rcvd = ws.protocol.close_rcvd
+            assert rcvd is not None or ended is not None
+            if rcvd is not None:
+                assert rcvd.code == 1009  # message too big
             grown_kib = _rss_kib(loop_pid) - before
     finally:
         _, err = _stop(proc)
