@@ -84,6 +84,16 @@ def wide_console() -> Any:
     return console
 
 
+def write_study(out: Path, name: str, doc: dict[str, Any], md: str) -> None:
+    """``--out DIR``: the study as ``NAME.json`` and ``NAME.md``."""
+    import json
+    import sys
+
+    (out / f"{name}.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    (out / f"{name}.md").write_text(md, encoding="utf-8")
+    print(f"wrote {out}/{name}.json, {name}.md", file=sys.stderr)
+
+
 def rich_table(title: str, columns: Sequence[str], rows: list[list[str]]) -> Any:
     """A study table: the first column left, the figures right."""
     from rich.table import Table
@@ -168,11 +178,8 @@ def main(args: argparse.Namespace) -> int:
                                  table_rows(study)))  # fmt: skip
         console.print(f"[dim]{NOTES}[/]")
     if out is not None:
-        (out / "robustness.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        (out / "robustness.md").write_text(
-            f"# Robustness study — gains {gains.name}\n\n" + markdown(study), encoding="utf-8"
-        )
-        print(f"wrote {out}/robustness.json, robustness.md", file=err)
+        write_study(out, "robustness", doc, f"# Robustness study — gains {gains.name}\n\n"
+                    + markdown(study))  # fmt: skip
     print(f"{len(study.summaries)} controllers × 44 plants in {study.seconds:.1f} s", file=err)
     return 0
 

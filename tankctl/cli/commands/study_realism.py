@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from tankctl.analysis.identify import Fopdt
-from tankctl.cli.commands.study import rich_table, wide_console
+from tankctl.cli.commands.study import rich_table, wide_console, write_study
 from tankctl.config import GainSet, load_rig
 
 
@@ -45,10 +45,7 @@ def run_realism(
                                  SUMMARY_COLUMNS, summary_rows(study)))  # fmt: skip
         console.print(f"[dim]{NOTES}[/]")
     if out is not None:
-        (out / "realism.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        (out / "realism.md").write_text(
-            f"# Realism study — gains {gains.name}\n\n" + markdown(study), encoding="utf-8"
-        )
-        print(f"wrote {out}/realism.json, realism.md", file=err)
+        write_study(out, "realism", doc, f"# Realism study — gains {gains.name}\n\n"
+                    + markdown(study))  # fmt: skip
     print(f"{len(study.summaries)} controllers × {n} plants in {study.seconds:.1f} s", file=err)
     return 0
