@@ -15,7 +15,6 @@ import dataclasses
 import errno
 import json
 import os
-import resource
 import signal
 import struct
 import subprocess
@@ -478,35 +477,42 @@ def flood_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
 
 
 def disk_full_cli_case(tmp_path: Path, cmd: list[str], env: dict[str, str]) -> Observed:
-    """The file-size limit makes every write past 24 KiB fail (EFBIG), like a full disk."""
-    log, reg = tmp_path / "run.mcap", tmp_path / "ao.reg"
-    limit = 64 * 1024  # past the header, schemas, metadata and the config attachment (~17 KiB)
+    """A real 64 KiB file system (a tmpfs) for the log: the header, schemas, metadata and
+    config attachment (~17 KiB) fit, the run's chunks soon do not (ENOSPC in the writer
+    process)."""
+    from small_fs import small_fs
 
-    def limit_files() -> None:
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    reg = tmp_path / "ao.reg"
+    limit = 64 * 1024
+    with small_fs(tmp_path, "64k") as fs:
+        log = fs / "run.mcap"
+        out = subprocess.run(
+            [
+                *cmd,
+                "run",
+                "--speed",
+                "10",
+                "--duration",
+                "600",
+                "--setpoint",
+                "40",
+                "--no-console",
+                "--log",
+                str(log),
+                "--sim-ao",
+                str(reg),
+            ],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=60,
+        )
+        return _disk_full_observed(out, log, reg, limit)
 
-    out = subprocess.run(
-        [
-            *cmd,
-            "run",
-            "--speed",
-            "10",
-            "--duration",
-            "600",
-            "--setpoint",
-            "40",
-            "--no-console",
-            "--log",
-            str(log),
-            "--sim-ao",
-            str(reg),
-        ],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=60,
-        preexec_fn=limit_files,  # the test process has no threads
-    )
+
+def _disk_full_observed(
+    out: subprocess.CompletedProcess[str], log: Path, reg: Path, limit: int
+) -> Observed:
     after = read_register(reg)
     assert after.writer_name == "loop" and after.u_v == 0.0
     assert "Traceback" not in out.stderr
@@ -663,10 +669,10 @@ CASES = [
         ),
     ),
     Case(
-        "log disk full (CLI, file size limit)",
+        "log disk full (CLI, a 64 KiB file system)",
         "STOPPED",
         EXIT_FAULT,
-        "cannot write the log: File too large",
+        "cannot write the log: No space left on device",
         disk_full_cli_case,
     ),
     Case(

@@ -4,7 +4,6 @@ that fails or dies stops the loop."""
 
 from __future__ import annotations
 
-import errno
 import io
 import os
 import signal
@@ -114,31 +113,23 @@ def test_a_killed_writer_stops_the_loop_and_the_log_says_why(tmp_path: Path) -> 
     assert events[-1]["message"].startswith("STOPPED")
 
 
-class FullDisk(io.RawIOBase):
-    """A file that takes the first ``limit`` bytes, then fails like a full disk."""
-
-    def __init__(self, limit: int) -> None:
-        self.data = bytearray()
-        self.limit = limit
-
-    def writable(self) -> bool:
-        return True
-
-    def write(self, b: Any) -> int:
-        if len(self.data) + len(b) > self.limit:
-            raise OSError(errno.ENOSPC, "No space left on device")
-        self.data += b
-        return len(b)
-
-
 def test_a_writer_that_cannot_write_stops_the_loop(tmp_path: Path) -> None:
-    log = RunLog(tmp_path / "run.mcap", library="test", stream=FullDisk(8 * 1024))
-    pub = publisher(log)
-    for k in range(3000):  # ~1 MB of JSON: more than 8 KiB even compressed
-        pub.sample(sample(k))
-    with pytest.raises(LogError, match="No space left on device"):
-        pub.close()
-    assert pub.failed is not None and pub.failed.endswith("the log: No space left on device")
+    """A real full file system (a 32 KiB tmpfs): the header fits, the samples do not."""
+    from small_fs import small_fs
+
+    with small_fs(tmp_path, "32k") as fs:
+        pub = publisher(RunLog(fs / "run.mcap", library="test"))
+        for k in range(3000):  # ~1 MB of JSON: more than 32 KiB even compressed
+            pub.sample(sample(k))
+        with pytest.raises(LogError, match="No space left on device"):
+            pub.close()
+        assert pub.failed is not None and pub.failed.endswith("the log: No space left on device")
+
+
+def test_a_log_on_a_stream_is_not_handed_to_a_process(tmp_path: Path) -> None:
+    log = RunLog(tmp_path / "run.mcap", library="test", stream=io.BytesIO())
+    with pytest.raises(LogError, match="a log on a stream cannot be handed to a process"):
+        publisher(log)
 
 
 def test_a_full_ring_drops_and_counts(tmp_path: Path) -> None:
@@ -203,11 +194,13 @@ class Recorder:
     """A WriterView (it runs in the writer process): input bytes become setpoint commands,
     each drain's newest sample and operator state go to a file the test reads back."""
 
-    def __init__(self, fd: int, out: Path) -> None:
-        self.fd, self.out = fd, out
+    def __init__(self, keys: Path, out: Path) -> None:
+        self.keys, self.out = keys, out
+        self.fd = -1
 
     def begin(self, commands: Any) -> int | None:
         self.commands = commands
+        self.fd = os.open(self.keys, os.O_RDONLY)
         return self.fd
 
     def on_input(self) -> bool:
@@ -229,12 +222,17 @@ class Recorder:
 
 
 def test_what_runs_beside_the_writer_gets_input_the_drains_and_the_operator_state(
-    tmp_path: Path,
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """The view travels pickled to the writer process (a fresh interpreter, which imports
+    this module to rebuild it) and runs there: its input becomes commands in the ring."""
     from tankctl.runtime.commandring import RingCommands
     from tankctl.runtime.loop import Command
 
+    monkeypatch.setenv("PYTHONPATH", str(Path(__file__).parent))
     path, out = tmp_path / "run.mcap", tmp_path / "beside.txt"
+    keys = tmp_path / "keys"
+    keys.write_bytes(b"45")  # the operator's input, there when the view starts
     pub = RingPublisher(
         RunLog(path, library="test"),
         wall0_ns=1_000_000_000,
@@ -243,16 +241,12 @@ def test_what_runs_beside_the_writer_gets_input_the_drains_and_the_operator_stat
         interval_s=0.005,
         start_writer=False,
     )
-    pub.share(42.0, 1.5, ["L", "LL"])  # before the fork: the first drain already has it
-    keys_r, keys_w = os.pipe()
-    pub.spawn(Recorder(keys_r, out))
-    os.close(keys_r)
+    pub.share(42.0, 1.5, ["L", "LL"])  # before the start: the first drain already has it
+    pub.spawn(Recorder(keys, out))
     pub.event(0.0, "run", "loop started")
     for k in range(20):
         pub.sample(sample(k))
-    os.write(keys_w, b"45")  # read before the writer ends: it is readable at the end
     pub.close()
-    os.close(keys_w)
     lines = out.read_text().splitlines()
     assert lines[-1] == "end"  # after the file was finished
     with_samples = [line.split() for line in lines[:-1] if not line.startswith("None")]

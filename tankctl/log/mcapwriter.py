@@ -66,6 +66,23 @@ class McapWriter:
         self._chunk_start_ns = 0
         self._chunk_end_ns = 0
 
+    _LOCAL = ("_out", "_builder", "_zstd")
+    """What stays with the process (the stream, the record builder, the compressor)."""
+
+    def state(self) -> dict[str, Any]:
+        """Everything another process needs to go on writing this file (``resumed``), taken
+        between chunks (after ``flush``)."""
+        if self._chunk:
+            raise ValueError("flush the chunk before handing the writer over")
+        return {k: v for k, v in vars(self).items() if k not in self._LOCAL}
+
+    @classmethod
+    def resumed(cls, stream: IO[bytes], state: dict[str, Any]) -> McapWriter:
+        """Go on writing a file another process started, at its end (``stream``)."""
+        self = cls(stream, chunk_size=state["_chunk_size"])
+        vars(self).update(state)
+        return self
+
     # --- low level ---------------------------------------------------------------------------
 
     def _emit(self, data: bytes) -> None:

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import mmap
 import struct
-import sys
 import types
 import typing
 from collections.abc import Callable, Sequence
@@ -39,6 +38,7 @@ from typing import Any, get_args, get_type_hints
 
 import msgspec
 
+from tankctl.core.sharedmem import SharedBlock
 from tankctl.log.schema import SAMPLE_FIELDS, Event, Sample
 
 MAGIC = b"TKRING03"
@@ -49,6 +49,7 @@ TEXT_BYTES = 248
 EVENT_BYTES = 2048
 """One event record (its JSON text, truncated details beyond that)."""
 
+_PAYLOAD_HEAD = struct.Struct("<q")
 _HEADER = struct.Struct("<8sIII")  # magic, sample capacity, event capacity, record size
 _I64 = struct.Struct("<q")
 _SEQ = struct.Struct("<q")
@@ -279,8 +280,8 @@ assert SAMPLE_LAYOUT.fields == SAMPLE_FIELDS
 class Rings:
     """The header and both rings in one shared mapping.
 
-    ``anonymous`` makes a mapping a ``fork`` shares with the child (no file to clean
-    up after a crash); ``Rings(buffer)`` maps any writable buffer (tests)."""
+    ``shared`` makes them in a named block the processes the loop starts attach to
+    (``attach``); ``anonymous`` and ``Rings(buffer)`` map a private buffer (tests)."""
 
     def __init__(self, buf: mmap.mmap | bytearray, *, layout: SampleLayout = SAMPLE_LAYOUT) -> None:
         magic, cap, ecap, size = _HEADER.unpack_from(buf, 0)
@@ -301,6 +302,8 @@ class Rings:
         full. The producer alone writes sample_w, so it keeps its own count."""
         self._ew = self.get("event_w")
         self._command_r = [self.get("command_r"), self.get("command2_r")]
+        self.block: SharedBlock | None = None
+        """The named shared block holding the rings (``shared``, ``attach``), else None."""
 
     @staticmethod
     def nbytes(capacity: int, event_capacity: int, layout: SampleLayout = SAMPLE_LAYOUT) -> int:
@@ -321,13 +324,46 @@ class Rings:
 
     @classmethod
     def anonymous(cls, capacity: int, event_capacity: int = 1024) -> Rings:
+        """A private mapping (tests, benchmarks): no other process sees it."""
+        return cls.init(
+            mmap.mmap(-1, cls.nbytes(capacity, event_capacity)), capacity, event_capacity
+        )
+
+    @classmethod
+    def shared(cls, capacity: int, event_capacity: int, start_bytes: int = 1 << 18) -> Rings:
+        """The rings in a named shared block (``core.sharedmem``) that the processes the
+        loop starts attach to by ``block.name``; after the rings, room for ``start_bytes``
+        of what such a process needs to begin (``put_start``)."""
         size = cls.nbytes(capacity, event_capacity)
-        if sys.platform == "win32":  # no fork to share it with there: a private mapping
-            return cls.init(mmap.mmap(-1, size), capacity, event_capacity)
-        else:
-            # Populated now: a page first touched by the loop would cost a page fault.
-            flags = mmap.MAP_SHARED | getattr(mmap, "MAP_POPULATE", 0)
-            return cls.init(mmap.mmap(-1, size, flags=flags), capacity, event_capacity)
+        block = SharedBlock.create(size + _PAYLOAD_HEAD.size + start_bytes)
+        try:
+            rings = cls.init(block.buf, capacity, event_capacity)
+        except BaseException:
+            block.unlink()
+            raise
+        rings.block = block
+        return rings
+
+    @classmethod
+    def attach(cls, name: str, size: int) -> Rings:
+        """The rings another process made with ``shared`` (``size``: its ``block.size``)."""
+        block = SharedBlock.attach(name, size)
+        rings = cls(block.buf)
+        rings.block = block
+        return rings
+
+    def put_start(self, data: bytes) -> None:
+        at = self.nbytes(self.capacity, self.event_capacity)
+        room = len(self.buf) - at - _PAYLOAD_HEAD.size
+        if len(data) > room:
+            raise ValueError(f"start data of {len(data)} bytes, room for {room}")
+        self.buf[at + _PAYLOAD_HEAD.size : at + _PAYLOAD_HEAD.size + len(data)] = data
+        _PAYLOAD_HEAD.pack_into(self.buf, at, len(data))
+
+    def start_data(self) -> bytes:
+        at = self.nbytes(self.capacity, self.event_capacity)
+        (n,) = _PAYLOAD_HEAD.unpack_from(self.buf, at)
+        return bytes(self.buf[at + _PAYLOAD_HEAD.size : at + _PAYLOAD_HEAD.size + n])
 
     # --- header ---------------------------------------------------------------------------
 

@@ -118,6 +118,37 @@ class RunLog:
         self.finished = False
         self._handed_over = False
 
+    def handover(self) -> dict[str, Any]:
+        """What the log writer process needs to go on writing this file (``resumed``), once
+        it is flushed; the descriptor itself is handed over (``core.spawn``)."""
+        return {
+            "path": str(self.path),
+            "mcap": self._writer.state(),
+            "channels": (self._sample_ch, self._event_ch, self._stats_ch),
+            "seq": self._seq,
+            "flushed": self._flushed,
+        }
+
+    @classmethod
+    def resumed(cls, state: dict[str, Any], file: IO[bytes]) -> RunLog:
+        """In the log writer process: the log its parent started, on the handed-over
+        ``file`` (positioned at its end)."""
+        from tankctl.log.mcapwriter import McapWriter
+
+        self = cls.__new__(cls)
+        self.path = Path(state["path"])
+        self._file = file
+        self._fd = file.fileno()
+        self._flushed = state["flushed"]
+        self.changed = None
+        self._writer = McapWriter.resumed(file, state["mcap"])
+        self._enc = MessageEncoder()
+        self._sample_ch, self._event_ch, self._stats_ch = state["channels"]
+        self._seq = state["seq"]
+        self.finished = False
+        self._handed_over = False
+        return self
+
     def metadata(self, name: str, data: dict[str, str]) -> None:
         self._writer.add_metadata(name, data)
 
@@ -192,13 +223,18 @@ class RunLog:
         except OSError:
             return 0
 
+    @property
+    def is_file(self) -> bool:
+        """A file of its own (not a stream given for tests): it can be handed over."""
+        return self._fd is not None
+
     def fileno(self) -> int:
         return self._file.fileno()
 
     def close_here(self) -> None:
-        """After the file was handed to the writer process (a fork holding the same
-        descriptor): close this process's copy. Nothing is buffered (flushed before the
-        fork), so nothing is written; ``finish`` is then the writer's alone."""
+        """After the file was handed to the writer process (which holds the same open
+        file): close this process's copy. Nothing is buffered (flushed before the
+        handover), so nothing is written; ``finish`` is then the writer's alone."""
         self._handed_over = True
         self._file.close()
 

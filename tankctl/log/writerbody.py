@@ -1,18 +1,20 @@
 """The body of the log writer process (``log.writerprocess``: what the loop holds).
 
-Forked by ``RingPublisher.spawn``; from then on it owns the log file and runs the
+Started by ``RingPublisher.spawn`` as ``python -m tankctl.log.writerbody BLOCK SIZE``
+(a fresh interpreter on every OS); from then on it owns the log file and runs the
 writer-side code of ``log.writer.Publisher``, draining the rings every
 ``interval_s`` in the quiet part of the loop's period, with the status lines or the
 console's keys and snapshots beside it (``WriterView``). It counts ``writer_beat``
 up after every drain: the loop's watch on it (docs/safety.md). It ends when the
-loop closes or dies (end of file on the loop's pipe) and never returns into the
-loop's code.
+loop closes (``closing`` in the header) or dies (its parent is gone,
+``core.procwatch``), both seen at its next drain.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import pickle
 import select
 import signal
 import sys
@@ -24,6 +26,8 @@ import msgspec
 
 from tankctl.core.cpus import helper_cpus
 from tankctl.core.errors import LogError
+from tankctl.core.procwatch import ParentWatch
+from tankctl.core.spawn import adopt
 from tankctl.log.ring import KEYS, Rings, WriterState
 from tankctl.log.schema import Event, Stats
 from tankctl.log.writer import Publisher, RunLog
@@ -36,10 +40,52 @@ from tankctl.log.writerprocess import (
 )
 
 
+def main(argv: list[str] | None = None) -> NoReturn:
+    """``python -m tankctl.log.writerbody BLOCK SIZE``: started by ``RingPublisher.spawn``
+    (never by hand). Everything else comes from the shared block."""
+    args = sys.argv[1:] if argv is None else argv
+    _ignore_stop_signals()
+    try:
+        rings = Rings.attach(args[0], int(args[1]))
+    except (OSError, ValueError, IndexError) as exc:
+        print(f"tankctl log writer: cannot attach: {exc}", file=sys.stderr)
+        os._exit(2)
+    try:
+        start: dict[str, Any] = pickle.loads(rings.start_data())
+        log = None
+        if start["log"] is not None:
+            fd = adopt(start["log_token"])
+            log = RunLog.resumed(start["log"], open(fd, "wb", closefd=True))  # noqa: SIM115
+    except BaseException as exc:
+        with contextlib.suppress(BaseException):
+            rings.fail(f"log writer: cannot start: {type(exc).__name__}: {exc}")
+        os._exit(1)
+    writer_main(
+        rings,
+        log,
+        ParentWatch(start["loop_pid"]),
+        period_ns=start["period_ns"],
+        interval_s=start["interval_s"],
+        chunk_interval_s=start["chunk_interval_s"],
+        stats_interval_s=start["stats_interval_s"],
+        realtime=start["realtime"],
+        view=start["view"],
+    )
+
+
+def _ignore_stop_signals() -> None:
+    # A terminal's Ctrl-C or hang-up reaches the whole group: the loop decides when to
+    # stop, the writer ends when the loop has (``closing``, or the loop is gone).
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        signum = getattr(signal, name, None)
+        if signum is not None:
+            signal.signal(signum, signal.SIG_IGN)
+
+
 def writer_main(
     rings: Rings,
-    log: RunLog,
-    loop_fd: int,
+    log: RunLog | None,
+    loop: ParentWatch,
     *,
     period_ns: int,
     interval_s: float,
@@ -48,15 +94,10 @@ def writer_main(
     realtime: bool,
     view: WriterView | None,
 ) -> NoReturn:
-    """The body of the writer process (never returns into the loop's code)."""
+    """The body of the writer process (never returns)."""
     code = 0
     try:
-        # A terminal's Ctrl-C or hang-up reaches the whole group: the loop decides when
-        # to stop, the writer ends when the loop has (end of file on loop_fd).
-        for name in ("SIGINT", "SIGTERM", "SIGHUP"):
-            signum = getattr(signal, name, None)
-            if signum is not None:
-                signal.signal(signum, signal.SIG_IGN)
+        _ignore_stop_signals()
         if realtime and sys.platform == "linux":
             cpus = helper_cpus(os.sched_getaffinity(0))
             if cpus is not None:
@@ -65,7 +106,7 @@ def writer_main(
         _drain_until_closed(
             rings,
             log,
-            loop_fd,
+            loop,
             period_ns=period_ns,
             interval_s=interval_s,
             chunk_interval_s=chunk_interval_s,
@@ -77,13 +118,15 @@ def writer_main(
             rings.fail(f"log writer: {type(exc).__name__}: {exc}")
         code = 1
     finally:
+        if rings.block is not None and (rings.get("closing") or loop.gone()):
+            rings.block.unlink()  # the last one out (the loop may be dead)
         os._exit(code)
 
 
 def _drain_until_closed(
     rings: Rings,
-    log: RunLog,
-    loop_fd: int,
+    log: RunLog | None,
+    loop: ParentWatch,
     *,
     period_ns: int,
     interval_s: float,
@@ -106,7 +149,7 @@ def _drain_until_closed(
     move = _Mover(rings, pub, beside)
     rings.set("state", WriterState.RUNNING)
     try:
-        _drain_loop(rings, pub, move, beside, loop_fd, interval_s)
+        _drain_loop(rings, pub, move, beside, loop, interval_s)
         _finish(rings, log, pub, move)
     finally:
         beside.end()  # after the file: the console leaves the screen once all is written
@@ -117,7 +160,7 @@ def _drain_loop(
     pub: Publisher,
     move: _Mover,
     beside: _Beside,
-    loop_fd: int,
+    loop: ParentWatch,
     interval_s: float,
 ) -> None:
     """Drain every ``interval_s`` (in the quiet part of the loop's period) until the loop
@@ -126,13 +169,11 @@ def _drain_loop(
     while True:
         if pub.phase.origin_ns is None and rings.get("phase_origin_ns"):
             pub.phase.lock(rings.get("phase_origin_ns"), rings.get("phase_period_ns"))
-        watch = [loop_fd] if beside.input_fd is None else [loop_fd, beside.input_fd]
-        ready, _, _ = select.select(watch, [], [], max(0.0, due - time.monotonic()))
-        ended = loop_fd in ready  # the loop never writes: readable means it closed or died
-        if beside.input_fd is not None and beside.input_fd in ready:
+        if beside.wait_input(max(0.0, due - time.monotonic())):
             beside.on_input()
-            if not ended and time.monotonic() < due:
+            if time.monotonic() < due:
                 continue
+        ended = bool(rings.get("closing")) or loop.gone()
         failure = move()
         rings.set("writer_beat", rings.get("writer_beat") + 1)
         if failure is not None:
@@ -143,9 +184,11 @@ def _drain_loop(
         due = time.monotonic() + pub.phase.delay_s(interval_s)
 
 
-def _finish(rings: Rings, log: RunLog, pub: Publisher, move: _Mover) -> None:
+def _finish(rings: Rings, log: RunLog | None, pub: Publisher, move: _Mover) -> None:
     if rings.get("state") == WriterState.FAILED:
-        if log.changed is not None:  # truncated or replaced: what follows the hole stays
+        if (
+            log is not None and log.changed is not None
+        ):  # truncated or replaced: what follows the hole stays
             with contextlib.suppress(Exception):  # readable with its summary
                 log.finish()
         return
@@ -168,7 +211,8 @@ def _finish(rings: Rings, log: RunLog, pub: Publisher, move: _Mover) -> None:
         return
     # The loop died: everything it stored is in the file; the supervisor finishes it.
     try:
-        log.flush()
+        if log is not None:
+            log.flush()
     except OSError as exc:
         rings.fail(f"cannot write the log: {exc.strerror or exc}")
         return
@@ -187,6 +231,25 @@ class _Beside:
                 self.input_fd = view.begin(commands)
             except Exception:
                 self.view = None
+
+    def wait_input(self, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` for input (the keyboard); True when there is some."""
+        fd = self.input_fd
+        if fd is None:
+            time.sleep(timeout_s)
+            return False
+        if sys.platform == "win32":  # select() takes sockets only there: poll the console
+            import msvcrt
+
+            end = time.monotonic() + timeout_s
+            while not msvcrt.kbhit():
+                left = end - time.monotonic()
+                if left <= 0:
+                    return False
+                time.sleep(min(left, 0.01))
+            return True
+        ready, _, _ = select.select([fd], [], [], timeout_s)
+        return bool(ready)
 
     def on_input(self) -> None:
         if self.view is not None:
@@ -267,3 +330,7 @@ class _Mover:
                 )
             )
         return pub.failed
+
+
+if __name__ == "__main__":
+    main()

@@ -1,26 +1,30 @@
 """The run log written by a separate process (docs/performance-process-model.md).
 
-``RingPublisher`` is what the loop holds in a real-time run: ``sample`` stores
-the tuple in a shared-memory ring (``log.ring``: one ``pack_into`` and one
+``RingPublisher`` is what the loop holds in a real-time ``tankctl run``: ``sample``
+stores the tuple in a shared-memory ring (``log.ring``: one ``pack_into`` and one
 count, no encoding, no lock, no system call), ``event`` stores the event's JSON
-in the event ring. The writer is a ``fork`` made when the publisher is built —
-after the log file got its header, metadata and config attachment, before the
-rig is opened and before any thread exists. It owns the file from then on and
-runs today's writer-side code unchanged (``log.writer.Publisher``: encoding,
-chunk-by-time flushes, per-second stats), draining the rings every
-``interval_s``.
+in the event ring. The rings live in a named shared block (``core.sharedmem``).
+The writer is a fresh interpreter (``python -m tankctl.log.writerbody``, the same
+on every OS), started once the log file got its header, metadata and config
+attachment and before the rig is opened; the loop does not wait for it (the
+ring holds what comes meanwhile). What it needs travels pickled in the block
+(the log's writer state, the timings, what runs beside the log), and the log's
+open file is handed over (``core.spawn``), so it is the same open file, with
+its lock. It owns the file from then on and runs the writer-side code of
+``log.writer.Publisher`` (encoding, chunk-by-time flushes, per-second stats),
+draining the rings every ``interval_s``.
 
 Crash safety: the rings are memory the writer shares, so when the loop is
-killed nothing it stored is lost. The writer notices (the loop held the only
-write end of a pipe; it reads end-of-file), drains everything, flushes the last
+killed nothing it stored is lost. The writer notices (its parent is gone:
+``core.procwatch``, checked at every drain), drains everything, flushes the last
 chunk and exits leaving the file unfinished for the supervisor's
 ``recover_in_place``, which waits for it (``wait_for_writer``: the writer holds
-an ``flock`` on the file). A loop that ends normally marks the header CLOSING
-and waits for the writer to finish the file.
+an ``flock`` on the file). A loop that ends normally marks the header
+``closing`` and waits for the writer to finish the file.
 
 The writer's own death: a write error puts FAILED and the message in the
 header, which the loop reads every cycle (``failed``: one 8-byte read); a
-writer that is killed is seen by ``waitpid``, and one that stopped draining
+writer that is killed is seen by ``Popen.poll``, and one that stopped draining
 (SIGSTOP, a hang) by its heartbeat (``writer_beat`` in the header, counted up
 after every drain) not moving for ``WRITER_STALL_S``: both checked every
 ``CHECK_INTERVAL_S`` of cycles. Each stops the loop (0 V, exit 1: a loop must
@@ -39,8 +43,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+import pickle
 import signal
 import struct
+import subprocess
 import sys
 import time
 from collections import deque
@@ -51,17 +57,19 @@ from typing import Any, Protocol
 
 import msgspec
 
-from tankctl.core.errors import LogError
+from tankctl.core.errors import LogError, LogPathError
 from tankctl.core.phase import LoopPhase
+from tankctl.core.sharedmem import shared_folder
+from tankctl.core.spawn import python_module, token
 from tankctl.core.units import s_to_ns
-from tankctl.log.ring import FILE, KEYS, Rings, WriterState
+from tankctl.log.ring import KEYS, Rings, WriterState
 from tankctl.log.schema import Event, Stats
 from tankctl.log.writer import RunLog
 from tankctl.log.writerlock import CLOSE_TIMEOUT_S, lock_log, wait_for_writer
 
 CHECK_INTERVAL_S = 0.05
 """Run time between two checks that the writer and the command reader are alive and
-draining (``waitpid`` and the heartbeat): every ``CHECK_INTERVAL_S / period`` cycles."""
+draining (``Popen.poll`` and the heartbeat): every ``CHECK_INTERVAL_S / period`` cycles."""
 WRITER_STALL_S = 2.0
 """A writer whose heartbeat has not moved for this long has stopped (SIGSTOP, a hang):
 the loop stops at 0 V and the writer is killed. It drains every 20 ms."""
@@ -181,7 +189,7 @@ class RingPublisher:
 
     def __init__(
         self,
-        log: RunLog,
+        log: RunLog | None,
         *,
         wall0_ns: int,
         period_ns: int,
@@ -192,13 +200,21 @@ class RingPublisher:
         realtime: bool = False,
         start_writer: bool = True,
     ):
-        """``start_writer``: fork the writer now; False: the caller calls ``spawn`` once
-        it has what runs beside the log (before the rig opens, before any thread)."""
+        """``log``: None for a run without a log (the writer process then runs only what
+        is beside it: the console or the status lines). ``start_writer``: start the
+        writer now; False: the caller calls ``spawn`` once it has what runs beside the
+        log (before the rig opens)."""
         self.log = log
         """The file (for its path and size); only the writer process writes to it."""
         self.period_ns = period_ns
         self.capacity = capacity
-        self.rings = Rings.anonymous(capacity, EVENT_CAPACITY)
+        try:
+            self.rings = Rings.shared(capacity, EVENT_CAPACITY)
+        except OSError as exc:  # before the rig: one line, exit 2
+            raise LogPathError(
+                f"cannot create the shared memory the log writer reads ({shared_folder()}): "
+                f"{exc.strerror or exc}"
+            ) from None
         self.phase: LoopPhase = _SharedPhase(self.rings)
         self.wall0_ns = wall0_ns
         self.latest: tuple[Any, ...] | None = None
@@ -224,59 +240,63 @@ class RingPublisher:
         self._stats_seq = 0
         self._stats: Stats | None = None
         self._closed = False
-        self._pipe_w = -1
+        self._writer: subprocess.Popen[bytes] | None = None
+        self._reader: subprocess.Popen[bytes] | None = None
         self.pid = 0
         self._timing = (interval_s, chunk_interval_s, stats_interval_s)
         self._realtime = realtime
         if start_writer:
-            self.spawn()
+            try:
+                self.spawn()
+            except BaseException:
+                self.abandon()
+                raise
 
     def spawn(
         self, view: WriterView | None = None, command_feed: CommandFeedFactory | None = None
     ) -> None:
-        """Fork the writer process; ``view`` and ``command_feed`` run there, beside it."""
+        """Start the writer process (and, with ``command_feed``, the command reader):
+        fresh interpreters (``python -m``), the same on every OS. ``view`` and
+        ``command_feed`` run there, beside the log: they travel pickled in the shared
+        block, with the log's state; the log's open file (and its lock) is handed over."""
         log = self.log
-        if sys.platform == "win32":  # assembly never builds one there (no fork)
-            raise OSError("the log writer process needs fork (POSIX)")
-        else:
+        keep: list[int] = []
+        handed: dict[str, Any] | None = None
+        if log is not None:
+            if not log.is_file:
+                raise LogError(f"{log.path}: a log on a stream cannot be handed to a process")
             lock_log(log)
-            log.flush()  # header, schemas, metadata and attachment on disk before the fork
-            for stream in (sys.stdout, sys.stderr):  # or the writer repeats what is buffered
-                with contextlib.suppress(Exception):
-                    stream.flush()
-            read_fd, self._pipe_w = os.pipe()
-            self.pid = os.fork()
-            if self.pid == 0:
-                os.close(self._pipe_w)
-                from tankctl.log.writerbody import writer_main
-
-                writer_main(
-                    self.rings,
-                    log,
-                    read_fd,
-                    period_ns=self.period_ns,
-                    interval_s=self._timing[0],
-                    chunk_interval_s=self._timing[1],
-                    stats_interval_s=self._timing[2],
-                    realtime=self._realtime,
-                    view=view,
-                )
-            log.close_here()  # the writer's descriptor (and the flock) stay open
-            if command_feed is not None:
-                # After close_here: the reader holds no descriptor of the log (nor its lock).
-                from tankctl.log.commandreader import reader_main
-
-                self.reader_pid = os.fork()
-                if self.reader_pid == 0:
-                    os.close(self._pipe_w)
-                    reader_main(
-                        CommandSink(self.rings, FILE),
-                        command_feed,
-                        read_fd,
-                        self.rings,
-                        poll_s=min(0.02, max(0.002, self.period_ns / 2e9)),
-                    )
-            os.close(read_fd)
+            log.flush()  # header, schemas, metadata and attachment on disk: handed over
+            handed = log.handover()
+            keep.append(log.fileno())
+        for stream in (sys.stdout, sys.stderr):  # what the writer prints comes after
+            with contextlib.suppress(Exception):
+                stream.flush()
+        start = {
+            "loop_pid": os.getpid(),
+            "log": handed,
+            "log_token": token(keep[0]) if keep else None,
+            "period_ns": self.period_ns,
+            "interval_s": self._timing[0],
+            "chunk_interval_s": self._timing[1],
+            "stats_interval_s": self._timing[2],
+            "realtime": self._realtime,
+            "view": view,
+            "command_feed": command_feed,
+            "reader_poll_s": min(0.02, max(0.002, self.period_ns / 2e9)),
+        }
+        self.rings.put_start(pickle.dumps(start, protocol=pickle.HIGHEST_PROTOCOL))
+        block = self.rings.block
+        assert block is not None
+        args = (block.name, str(block.size))
+        self._writer = python_module("tankctl.log.writerbody", args, keep=keep)
+        self.pid = self._writer.pid
+        if log is not None:
+            log.close_here()  # the writer's copy of the open file (and the flock) stays
+        if command_feed is not None:
+            # The reader holds no descriptor of the log (nor its lock).
+            self._reader = python_module("tankctl.log.commandreader", args)
+            self.reader_pid = self._reader.pid
 
     # --- loop side (hot) --------------------------------------------------------------------
 
@@ -338,28 +358,26 @@ class RingPublisher:
         return self._failed
 
     def _check_alive(self) -> None:
-        if sys.platform != "win32":
-            status = self._reaped(self.pid)
-            if status is not None:
-                self.pid_alive = False
-                self._failed = self.rings.failure() or (
-                    f"the log writer process (pid {self.pid}) {_how(status)}: "
-                    "stopping (a loop must not run without a log)"
-                )
-                return
-            if self.reader_pid:
-                status = self._reaped(self.reader_pid)
-                if status is not None:
-                    pid, self.reader_pid = self.reader_pid, 0
-                    self._failed = (
-                        f"the command reader process (pid {pid}) {_how(status)}: stopping "
-                        "(operator commands from the command file no longer reach the loop)"
-                    )
-                    return
+        code = self._writer.poll() if self._writer is not None else None
+        if code is not None:
+            self.pid_alive = False
+            self._failed = self.rings.failure() or (
+                f"the log writer process (pid {self.pid}) {_how(code)}: "
+                "stopping (a loop must not run without a log)"
+            )
+            return
+        code = self._reader.poll() if self._reader is not None else None
+        if code is not None:
+            pid, self._reader, self.reader_pid = self.reader_pid, None, 0
+            self._failed = (
+                f"the command reader process (pid {pid}) {_how(code)}: stopping "
+                "(operator commands from the command file no longer reach the loop)"
+            )
+            return
         beat = self.rings.get("writer_beat")
         now = time.monotonic()
-        # Before its first drain the writer may still be starting what runs beside it
-        # (the console's view process) on a loaded machine: a longer limit then.
+        # Before its first drain the writer may still be starting (an interpreter, then
+        # what runs beside it: the console's view process) on a loaded machine.
         limit_s = WRITER_STALL_S if beat > 0 else WRITER_START_S
         if beat != self._beat_seen:
             self._beat_seen, self._beat_at = beat, now
@@ -370,15 +388,6 @@ class RingPublisher:
                 f"progress for {now - self._beat_at:.1f} s: stopped or hung): stopping (a "
                 "loop must not run without a log); the writer is killed"
             )
-
-    def _reaped(self, pid: int) -> int | None:
-        """The wait status of child ``pid`` if it has ended, else None (POSIX only: no
-        writer process elsewhere)."""
-        try:
-            done, status = os.waitpid(pid, getattr(os, "WNOHANG", 1))
-        except ChildProcessError:
-            return 0
-        return status if done else None
 
     # --- for the console and status lines (other threads) -----------------------------------
 
@@ -408,76 +417,91 @@ class RingPublisher:
         if self._closed:
             return
         self._closed = True
-        self.rings.set("closing", 1)
-        os.close(self._pipe_w)  # the writer (and the reader) wake now, not at their next poll
-        status = None if self._stalled else self._wait(CLOSE_TIMEOUT_S)
+        self.rings.set("closing", 1)  # the writer and the reader see it within a drain
+        code = None if self._stalled else self._wait(CLOSE_TIMEOUT_S)
         self._reap_reader()
         state = self.rings.get("state")
         if state == WriterState.DONE:
+            self._unlink()
             return
-        if state == WriterState.FAILED and status is not None:
+        if state == WriterState.FAILED and code is not None:
             self._failed = self.rings.failure()
             self._count_lost()
+            self._unlink()
             raise LogError(self._failed or "the log writer failed")
-        if status is None:
+        if code is None:
             how = "stopped making progress and was killed" if not self._stalled else "was killed"
-            if sys.platform != "win32":
-                with contextlib.suppress(ProcessLookupError):
-                    os.kill(self.pid, signal.SIGKILL)  # a stopped process dies too
-                self._wait(5.0, watch=False)
+            if self._writer is not None:
+                with contextlib.suppress(OSError):
+                    self._writer.kill()  # a stopped process dies too
+            self._wait(5.0, watch=False)
             self.pid_alive = False
             self._failed = self._failed or f"the log writer process (pid {self.pid}) {how}"
         else:
             self.pid_alive = False
-            self._failed = self._failed or f"the log writer process (pid {self.pid}) {_how(status)}"
+            self._failed = self._failed or f"the log writer process (pid {self.pid}) {_how(code)}"
         self._finish_after_death()
+        self._unlink()
         raise LogError(self._failed)
 
+    def abandon(self) -> None:
+        """Starting failed (before the rig opened): stop what was started, remove the
+        shared block; the caller removes the log."""
+        self._closed = True
+        self.rings.set("closing", 1)
+        for proc in (self._writer, self._reader):
+            if proc is not None:
+                with contextlib.suppress(OSError):
+                    proc.kill()
+                with contextlib.suppress(Exception):
+                    proc.wait(5.0)
+        self._unlink()
+
+    def _unlink(self) -> None:
+        """The shared block's name (every process that needs it has it mapped by now)."""
+        if self.rings.block is not None:
+            self.rings.block.unlink()
+
     def _reap_reader(self) -> None:
-        """The command reader ends when the loop's pipe closes; reaped, never left behind."""
-        pid, self.reader_pid = self.reader_pid, 0
-        if not pid:
+        """The command reader ends when the loop closes or dies; reaped, never left behind."""
+        proc, self._reader, self.reader_pid = self._reader, None, 0
+        if proc is None:
             return
-        deadline = time.monotonic() + 2.0
-        while self._reaped(pid) is None:
-            if time.monotonic() >= deadline:
-                with contextlib.suppress(ProcessLookupError):
-                    os.kill(pid, getattr(signal, "SIGKILL", 9))
-                with contextlib.suppress(ChildProcessError):
-                    os.waitpid(pid, 0)
-                return
-            time.sleep(0.002)
+        try:
+            proc.wait(2.0)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(OSError):
+                proc.kill()
+            proc.wait()
 
     def _wait(self, timeout_s: float, *, watch: bool = True) -> int | None:
-        """The writer's wait status, or None if it is still running after ``timeout_s``
+        """The writer's exit code, or None if it is still running after ``timeout_s``
         (or, with ``watch``, after ``CLOSE_STALL_S`` without progress)."""
-        if sys.platform == "win32":
+        if self._writer is None:
             return 0
-        else:
-            deadline = time.monotonic() + timeout_s
-            progress = (self.rings.get("writer_beat"), time.monotonic())
-            while True:
-                try:
-                    pid, status = os.waitpid(self.pid, os.WNOHANG)
-                except ChildProcessError:  # already reaped by _check_alive
-                    return 0
-                if pid:
-                    return status
-                now = time.monotonic()
-                if now >= deadline:
+        deadline = time.monotonic() + timeout_s
+        progress = (self.rings.get("writer_beat"), time.monotonic())
+        while True:
+            code = self._writer.poll()
+            if code is not None:
+                return code
+            now = time.monotonic()
+            if now >= deadline:
+                return None
+            if watch:
+                beat = self.rings.get("writer_beat")
+                if beat != progress[0]:
+                    progress = (beat, now)
+                elif now - progress[1] >= CLOSE_STALL_S:
                     return None
-                if watch:
-                    beat = self.rings.get("writer_beat")
-                    if beat != progress[0]:
-                        progress = (beat, now)
-                    elif now - progress[1] >= CLOSE_STALL_S:
-                        return None
-                time.sleep(0.005)
+            time.sleep(0.005)
 
     def _count_lost(self) -> None:
         """Samples stored in the ring that are not in the file (a writer that failed)."""
         from tankctl.log.recover import samples_in
 
+        if self.log is None:
+            return
         try:
             in_file = samples_in(self.log.path)
         except Exception:  # unreadable: what the writer took is the best guess
@@ -489,6 +513,8 @@ class RingPublisher:
         count the samples that never reached it."""
         from tankctl.log.recover import Note, recover_in_place, samples_in
 
+        if self.log is None:  # no file to finish
+            return
         if not wait_for_writer(self.log.path, 5.0):
             self.lost = max(0, self.rings.get("sample_w") - self.rings.get("sample_r"))
             return
@@ -548,10 +574,11 @@ def bits_float(bits: int) -> float:
     return value
 
 
-def _how(status: int) -> str:
-    if sys.platform != "win32" and os.WIFSIGNALED(status):
+def _how(code: int) -> str:
+    """A child's ``Popen.returncode``: negative is the signal that ended it (POSIX)."""
+    if code < 0:
         try:
-            return f"was killed by {signal.Signals(os.WTERMSIG(status)).name}"
+            return f"was killed by {signal.Signals(-code).name}"
         except ValueError:
-            return f"was killed by signal {os.WTERMSIG(status)}"
-    return f"exited with code {os.waitstatus_to_exitcode(status)}"
+            return f"was killed by signal {-code}"
+    return f"exited with code {code}"

@@ -9,7 +9,6 @@ import datetime as dt
 import os
 import platform
 import signal
-import sys
 import threading
 import time
 from collections.abc import Callable
@@ -104,13 +103,13 @@ def build_runtime(
     """Everything but opening the rig. The log file is created here (before the rig).
 
     ``log_process``: in a real-time run, write the log from a separate process fed by
-    shared-memory rings (``log.writerprocess``) where that is possible: POSIX ``fork``
-    and no other thread in this process yet (a fork copies only the calling thread).
-    ``beside``: with a writer process, makes what runs there beside the log from the
-    runtime (the status lines or the operator console; ``runtime.publisher`` is then a
-    ``RingPublisher``). ``command_feed``: likewise, the command file is polled there.
-    Their commands reach the loop through the command ring. The writer is forked once
-    the runtime is built, before the rig is opened and before any thread exists."""
+    shared-memory rings (``log.writerprocess``; a started interpreter, on every OS),
+    with or without a log file. ``beside``: makes what runs there beside the log from
+    the runtime (the status lines, the operator console, the Foxglove stream;
+    ``runtime.publisher`` is then a ``RingPublisher``). ``command_feed``: the command
+    file, polled by its own process. Their commands reach the loop through the
+    command rings. The processes start once the runtime is built, before the rig is
+    opened."""
     import yaml
 
     from tankctl.core.units import pct_to_v
@@ -152,17 +151,22 @@ def build_runtime(
     )
     publisher: LogSink
     ring: RingPublisher | None = None
-    if log is not None and log_process and clock.realtime and _can_fork_writer():
-        publisher = ring = RingPublisher(
-            log,
-            wall0_ns=wall0,
-            period_ns=s_to_ns(run.period_s),
-            capacity=run.queue_capacity,
-            interval_s=run.writer_interval_s,
-            chunk_interval_s=run.chunk_interval_s,
-            realtime=run.realtime,
-            start_writer=False,
-        )
+    if log_process and clock.realtime:
+        try:
+            publisher = ring = RingPublisher(
+                log,
+                wall0_ns=wall0,
+                period_ns=s_to_ns(run.period_s),
+                capacity=run.queue_capacity,
+                interval_s=run.writer_interval_s,
+                chunk_interval_s=run.chunk_interval_s,
+                realtime=run.realtime,
+                start_writer=False,
+            )
+        except BaseException:
+            if log is not None:
+                _discard(log)
+            raise
         if (command_feed is not None or beside is not None) and commands is None:
             from tankctl.runtime.commandring import RingCommands
 
@@ -196,7 +200,13 @@ def build_runtime(
     )
     if ring is not None:
         ring.share(runtime.setpoint_pct, runtime.manual_u_v, ())  # before the first change
-        ring.spawn(beside(runtime) if beside is not None else None, command_feed)
+        try:
+            ring.spawn(beside(runtime) if beside is not None else None, command_feed)
+        except BaseException:
+            ring.abandon()
+            if log is not None:
+                _discard(log)
+            raise
     return runtime, log
 
 
@@ -208,12 +218,6 @@ def _discard(log: RunLog) -> None:
         log.close_here()
     with contextlib.suppress(OSError):
         log.path.unlink()
-
-
-def _can_fork_writer() -> bool:
-    """POSIX fork, and no other thread yet (a fork copies only the calling thread).
-    Windows keeps the in-process writer thread."""
-    return sys.platform != "win32" and hasattr(os, "fork") and threading.active_count() == 1
 
 
 def _no_alias_dumper() -> type:

@@ -283,17 +283,21 @@ def _shared_file(prefix: str, suffix: str, folder: Path | None = None) -> Path:
 
 
 _TEMP_NAME = re.compile(r"^tankctl-(?:hb|ao)-(\d+)-[^/\\]*\.(?:beat|reg)$")
+_BLOCK_NAME = re.compile(r"^tankctl-shm-(\d+)-[0-9a-f]+$")
+"""A loop process's shared block (``core.sharedmem``), named for that process."""
 
 
 def owner_pid(path: Path) -> int | None:
-    """The supervisor pid in the name of one of its temp files, or None."""
-    match = _TEMP_NAME.match(path.name)
+    """The pid in the name of one of the run's temp files (the supervisor's heartbeat and
+    register, a loop process's shared block), or None."""
+    match = _TEMP_NAME.match(path.name) or _BLOCK_NAME.match(path.name)
     return int(match.group(1)) if match else None
 
 
 def clean_stale(folders: Sequence[Path | None] = ()) -> list[Path]:
-    """Remove heartbeat and register temp files left by runs that are dead (a supervisor
-    killed with its loop). Returns what was removed."""
+    """Remove heartbeat and register temp files and shared blocks left by runs that are
+    dead (a supervisor killed with its loop, a loop killed before its writer started).
+    Returns what was removed."""
     from tankctl.runtime.parentwatch import pid_alive
 
     removed = []
@@ -301,7 +305,11 @@ def clean_stale(folders: Sequence[Path | None] = ()) -> list[Path]:
         if folder is None or not folder.is_dir():
             continue
         try:
-            candidates = [*folder.glob("tankctl-hb-*.beat"), *folder.glob("tankctl-ao-*.reg")]
+            candidates = [
+                *folder.glob("tankctl-hb-*.beat"),
+                *folder.glob("tankctl-ao-*.reg"),
+                *folder.glob("tankctl-shm-*"),
+            ]
         except OSError:
             continue
         for path in candidates:
@@ -634,6 +642,8 @@ def run_supervised(
         )
         return outcome.exit_code
     finally:
+        # A crashed loop's shared block (in memory, wherever the run's temp files are).
+        clean_stale(() if temp_folder is None else (temp_folder, shared_folder()))
         if heartbeat is not None:
             heartbeat.unlink(missing_ok=True)
         if own_register and register is not None:
