@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import math
+import socket
 import sys
 import threading
 import time
@@ -200,12 +201,20 @@ def execute(
             _status_header(plan, rig.description)
         except OSError as exc:
             raise UsageError(f"standard output: cannot write: {exc.strerror or exc}") from None
-    stream = None
+    # Real time: the log writer, the status lines or the console, the command reader and
+    # the Foxglove stream are processes of their own (docs/architecture.md); the loop's
+    # process keeps the loop alone. Lock-step (--speed max) runs inline: no deadlines.
+    stream = relay = None
     if foxglove is not None:
-        from tankctl.console.foxglove import FoxgloveStream
+        if clock.realtime:
+            from tankctl.console.foxglovebeside import bind_relay
 
-        stream = FoxgloveStream(host=foxglove[0], port=foxglove[1], gains_name=plan.gains.name)
-        stream.open()  # a bad address fails here, before the log and the rig
+            relay = bind_relay(*foxglove)  # a bad address fails here, before the log and rig
+        else:
+            from tankctl.console.foxglove import FoxgloveStream
+
+            stream = FoxgloveStream(host=foxglove[0], port=foxglove[1], gains_name=plan.gains.name)
+            stream.open()
     keys = False
     if console:
         from tankctl.console.terminal import keys_possible
@@ -213,14 +222,7 @@ def execute(
         keys = keys_possible()
     lines = StatusLines(plan.run.status_interval_s, plan.speed)
     try:
-        # The log is written by its own process, off the loop's GIL (not beside the
-        # Foxglove server, whose native threads a fork would not carry along); the
-        # status lines, or the console's keys and snapshots, come from there too.
-        beside: Callable[[Runtime], WriterView]
-        if console:
-            beside = functools.partial(_writer_console, plan, keys)
-        else:
-            beside = functools.partial(_same, lines)
+        beside = functools.partial(_beside, plan, console, keys, lines, relay, rig.description)
         file_feed = None
         if commands_path is not None:
             from tankctl.console.commandfile import CommandFile
@@ -230,7 +232,7 @@ def execute(
             plan,
             clock=clock,
             rig=rig,
-            log_process=stream is None,
+            log_process=True,
             beside=beside,
             command_feed=file_feed,
         )
@@ -238,10 +240,21 @@ def execute(
         if stream is not None:
             stream.stop()
         raise
+    finally:
+        address = None
+        if relay is not None and foxglove is not None:
+            address = f"foxglove ws://{foxglove[0]}:{_port_of(relay)}"
+            relay.close()  # the writer process has its own copy now
     if stream is not None:
         stream.runtime = runtime
+    if relay is not None and isinstance(runtime.publisher, RingPublisher):
+        # The stream serves before the first cycle, as a viewer connecting at the printed
+        # address expects (it costs the writer's start-up, only with --foxglove).
+        runtime.publisher.wait_started()
     restore = install_signals(runtime)
-    notes = (f"foxglove ws://{stream.host}:{stream.bound_port}",) if stream else ()
+    if stream is not None:
+        address = f"foxglove ws://{stream.host}:{stream.bound_port}"
+    notes = (address,) if address else ()
     in_writer = isinstance(runtime.publisher, RingPublisher)
     view: ConsoleDriver | StatusPrinter | StatusLines | LoopSide
     if console and in_writer:
@@ -264,8 +277,8 @@ def execute(
             feed.start()
         if stream is not None:
             stream.start()
-            if not console:
-                print(f"foxglove ws://{stream.host}:{stream.bound_port}", flush=True)
+        if address is not None and not console:
+            print(address, flush=True)
         view.start()
         # Which view the operator had is part of the record (and of loop-timing figures).
         runtime.publisher.event(0.0, "run", "console on" if console else "status lines")
@@ -317,16 +330,47 @@ def _status_view(plan: RunPlan, runtime: Runtime) -> StatusPrinter:
     )
 
 
-def _same(view: WriterView, runtime: Runtime) -> WriterView:
-    return view
+def _beside(
+    plan: RunPlan,
+    console: bool,
+    keys: bool,
+    lines: StatusLines,
+    relay: socket.socket | None,
+    description: str,
+    runtime: Runtime,
+) -> WriterView:
+    """What runs in the log writer process beside the log: the console or the status
+    lines, with the Foxglove stream around it when asked for."""
+    notes = () if relay is None else (f"foxglove ws://{relay.getsockname()[0]}:{_port_of(relay)}",)
+    view: WriterView = _writer_console(plan, keys, runtime, notes) if console else lines
+    if relay is None:
+        return view
+    from tankctl.console.foxglovebeside import FoxgloveBeside, FoxgloveSpec
+
+    spec = FoxgloveSpec(
+        host=relay.getsockname()[0],
+        port=_port_of(relay),
+        sock_token=relay.fileno(),
+        family=int(relay.family),
+        gains_name=plan.gains.name,
+        backend=plan.rig.hardware.backend,
+        description=description,
+    )
+    return FoxgloveBeside(view, spec, relay)
 
 
-def _writer_console(plan: RunPlan, keys: bool, runtime: Runtime) -> WriterView:
+def _port_of(sock: socket.socket) -> int:
+    return int(sock.getsockname()[1])
+
+
+def _writer_console(
+    plan: RunPlan, keys: bool, runtime: Runtime, notes: tuple[str, ...] = ()
+) -> WriterView:
     """The console's keys and snapshots, run in the log writer process."""
     from tankctl.console.snapshot import static_from
     from tankctl.console.writerconsole import WriterConsole
 
-    static = static_from(runtime, plan.gains.name, str(plan.log_path or ""), plan.speed)
+    static = static_from(runtime, plan.gains.name, str(plan.log_path or ""), plan.speed, notes)
     keys_fd = sys.stdin.fileno() if keys else None
     return WriterConsole(static, runtime.controller.gains, keys_fd=keys_fd)
 

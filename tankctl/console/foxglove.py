@@ -1,12 +1,14 @@
 """``--foxglove``: the run's topics streamed live to Foxglove over a WebSocket.
 
 Uses the ``foxglove-sdk`` server (its network side runs in native threads),
-bound to 127.0.0.1 unless told otherwise. A thread of ours polls the same
-state the console reads, 25 times a second of wall time, and logs:
+bound to 127.0.0.1 unless told otherwise. In ``tankctl run`` it runs in the log
+writer process (``console.foxglovebeside``), fed by each drain (``publish``);
+embedded beside a runtime, a thread of ours polls the same state the console
+reads, 25 times a second of wall time (``start``). Either way it logs:
 
 - ``/tank/sample``: the newest sample (every sample at the default 10 Hz
-  period; decimated to ~25 Hz at faster periods: Foxglove is for watching,
-  the MCAP log has every cycle);
+  period; decimated to ~25 Hz of wall time at faster periods: Foxglove is for
+  watching, the MCAP log has every cycle);
 - ``/tank/event``: every event (the last 200 are kept between polls);
 - ``/tank/stats``: each per-second stats record;
 - ``/tank/state``: mode, setpoint, law, gain set, active alarms, backend, sent
@@ -22,11 +24,17 @@ thread.
 
 from __future__ import annotations
 
+import math
+import socket
 import threading
+import time
+from collections import deque
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import msgspec
 
+from tankctl.console.snapshot import relay_state
 from tankctl.core.errors import UsageError
 from tankctl.core.units import s_to_ns
 from tankctl.log.schema import (
@@ -44,6 +52,7 @@ from tankctl.log.schema import (
 )
 
 if TYPE_CHECKING:
+    from tankctl.log.writerprocess import Drained
     from tankctl.runtime.loop import Runtime
 
 DEFAULT_HOST = "127.0.0.1"
@@ -104,9 +113,19 @@ class FoxgloveStream:
         rate_hz: float = RATE_HZ,
         gains_name: str = "",
         relay: bool = True,
+        sock: socket.socket | None = None,
+        backend: str = "",
+        description: str = "",
     ):
         """``relay``: put the ``foxglove.websocket.v1`` relay on ``host:port`` and the SDK
-        server on a free loopback port (False: the SDK server itself on ``host:port``)."""
+        server on a free loopback port (False: the SDK server itself on ``host:port``).
+        ``sock``: the relay's socket, bound before the run (``bind_relay``). ``backend``
+        and ``description``: the rig's, for ``/tank/state`` without a runtime."""
+        self.sock = sock
+        self.backend = backend
+        self.description = description
+        self.report: Callable[[str, str], None] | None = None
+        """Where relay problems go without a runtime (the writer process: its log)."""
         self.runtime = runtime
         self.host = host
         self.port = port
@@ -124,6 +143,9 @@ class FoxgloveStream:
         self._last_k = -1
         self._last_event: Event | None = None
         self._last_stats: Stats | None = None
+        self._events: deque[Event] = deque(maxlen=200)
+        self._newest: tuple[Any, ...] | None = None
+        self._last_sent_s = -math.inf
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -141,7 +163,11 @@ class FoxgloveStream:
                 from tankctl.console.wsbridge import Bridge
 
                 self.bridge = Bridge(
-                    self.host, self.port, int(self.server.port), report=self._report
+                    self.host,
+                    self.port,
+                    int(self.server.port),
+                    report=self._report,
+                    sock=self.sock,
                 )
                 self.bridge.start()
         except Exception as exc:  # address in use, bad host: one line, before the rig opens
@@ -165,6 +191,8 @@ class FoxgloveStream:
         rt = self.runtime
         if rt is not None:
             rt.publisher.event(rt.t_s, kind, message)
+        elif self.report is not None:
+            self.report(kind, message)
 
     @property
     def bound_port(self) -> int:
@@ -201,6 +229,46 @@ class FoxgloveStream:
             self._log(STATS_TOPIC, stats, wall0 + s_to_ns(stats.t_s))
         self._poll_state(sample[SAMPLE_INDEX["t_s"]] if sample is not None else 0.0)
 
+    def publish(self, drained: Drained) -> None:
+        """One drain of the log writer process (where the stream runs in ``tankctl run``):
+        its samples (at most ``rate_hz`` of them a second of run time), events, stats and
+        the state they imply."""
+        wall0, period = drained.wall0_ns, drained.period_ns
+        k_at, t_at = SAMPLE_INDEX["k"], SAMPLE_INDEX["t_s"]
+        for ev in drained.events:
+            self._events.append(ev)
+            self._log(EVENT_TOPIC, ev, wall0 + s_to_ns(ev.t_s))
+        now = time.monotonic()
+        if drained.samples and now - self._last_sent_s >= 1.0 / self.rate_hz:
+            self._last_sent_s = now  # the newest sample, at most rate_hz times a second
+            sample = drained.samples[-1]
+            self._last_k = sample[k_at]
+            self._log(SAMPLE_TOPIC, Sample(*sample), wall0 + sample[k_at] * period)
+        stats = drained.stats
+        if stats is not None and (self._last_stats is None or stats.t_s != self._last_stats.t_s):
+            self._last_stats = stats
+            self._log(STATS_TOPIC, stats, wall0 + s_to_ns(stats.t_s))
+        if drained.samples:
+            self._newest = drained.samples[-1]
+        newest = self._newest
+        if newest is None:
+            return
+        t_s = newest[t_at]
+        mode = str(newest[SAMPLE_INDEX["mode"]])
+        state = State(
+            t_s=t_s,
+            mode=mode,
+            setpoint_pct=float(drained.setpoint_pct),
+            law=str(newest[SAMPLE_INDEX["controller"]]),
+            gains=self.gains_name,
+            alarms=list(drained.alarms),
+            latched=mode == "TRIPPED",
+            backend=self.backend,
+            description=self.description,
+            heartbeat_relay=relay_state(self._events),
+        )
+        self._send_state(state, wall0)
+
     def state(self, t_s: float) -> State:
         """The run's state now, read (never written) off the loop thread."""
         rt = self.runtime
@@ -220,7 +288,11 @@ class FoxgloveStream:
         )
 
     def _poll_state(self, t_s: float) -> None:
-        state = self.state(t_s)
+        pub = self.runtime.publisher if self.runtime is not None else None
+        self._send_state(self.state(t_s), pub.wall0_ns if pub is not None else 0)
+
+    def _send_state(self, state: State, wall0: int) -> None:
+        t_s = state.t_s
         key = tuple(getattr(state, f) for f in state.__struct_fields__ if f != "t_s")
         key = tuple(tuple(v) if isinstance(v, list) else v for v in key)
         wanted = self.listener.state_wanted.is_set()
@@ -228,8 +300,6 @@ class FoxgloveStream:
             self.listener.state_wanted.clear()
         if key != self._last_state or wanted:
             self._last_state = key
-            pub = self.runtime.publisher if self.runtime is not None else None
-            wall0 = pub.wall0_ns if pub is not None else 0
             self._log(STATE_TOPIC, state, wall0 + s_to_ns(t_s))
 
     def _new_events(self, events: list[Event]) -> list[Event]:

@@ -201,7 +201,7 @@ def compose(
     events = _recent(recent_events)
     history = _alarm_history(recent_events)
     if heartbeat_relay is None:
-        heartbeat_relay = _relay_state(recent_events)
+        heartbeat_relay = relay_state(recent_events)
     law = controller
     if sample is None:
         values = dict.fromkeys(("t", "sp", "lvl", "u", "raw", "s", "e"), math.nan)
@@ -271,7 +271,7 @@ def _alarm_history(events: Any) -> tuple[tuple[str, bool], ...]:
     return tuple(latest.items())
 
 
-def _relay_state(events: Any) -> str:
+def relay_state(events: Any) -> str:
     """The relay's state from the events (the loop logs it when the rig opens, on a drop
     and on a re-arm); 'off' if none says."""
     for ev in reversed(_recent_all(events)):

@@ -8,9 +8,9 @@ listens on the user's port, accepts any of the three, opens the SDK server
 (bound to 127.0.0.1 on a free port) with the matching SDK name and copies
 frames both ways unchanged. docs/viewers.md lists which viewers connect.
 
-It runs an asyncio loop in its own thread: a few frames per channel at 25 Hz,
-nothing on the control loop's thread. It shares the loop's process, so what a
-client sends is bounded (docs/hardening.md):
+It runs an asyncio loop in its own thread of the log writer process (never in
+the loop's process): a few frames per channel at 25 Hz. What a client sends is
+bounded, as a full log writer would stop the run (docs/hardening.md):
 
 - a viewer's frame is at most ``MAX_VIEWER_FRAME_BYTES`` (the protocol's client
   messages are small JSON: subscribe, unsubscribe, ...); a bigger one closes that
@@ -30,6 +30,7 @@ import asyncio
 import contextlib
 import errno
 import logging
+import socket
 import threading
 from collections.abc import Callable
 from http import HTTPStatus
@@ -100,8 +101,17 @@ class _ReportingHandler(logging.Handler):
 
 class Bridge:
     def __init__(
-        self, host: str, port: int, upstream_port: int, *, report: Report | None = None
+        self,
+        host: str,
+        port: int,
+        upstream_port: int,
+        *,
+        report: Report | None = None,
+        sock: socket.socket | None = None,
     ) -> None:
+        """``sock``: serve on this bound, listening socket (handed over by the loop's
+        process, which bound it before the run) instead of binding ``host:port``."""
+        self.sock = sock
         self.host = host
         self.port = port
         self.upstream_port = upstream_port
@@ -155,10 +165,12 @@ class Bridge:
     async def _serve(self) -> None:
         from websockets.asyncio.server import serve
 
+        where: dict[str, Any] = (
+            {"sock": self.sock} if self.sock is not None else {"host": self.host, "port": self.port}
+        )
         self._server = await serve(
             self._handle,
-            self.host,
-            self.port,
+            **where,
             subprotocols=list(SUBPROTOCOLS),  # type: ignore[arg-type]
             compression=None,
             max_size=MAX_VIEWER_FRAME_BYTES,

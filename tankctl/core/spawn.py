@@ -17,6 +17,7 @@ descriptor there.
 from __future__ import annotations
 
 import os
+import socket
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -49,18 +50,21 @@ def python_module(
     args: Sequence[str] = (),
     *,
     keep: Sequence[int] = (),
+    sockets: Sequence[socket.socket] = (),
     stdin: Any = None,
     stdout: Any = None,
 ) -> subprocess.Popen[bytes]:
-    """``python -m module args`` with only the descriptors ``keep`` inherited (and the
-    standard streams). The child finds this tankctl even when it is not installed
-    (its folder first on ``PYTHONPATH``), so it runs the same code as its parent."""
+    """``python -m module args`` with only the descriptors ``keep`` and the ``sockets``
+    inherited (and the standard streams); a socket keeps its ``fileno()`` (a descriptor
+    on POSIX, a handle on Windows) in the child. The child finds this tankctl even
+    when it is not installed (its folder first on ``PYTHONPATH``), so it runs the same
+    code as its parent."""
     env = dict(os.environ)
     root = str(Path(__file__).resolve().parents[2])  # the folder holding tankctl/
     env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH", "")) if p)
     cmd = [sys.executable, "-m", module, *args]
     if sys.platform == "win32":
-        handles = [token(fd) for fd in keep]
+        handles = [token(fd) for fd in keep] + [sock.fileno() for sock in sockets]
         for handle in handles:
             os.set_handle_inheritable(handle, True)
         info = subprocess.STARTUPINFO()
@@ -69,4 +73,5 @@ def python_module(
         return subprocess.Popen(
             cmd, env=env, stdin=stdin, stdout=stdout, startupinfo=info, close_fds=True
         )
-    return subprocess.Popen(cmd, env=env, stdin=stdin, stdout=stdout, pass_fds=tuple(keep))
+    fds = (*keep, *(sock.fileno() for sock in sockets))
+    return subprocess.Popen(cmd, env=env, stdin=stdin, stdout=stdout, pass_fds=fds)

@@ -476,7 +476,7 @@ class Publisher:
         self.drain()
         if self._win_samples and self.failed is None:
             try:
-                self._emit_stats(self._last_t_s())
+                self._emit_stats(self.last_t_s())
             except OSError as exc:
                 self.failed = f"cannot write the log: {exc.strerror or exc}"
         if self.log is not None:
@@ -486,5 +486,6 @@ class Publisher:
                 self.failed = self.failed or f"cannot finish the log: {exc.strerror or exc}"
                 raise LogError(self.failed) from None
 
-    def _last_t_s(self) -> float:
+    def last_t_s(self) -> float:
+        """Run time just after the newest sample (for an event of the writer side)."""
         return self.latest[_T_S] + self.period_ns / 1e9 if self.latest else self._win_start_s

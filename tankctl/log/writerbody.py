@@ -145,6 +145,8 @@ def _drain_until_closed(
         chunk_interval_s=chunk_interval_s,
         stats_interval_s=stats_interval_s,
     )
+    if view is not None and hasattr(view, "log_event"):  # e.g. the Foxglove stream's problems
+        view.log_event = lambda kind, message: pub.event(pub.last_t_s(), kind, message)
     beside = _Beside(view, sink)
     move = _Mover(rings, pub, beside)
     rings.set("state", WriterState.RUNNING)
@@ -327,6 +329,8 @@ class _Mover:
                     setpoint_pct=bits_float(rings.get("op_setpoint_pct")),
                     manual_u_v=bits_float(rings.get("op_manual_u_v")),
                     alarms=tuple(a for i, a in enumerate(ALARM_NAMES) if alarms >> i & 1),
+                    wall0_ns=pub.wall0_ns,
+                    period_ns=pub.period_ns,
                 )
             )
         return pub.failed

@@ -145,6 +145,9 @@ class Drained:
     """The operator's target (the loop's ``share``), not the ramped path in a sample."""
     manual_u_v: float
     alarms: tuple[str, ...]
+    wall0_ns: int = 0
+    """The log time of cycle 0 (a sample's log time is ``wall0_ns + k·period_ns``)."""
+    period_ns: int = 0
 
 
 class WriterView(Protocol):
@@ -289,7 +292,8 @@ class RingPublisher:
         block = self.rings.block
         assert block is not None
         args = (block.name, str(block.size))
-        self._writer = python_module("tankctl.log.writerbody", args, keep=keep)
+        sockets = getattr(view, "handed_sockets", ())  # e.g. the Foxglove relay's
+        self._writer = python_module("tankctl.log.writerbody", args, keep=keep, sockets=sockets)
         self.pid = self._writer.pid
         if log is not None:
             log.close_here()  # the writer's copy of the open file (and the flock) stays
@@ -443,6 +447,18 @@ class RingPublisher:
         self._finish_after_death()
         self._unlink()
         raise LogError(self._failed)
+
+    def wait_started(self, timeout_s: float = 10.0) -> bool:
+        """Wait until the writer process runs (what is beside the log has begun: the
+        Foxglove stream serves); False if it ended or ``timeout_s`` passed first."""
+        deadline = time.monotonic() + timeout_s
+        while self.rings.get("state") == WriterState.STARTING:
+            if self._writer is None or self._writer.poll() is not None:
+                return False
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.002)
+        return True
 
     def abandon(self) -> None:
         """Starting failed (before the rig opened): stop what was started, remove the
