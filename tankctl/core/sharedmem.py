@@ -101,15 +101,3 @@ def unlink(name: str) -> None:
     if sys.platform != "win32":
         with contextlib.suppress(OSError):
             (_folder() / name).unlink()
-
-
-def remove_owned(owner_pid: int) -> int:
-    """Remove the blocks a process (now dead) created; how many there were."""
-    if sys.platform == "win32":
-        return 0
-    removed = 0
-    for path in _folder().glob(f"{PREFIX}{owner_pid}-*"):
-        with contextlib.suppress(OSError):
-            path.unlink()
-            removed += 1
-    return removed

@@ -32,7 +32,8 @@ def token(fd: int) -> int:
 
         handle: int = msvcrt.get_osfhandle(fd)
         return handle
-    return fd
+    else:
+        return fd
 
 
 def adopt(tok: int, flags: int = os.O_RDWR) -> int:
@@ -42,7 +43,8 @@ def adopt(tok: int, flags: int = os.O_RDWR) -> int:
 
         fd: int = msvcrt.open_osfhandle(tok, flags)
         return fd
-    return tok
+    else:
+        return tok
 
 
 def python_module(
@@ -73,5 +75,6 @@ def python_module(
         return subprocess.Popen(
             cmd, env=env, stdin=stdin, stdout=stdout, startupinfo=info, close_fds=True
         )
-    fds = (*keep, *(sock.fileno() for sock in sockets))
-    return subprocess.Popen(cmd, env=env, stdin=stdin, stdout=stdout, pass_fds=fds)
+    else:
+        fds = (*keep, *(sock.fileno() for sock in sockets))
+        return subprocess.Popen(cmd, env=env, stdin=stdin, stdout=stdout, pass_fds=fds)

@@ -250,8 +250,9 @@ class _Beside:
                     return False
                 time.sleep(min(left, 0.01))
             return True
-        ready, _, _ = select.select([fd], [], [], timeout_s)
-        return bool(ready)
+        else:
+            ready, _, _ = select.select([fd], [], [], timeout_s)
+            return bool(ready)
 
     def on_input(self) -> None:
         if self.view is not None:
