@@ -125,3 +125,18 @@ def test_the_heartbeat_edge_is_measured_and_shown() -> None:
     row = heartbeat_row(figures)
     assert row[0].startswith("heartbeat edge per cycle") and row[1].startswith("sim ")
     assert bench._heartbeat_rows({}) == []
+
+
+def test_the_100hz_arms_with_status_lines_and_foxglove_are_rows_of_their_own() -> None:
+    run = {"samples": 2_998, "misses": 2, "dropped": 0, "exit_code": 0,
+           "lateness_us": np.array([3.0] * 2_900 + [2_000.0] * 98)}  # fmt: skip
+    base = np.array([2.0] * 2_970 + [1_500.0] * 29 + [np.nan])
+    arm = bench._rt100_arm(30.0, base, run)
+    assert arm["misses"] == 2 and arm["baseline_misses"] == 1
+    assert arm["late_1ms_pct"] == pytest.approx(100.0 * 100 / 3_000)
+    rows = bench._arm_rows({"rt100_arms": {"status lines + --foxglove (no viewer)": arm}})
+    assert len(rows) == 1
+    figure, measured, baseline, _ = rows[0]
+    assert figure.startswith("100 Hz, logging + status lines + --foxglove (no viewer), 30 s")
+    assert measured.endswith("3.333 %; 2 (dropped 0)") and baseline.endswith("; 1")
+    assert bench._arm_rows({}) == []  # results from before the arms

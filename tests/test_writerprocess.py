@@ -254,3 +254,25 @@ def test_what_runs_beside_the_writer_gets_input_the_drains_and_the_operator_stat
     assert sum(int(line.split()[-1]) for line in lines[:-1]) == 1  # the one event, once
     assert RingCommands(pub.rings).drain() == [Command("setpoint", 45.0, "console")]
     assert [s["k"] for s in read_validated(path)["/tank/sample"]] == list(range(20))
+
+
+def test_a_writer_process_without_a_log_runs_what_is_beside_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """No log file (a run with logging off): the writer process still drains the rings and
+    runs the view beside them; nothing is written, nothing is lost."""
+    monkeypatch.setenv("PYTHONPATH", str(Path(__file__).parent))
+    keys, out = tmp_path / "keys", tmp_path / "beside.txt"
+    keys.write_bytes(b"")
+    pub = RingPublisher(
+        None, wall0_ns=0, period_ns=PERIOD_NS, capacity=64, interval_s=0.005, start_writer=False
+    )
+    pub.spawn(Recorder(keys, out))
+    for k in range(30):
+        pub.sample(sample(k))
+    pub.close()
+    lines = out.read_text().splitlines()
+    assert lines[-1] == "end"
+    assert [line.split()[0] for line in lines[:-1] if not line.startswith("None")][-1] == "29"
+    assert pub.rings.get("sample_r") == 30 and pub.lost == 0
+    assert not list(tmp_path.glob("*.mcap"))

@@ -221,12 +221,14 @@ def _interleaved(
     say: Callable[[str], None],
     *,
     tty: bool,
+    extra: tuple[str, ...] = (),
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """Baseline and tankctl for ``total_s`` each, in ``slices`` alternating parts."""
     part_s = total_s / slices
     base: list[np.ndarray] = []
     runs: list[dict[str, Any]] = []
     args = ["--period", f"{period_s:g}", "--duration", f"{part_s:g}", "--setpoint", "40"]
+    args += extra
     for i in range(slices):
         for what in ("baseline", "tankctl") if i % 2 == 0 else ("tankctl", "baseline"):
             say(f"  slice {i + 1}/{slices}: {what} ({part_s:g} s)")
@@ -366,6 +368,18 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
         base100, run100 = _interleaved(
             "rt100", 0.01, cfg.rt100_s, cfg.slices, Path(tmp), phases, say, tty=True
         )
+        arm_s = cfg.rt100_s / 2
+        say(f"100 Hz: baseline and tankctl with logging, status lines ({arm_s:g} s each)…")
+        base100s, run100s = _interleaved(
+            "rt100s", 0.01, arm_s, cfg.slices, Path(tmp), phases, say, tty=False
+        )
+        fox = _has_foxglove()
+        if fox:
+            say(f"100 Hz: baseline and tankctl with logging, --foxglove ({arm_s:g} s each)…")
+            base100f, run100f = _interleaved(
+                "rt100f", 0.01, arm_s, cfg.slices, Path(tmp), phases, say, tty=False,
+                extra=("--foxglove", "0"),
+            )  # fmt: skip
         say(f"1 kHz: baseline and tankctl with logging ({cfg.rt1k_s:g} s each)…")
         base1k, run1k = _interleaved(
             "rt1k", 0.001, cfg.rt1k_s, cfg.slices, Path(tmp), phases, say, tty=False
@@ -413,11 +427,40 @@ def run_bench(cfg: BenchConfig) -> dict[str, Any]:
     base_pct = res["rt1k"]["baseline_missed_pct"]
     res["rt1k"]["missed_ratio"] = res["rt1k"]["missed_pct"] / base_pct if base_pct > 0 else None
     res["rt1k_console"] = _rt1k(cfg.rt1k_s, base1kc, run1kc)
+    res["rt100_arms"] = {"status lines": _rt100_arm(arm_s, base100s, run100s)}
+    if fox:
+        res["rt100_arms"]["status lines + --foxglove (no viewer)"] = _rt100_arm(
+            arm_s, base100f, run100f
+        )
     res["phases"] = [p.__dict__ for p in phases]
     if cfg.out is not None:
         cfg.out.parent.mkdir(parents=True, exist_ok=True)
         cfg.out.write_text(json.dumps(res, indent=2, default=float))
     return res
+
+
+def _has_foxglove() -> bool:
+    try:
+        import foxglove  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _rt100_arm(duration_s: float, base: np.ndarray, run: dict[str, Any]) -> dict[str, Any]:
+    """The 100 Hz figures of one more interleaved pair (another view beside the log)."""
+    late = run["lateness_us"]
+    return {
+        "duration_s": duration_s,
+        "misses": run["misses"],
+        "dropped": run["dropped"],
+        "exit_code": run["exit_code"],
+        "p99_us": _pct(late, 99),
+        "baseline_p99_us": _pct(base, 99),
+        "late_1ms_pct": _over(late, 1000.0, run["misses"]),
+        "baseline_late_1ms_pct": _over(base, 1000.0),
+        "baseline_misses": int(np.isnan(base).sum()),
+    }
 
 
 def _rt1k(duration_s: float, base: np.ndarray, run: dict[str, Any]) -> dict[str, Any]:
@@ -489,6 +532,7 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             f"{k['baseline_missed_pct']:.3f} %{st('rt1k_baseline')}",
             TARGETS["rt1k_missed_ratio"],
         ),
+        *_arm_rows(res),
         *_console_1k_rows(res, st),
         (
             "lock-step paper protocol (1000 s), logging on: 10 Hz / 100 Hz",
@@ -516,6 +560,23 @@ def table_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
             f"{TARGETS['help_ms']}; {TARGETS['first_cycle_ms']}",
         ),
     ]
+
+
+def _arm_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    rows = []
+    for view, a in res.get("rt100_arms", {}).items():  # absent in results from before
+        rows.append(
+            (
+                f"100 Hz, logging + {view}, {a['duration_s']:g} s: p99 (µs); later than "
+                "1 ms; missed",
+                f"{a['p99_us']:.0f} ({_ratio(a['p99_us'], a['baseline_p99_us'])}); "
+                f"{a['late_1ms_pct']:.3f} %; {a['misses']} (dropped {a['dropped']})",
+                f"{a['baseline_p99_us']:.0f}; {a['baseline_late_1ms_pct']:.3f} %; "
+                f"{a['baseline_misses']}",
+                "—",
+            )
+        )
+    return rows
 
 
 def _heartbeat_rows(res: dict[str, Any]) -> list[tuple[str, str, str, str]]:
