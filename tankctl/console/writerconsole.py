@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import os
 import signal
+import sys
 import time
 from collections import deque
 from collections.abc import Callable
@@ -29,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 from tankctl.console.keys import Current, KeyHandler, Limits
 from tankctl.console.snapshot import Snapshot, Static, compose, trend_point
-from tankctl.console.terminal import KeyReader, decode
+from tankctl.console.terminal import KeyReader, decode, windows_keys
 from tankctl.console.trend import TrendBuffer
 from tankctl.console.view import Point, ViewProcess, update_message
 from tankctl.log.schema import SAMPLE_INDEX, Event
@@ -100,15 +101,25 @@ class WriterConsole:
 
     def on_input(self) -> bool:
         assert self.keys_fd is not None
-        try:
-            data = os.read(self.keys_fd, 256)
-        except OSError:
-            return False
-        if not data:
-            return False  # end of input: the terminal went away
-        for key in decode(data.decode("utf-8", errors="replace")):
-            self.key(key)
-        return True
+        if sys.platform == "win32":  # the console's key events, not a byte stream
+            import msvcrt
+
+            getwch = getattr(msvcrt, "getwch")  # noqa: B009 - the stubs have it on win32 only
+            kbhit = getattr(msvcrt, "kbhit")  # noqa: B009
+            while kbhit():
+                for key in windows_keys(getwch):
+                    self.key(key)
+            return True
+        else:
+            try:
+                data = os.read(self.keys_fd, 256)
+            except OSError:
+                return False
+            if not data:
+                return False  # end of input: the terminal went away
+            for key in decode(data.decode("utf-8", errors="replace")):
+                self.key(key)
+            return True
 
     def drained(self, drained: Drained) -> None:
         self._state = drained

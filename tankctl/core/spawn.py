@@ -41,7 +41,7 @@ def adopt(tok: int, flags: int = os.O_RDWR) -> int:
     if sys.platform == "win32":
         import msvcrt
 
-        fd: int = msvcrt.open_osfhandle(tok, flags)
+        fd: int = msvcrt.open_osfhandle(tok, flags | os.O_BINARY)  # no newline translation
         return fd
     else:
         return tok

@@ -31,6 +31,7 @@ from tankctl.core.spawn import adopt
 from tankctl.log.ring import KEYS, Rings, WriterState
 from tankctl.log.schema import Event, Stats
 from tankctl.log.writer import Publisher, RunLog
+from tankctl.log.writerlock import hold_on_windows
 from tankctl.log.writerprocess import (
     ALARM_NAMES,
     CommandSink,
@@ -55,6 +56,7 @@ def main(argv: list[str] | None = None) -> NoReturn:
         log = None
         if start["log"] is not None:
             fd = adopt(start["log_token"])
+            hold_on_windows(fd)
             log = RunLog.resumed(start["log"], open(fd, "wb", closefd=True))  # noqa: SIM115
     except BaseException as exc:
         with contextlib.suppress(BaseException):

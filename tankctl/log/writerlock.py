@@ -1,7 +1,9 @@
 """The log file's lock between the loop process and its log writer process.
 
 The writer holds an exclusive ``flock`` on the log for as long as the file is open
-in it (``lock_log``; a killed writer releases it with its last descriptor), so the
+in it (``lock_log``, taken by the loop's process and inherited with the file; a
+killed writer releases it with its last descriptor; on Windows a byte-range lock
+the writer takes, ``hold_on_windows``), so the
 loop's exit path and the supervisor know when it has drained, flushed and exited
 (``wait_for_writer``). The supervisor's wait also kills a writer that is stopped or
 never finishes (``file_holders``: only processes with the log open for writing), so
@@ -21,16 +23,21 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from tankctl.log.writer import RunLog
 
-__all__ = ["CLOSE_TIMEOUT_S", "file_holders", "lock_log", "wait_for_writer"]
+__all__ = ["CLOSE_TIMEOUT_S", "file_holders", "hold_on_windows", "lock_log", "wait_for_writer"]
 
 CLOSE_TIMEOUT_S = 30.0
 """How long the loop's exit path waits for the writer to finish the file."""
 
 
+_FAR_BYTE = 1 << 40
+"""Windows: the byte locked (far beyond any log's end, so no reader is ever refused)."""
+
+
 def lock_log(log: RunLog) -> None:
-    """Hold an exclusive flock on the log file for as long as the file is open in this
-    process or a fork of it (a killed writer releases it with its last descriptor)."""
-    if sys.platform != "win32":  # no writer process there (no fork): nothing to wait for
+    """POSIX: hold an exclusive flock on the log file for as long as the file is open in
+    this process or the writer process it is handed to (a killed writer releases it with
+    its last descriptor). Windows: the writer process locks it itself (``hold_on_windows``)."""
+    if sys.platform != "win32":
         import fcntl
 
         try:
@@ -38,6 +45,45 @@ def lock_log(log: RunLog) -> None:
         except (OSError, ValueError):  # a stream that is not a file (tests' failing streams)
             return
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+def hold_on_windows(fd: int) -> None:
+    """In the writer process on Windows (no flock): lock one byte far beyond the end of
+    the file on the handed-over handle; the system releases it when the writer ends.
+    Between the writer's start and this call a loop that dies is not waited for (a gap
+    of the interpreter's start; POSIX has none: the flock is inherited)."""
+    if sys.platform == "win32":
+        import msvcrt
+
+        here = os.lseek(fd, 0, os.SEEK_CUR)
+        try:
+            os.lseek(fd, _FAR_BYTE, os.SEEK_SET)
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+        finally:
+            os.lseek(fd, here, os.SEEK_SET)
+
+
+def _windows_free(path: Path) -> bool | None:
+    """Windows: True when no writer holds the far byte, None if the file cannot be read."""
+    if sys.platform == "win32":
+        import msvcrt
+
+        try:
+            fd = os.open(path, os.O_RDONLY)
+        except OSError:
+            return None
+        try:
+            os.lseek(fd, _FAR_BYTE, os.SEEK_SET)
+            try:
+                msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+            except OSError:
+                return False
+            msvcrt.locking(fd, msvcrt.LK_UNLCK, 1)
+            return True
+        finally:
+            os.close(fd)
+    else:
+        return None
 
 
 def wait_for_writer(
@@ -50,7 +96,16 @@ def wait_for_writer(
     (SIGSTOP), or still holds the file at the timeout, is killed and waited for a little
     longer, so none is left behind to write into the file after it was finished."""
     if sys.platform == "win32":
-        return False
+        deadline = time.monotonic() + timeout_s
+        while True:
+            free = _windows_free(path)
+            if free is None:
+                return False
+            if free:
+                return True
+            if time.monotonic() >= deadline:
+                return False  # no /proc there: a stalled writer is not found and killed
+            time.sleep(0.01)
     else:
         import fcntl
 
