@@ -1,7 +1,9 @@
-"""The console run from the log writer process (tankctl.console.writerconsole): keys
-become commands in the command ring within the inbox's bounds, snapshots show what was
-drained and the loop's shared operator state, frames keep to the refresh rate. Only the
-view process's pipe is faked (it records the messages it would send)."""
+"""The console of a real-time run: snapshots made in the log writer process
+(tankctl.console.writerconsole) show what was drained and the loop's shared operator
+state and keep to the refresh rate; keys read in the view process
+(tankctl.console.viewkeys) become commands in the command ring within the inbox's
+bounds, and the view process itself turns typed bytes into those commands. Only the
+view process's pipe is faked in the first tests (it records the messages it would send)."""
 
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ from tankctl.config import load_gains
 from tankctl.console.snapshot import Snapshot, gains_of
 from tankctl.console.trend import TrendBuffer
 from tankctl.console.view import decode_update
+from tankctl.console.viewkeys import ViewKeys
 from tankctl.console.writerconsole import WriterConsole
 from tankctl.log.ring import COMMAND_SLOTS, Rings
 from tankctl.log.schema import SAMPLE_FIELDS, Event
@@ -29,7 +32,7 @@ class RecordingView:
         self.started = self.stopped = False
         self.messages: list[bytes] = []
 
-    def start(self, static: Any) -> None:
+    def start(self, static: Any, keys: Any = None) -> None:
         self.started = True
 
     def send(self, message: bytes) -> bool:
@@ -73,7 +76,7 @@ def console(tmp_path: Path) -> tuple[WriterConsole, RecordingView, RingCommands,
     rings = Rings.init(bytearray(Rings.nbytes(4, 4)), 4, 4)
     view, clock = RecordingView(), Clock()
     gains, _ = load_gains("default")
-    wc = WriterConsole(STATIC, gains, keys_fd=None, view=view, now=clock)  # type: ignore[arg-type]
+    wc = WriterConsole(STATIC, gains, keys=None, view=view, now=clock)  # type: ignore[arg-type]
     assert wc.begin(CommandSink(rings)) is None and view.started
     return wc, view, RingCommands(rings), clock
 
@@ -100,35 +103,80 @@ def test_a_snapshot_shows_the_drained_sample_and_the_shared_operator_state(
     assert view.stopped
 
 
-def test_frames_keep_to_the_refresh_rate_and_a_key_brings_one_sooner(tmp_path: Path) -> None:
+def test_frames_keep_to_the_refresh_rate(tmp_path: Path) -> None:
     wc, view, _, clock = console(tmp_path)
     wc.drained(drained([sample(1)]))
     assert len(view.messages) == 1
     clock.t += 0.11  # 4 Hz: not yet
     wc.drained(drained([sample(2)]))
     assert len(view.messages) == 1
-    wc.key("s")  # a key: a frame as soon as 1/10 s has passed since the last
-    assert len(view.messages) == 2 and last_snapshot(view).prompt.startswith("setpoint")
-    clock.t += 0.05
-    wc.key("4")
-    assert len(view.messages) == 2  # too soon after the last frame: the next drain sends it
-    clock.t += 0.06
+    clock.t += 0.15
     wc.drained(drained([sample(3)]))
-    assert len(view.messages) == 3 and "4" in last_snapshot(view).prompt
+    assert len(view.messages) == 2 and last_snapshot(view).prompt == ""  # the view's to add
+
+
+def view_keys() -> tuple[ViewKeys, RingCommands]:
+    rings = Rings.init(bytearray(Rings.nbytes(4, 4)), 4, 4)
+    return ViewKeys(STATIC, CommandSink(rings), loop_pid=0), RingCommands(rings)
 
 
 def test_keys_become_commands_in_order_within_the_inbox_bounds(tmp_path: Path) -> None:
-    wc, _view, loop_side, _clock = console(tmp_path)
+    wc, view, _, _clock = console(tmp_path)
     wc.drained(drained([sample(1)]))
-    wc.key("up")  # from the shared target 40 %, not the ramped path in the sample
+    keys, loop_side = view_keys()
+    keys.seen(last_snapshot(view))  # what the keys act on: the frame the view drew
+    keys.key("up")  # from the shared target 40 %, not the ramped path in the sample
     assert loop_side.drain() == [Command("setpoint", 41.0, "console")]
     for _ in range(COMMAND_SLOTS + 10):  # the loop is not taking them: the ring fills
-        wc.key("k")
-    assert wc.refused == 0
+        keys.key("k")
+    assert keys.refused == 0
     taken = loop_side.drain()
     assert len(taken) == COMMAND_SLOTS  # the rest wait here, in order
-    wc.drained(drained([sample(2)]))  # the next drain hands them over
+    keys.seen(last_snapshot(view))  # the next frame hands them over
     assert len(loop_side.drain()) == 10
     for _ in range(COMMAND_SLOTS + COMMANDS_PENDING + 3):
-        wc.key("k")
-    assert wc.refused == 3 and "too many commands" in wc.handler.notice
+        keys.key("k")
+    assert keys.refused == 3 and "too many commands" in keys.handler.notice
+    keys.key("s")
+    assert keys.dress(last_snapshot(view)).prompt.startswith("setpoint")
+
+
+def test_the_view_process_reads_keys_into_the_command_ring(tmp_path: Path) -> None:
+    """``python -m tankctl.console.view --keys …``: bytes typed on the handed-over input
+    become commands in the run's shared block; the frames are drawn as well."""
+    import os
+    import subprocess
+    import time
+
+    from tankctl.console.view import static_message
+    from tankctl.console.viewkeys import KeysSpec
+    from tankctl.core.spawn import python_module
+
+    rings = Rings.shared(4, 4)
+    try:
+        wc, view, _, _clock = console(tmp_path)
+        wc.drained(drained([sample(1)]))
+        keys_r, keys_w = os.pipe()
+        spec = KeysSpec(keys_r, rings.block.name, rings.block.size, os.getpid())  # type: ignore[union-attr]
+        proc = python_module(
+            "tankctl.console.view", spec.argv(), keep=[keys_r], stdin=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
+        )  # fmt: skip
+        os.close(keys_r)
+        assert proc.stdin is not None
+        proc.stdin.write(static_message(STATIC) + view.messages[-1])
+        proc.stdin.flush()
+        os.write(keys_w, b"s45\n")  # setpoint prompt, 45, Enter
+        commands = RingCommands(rings)
+        got: list[Command] = []
+        for _ in range(500):  # the view's key thread, within 5 s
+            got += commands.drain()
+            if got:
+                break
+            time.sleep(0.01)
+        proc.stdin.close()
+        os.close(keys_w)
+        assert proc.wait(timeout=10) == 0
+        assert got == [Command("setpoint", 45.0, "console")]
+    finally:
+        rings.block.unlink()  # type: ignore[union-attr]

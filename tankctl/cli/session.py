@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import socket
 import sys
 import threading
@@ -366,13 +367,19 @@ def _port_of(sock: socket.socket) -> int:
 def _writer_console(
     plan: RunPlan, keys: bool, runtime: Runtime, notes: tuple[str, ...] = ()
 ) -> WriterView:
-    """The console's keys and snapshots, run in the log writer process."""
+    """The console's snapshots, made in the log writer process; its keys read in the view
+    process that draws them, into the run's command ring."""
     from tankctl.console.snapshot import static_from
+    from tankctl.console.viewkeys import KeysSpec
     from tankctl.console.writerconsole import WriterConsole
 
     static = static_from(runtime, plan.gains.name, str(plan.log_path or ""), plan.speed, notes)
-    keys_fd = sys.stdin.fileno() if keys else None
-    return WriterConsole(static, runtime.controller.gains, keys_fd=keys_fd)
+    spec = None
+    block = getattr(runtime.publisher, "rings", None)
+    if keys and block is not None and block.block is not None:
+        fd = -1 if sys.platform == "win32" else sys.stdin.fileno()  # Windows: msvcrt
+        spec = KeysSpec(fd, block.block.name, block.block.size, os.getpid())
+    return WriterConsole(static, runtime.controller.gains, keys=spec)
 
 
 def _console_view(

@@ -91,7 +91,10 @@ def decode(data: str) -> list[str]:
 class KeyReader:
     """Calls ``on_key(name)`` from its own thread for every key typed on ``stdin``."""
 
-    def __init__(self, on_key: Callable[[str], None], stdin: Any = None):
+    def __init__(self, on_key: Callable[[str], None], stdin: Any = None, *, cbreak: bool = True):
+        """``cbreak``: put the terminal in cbreak mode (False: another process did, e.g.
+        the loop's process for the console's view process, which only reads)."""
+        self.cbreak = cbreak
         self.on_key = on_key
         self.stdin = stdin if stdin is not None else sys.stdin
         self._stop = threading.Event()
@@ -103,7 +106,10 @@ class KeyReader:
         if sys.platform == "win32":
             target = self._run_windows
         else:
-            self.enter()
+            if self.cbreak:
+                self.enter()
+            else:
+                self._fd = self.stdin.fileno()
             target = self._run_posix
         self._thread = threading.Thread(target=target, name="tankctl-keys", daemon=True)
         self._thread.start()

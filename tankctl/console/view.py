@@ -1,10 +1,11 @@
-"""The view process: draws the console from snapshots the loop process sends.
+"""The view process: draws the console from the snapshots it is sent, and reads its keys.
 
 Rendering is several ms of CPU per frame. In the loop's own interpreter that
 work shares the GIL and a CPU with the loop (measured: p99 lateness at 100 Hz
 rose from ~0.2 ms to ~1.6 ms with the console drawing in a thread). Here it runs
-in its own process, at nice 10: the loop process keeps only the keys and a
-feeder thread that copies a snapshot (about 0.1 ms, 4 times a second).
+in its own process, at nice 10, started by the log writer (which sends the
+snapshots: ``console.writerconsole``), or in lock-step by the console's feeder
+thread (``console.live``).
 
 Wire: length-prefixed msgpack messages on this process's stdin; first the
 ``Static`` part, then one update per frame (the snapshot without its trend,
@@ -12,7 +13,12 @@ plus the trend points observed since the last update). It inherits the
 terminal as stdout, ignores SIGINT (Ctrl-C is the loop's to handle) and ends at
 end of input, leaving the alternate screen as it found it.
 
-    python -m tankctl.console.view      (started by ConsoleDriver, not by hand)
+With ``--keys FD BLOCK SIZE LOOP_PID`` it also reads the keyboard (descriptor FD,
+handed over; -1 on Windows: ``msvcrt``) in a thread of its own and puts the
+commands in the run's command ring, in the shared block BLOCK
+(``console.viewkeys``); the input line is drawn on each frame here.
+
+    python -m tankctl.console.view [--keys FD BLOCK SIZE LOOP_PID]   (not by hand)
 """
 
 from __future__ import annotations
@@ -26,15 +32,20 @@ import signal
 import struct
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import msgspec
 
 from tankctl.console.snapshot import Snapshot, Static
+from tankctl.console.terminal import KeyReader
 from tankctl.console.trend import TrendBuffer
 from tankctl.log.schema import Event, Stats
+
+if TYPE_CHECKING:
+    from tankctl.console.viewkeys import KeysSpec
 
 RENDER_NICE = 10
 _HEADER = struct.Struct("<I")
@@ -107,10 +118,26 @@ class ViewProcess:
         self.proc: subprocess.Popen[bytes] | None = None
         self.error: str | None = None
 
-    def start(self, static: Static) -> None:
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "tankctl.console.view"], stdin=subprocess.PIPE
-        )
+    def start(self, static: Static, keys: KeysSpec | None = None) -> None:
+        """``keys``: the view reads the keyboard too (the terminal's descriptor is handed
+        to it) and puts commands in the run's command ring."""
+        from tankctl.core.spawn import python_module
+
+        copy = -1
+        if keys is not None and keys.fd >= 0:
+            # A number of its own: the child's 0 is the pipe of frames, not the terminal.
+            copy = os.dup(keys.fd)
+            keys = dataclasses.replace(keys, fd=copy)
+        try:
+            self.proc = python_module(
+                "tankctl.console.view",
+                keys.argv() if keys is not None else [],
+                keep=[copy] if copy >= 0 else [],
+                stdin=subprocess.PIPE,
+            )
+        finally:
+            if copy >= 0:
+                os.close(copy)
         self.send(static_message(static))
 
     def send(self, message: bytes) -> bool:
@@ -122,7 +149,7 @@ class ViewProcess:
             proc.stdin.write(message)
             proc.stdin.flush()
         except (OSError, ValueError) as exc:
-            self.error = f"view process gone ({type(exc).__name__}); keys still work"
+            self.error = f"view process gone ({type(exc).__name__}); Ctrl-C still stops the run"
             return False
         return True
 
@@ -149,22 +176,25 @@ class ViewProcess:
 # --- the view process -------------------------------------------------------------------------
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     from rich.console import Console
     from rich.live import Live
 
     from tankctl.console import layout
+    from tankctl.console.viewkeys import KeysSpec, ViewKeys, keys_input
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the loop process handles Ctrl-C
     if hasattr(os, "nice"):
         with contextlib.suppress(OSError):
             os.nice(RENDER_NICE)
+    spec = KeysSpec.from_argv(sys.argv[1:] if argv is None else argv)
     # Unbuffered, so select() sees everything that is pending.
     stdin: IO[bytes] = os.fdopen(sys.stdin.fileno(), "rb", buffering=0)
     first = read_message(stdin)
     if first is None:
         return 0
     static = decode_static(first)
+    keys = ViewKeys.attach(spec, static) if spec is not None else None
     trend = TrendBuffer()
     console = Console()
     live = Live(
@@ -174,19 +204,12 @@ def main() -> int:
         redirect_stdout=False,
         redirect_stderr=False,
     )
-    frames, cpu_s, last_ms = 0, 0.0, math.nan
-    live.start()
-    try:
-        while True:
-            data = read_message(stdin)
-            if data is None:
-                break
-            snap = decode_update(data, static, trend, last_ms)
-            while _more(stdin):  # behind (slow terminal): skip to the newest state
-                data = read_message(stdin)
-                if data is None:
-                    break
-                snap = decode_update(data, static, trend, last_ms)
+    drawn = {"frames": 0, "cpu_s": 0.0, "last_ms": math.nan}
+    lock = threading.Lock()  # the key thread draws too (the input line, at once)
+    newest: list[Snapshot] = []
+
+    def draw(snap: Snapshot) -> None:
+        with lock:
             t0 = time.process_time()
             size = console.size
             frame = layout.render(
@@ -194,19 +217,51 @@ def main() -> int:
             )
             live.update(frame, refresh=True)
             cpu = time.process_time() - t0
-            frames += 1
-            cpu_s += cpu
-            last_ms = cpu * 1e3
+            drawn["frames"] += 1
+            drawn["cpu_s"] += cpu
+            drawn["last_ms"] = cpu * 1e3
+
+    def on_key(key: str) -> None:
+        assert keys is not None
+        keys.key(key)
+        if newest:
+            with contextlib.suppress(Exception):  # a frame the next update redraws anyway
+                draw(keys.dress(newest[-1]))
+
+    live.start()
+    reader = None
+    if keys is not None and spec is not None:
+        reader = KeyReader(on_key, keys_input(spec), cbreak=False)  # the loop's process did
+        reader.start()
+    try:
+        while True:
+            data = read_message(stdin)
+            if data is None:
+                break
+            snap = decode_update(data, static, trend, drawn["last_ms"])
+            while _more(stdin):  # behind (slow terminal): skip to the newest state
+                data = read_message(stdin)
+                if data is None:
+                    break
+                snap = decode_update(data, static, trend, drawn["last_ms"])
+            if keys is not None:
+                keys.seen(snap)
+                snap = keys.dress(snap)
+            newest[:] = [snap]
+            draw(snap)
     except OSError:
         return 1  # the terminal went away
     finally:
+        if reader is not None:
+            reader.stop()
         with contextlib.suppress(OSError):
             live.stop()
+    frames = int(drawn["frames"])
     if frames:
         with contextlib.suppress(OSError):
             print(
-                f"console: {frames} frames, {cpu_s / frames * 1e3:.2f} ms CPU per frame "
-                "(view process)",
+                f"console: {frames} frames, {drawn['cpu_s'] / frames * 1e3:.2f} ms CPU per "
+                "frame (view process)",
                 flush=True,
             )
     return 0
