@@ -1,6 +1,6 @@
 """What storing one sample costs the loop: ``RingPublisher.sample`` (the shared-memory
-ring of a real-time run) against ``Publisher.sample`` (the in-process deque the lock-step
-and ``--foxglove`` runs use), on a sample tuple like the loop's.
+ring of a real-time run) against ``Publisher.sample`` (the in-process deque lock-step
+runs and the API use), on a sample tuple like the loop's.
 
 Two figures, because they differ by an order of magnitude on the loop's thread:
 
@@ -10,8 +10,8 @@ Two figures, because they differ by an order of magnitude on the loop's thread:
   per call (``perf_counter_ns``) p50 / p99 over ``--calls`` calls; after the sleep
   the code and data the call touches are cold.
 
-The writer process is a fork (it drains the ring as in a run); nothing is written to
-disk beyond a temporary log.
+The writer process is started as in a run (``python -m tankctl.log.writerbody``; it
+drains the ring); nothing is written to disk beyond a temporary log.
 
     .venv/bin/python scripts/push_cost.py --calls 300 --period 0.01
 """

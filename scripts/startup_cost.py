@@ -8,7 +8,8 @@ Two figures, each over ``--n`` runs (min / median ms):
   (which waits for the writer to serve before the first cycle);
 - **writer start**: in this process, ``RingPublisher.spawn`` to the writer
   process running (its interpreter started, the log resumed, its first drain due):
-  what the loop does not wait for, and what a fork cost instead.
+  what the loop does not wait for; beside it what a fork of this process took to
+  run its first line in the child (what the writer cost before, POSIX only).
 
 ``--tree DIR`` runs the first-cycle figure with another checkout of tankctl first on
 ``PYTHONPATH`` as well, interleaved (ABAB), to compare with the commit before.
@@ -63,6 +64,22 @@ def writer_start_ms(folder: Path) -> float:
     return took
 
 
+def fork_start_ms() -> float:
+    """A fork of this process (numpy and tankctl loaded) until the child's first line."""
+    r, w = os.pipe()
+    t0 = time.perf_counter()
+    pid = os.fork()
+    if pid == 0:
+        os.write(w, b"x")
+        os._exit(0)
+    os.read(r, 1)
+    took = (time.perf_counter() - t0) * 1e3
+    os.waitpid(pid, 0)
+    os.close(r)
+    os.close(w)
+    return took
+
+
 def _line(name: str, values: list[float]) -> str:
     return f"{name:<34} min {min(values):7.1f}  median {statistics.median(values):7.1f} ms"
 
@@ -80,6 +97,7 @@ def main() -> int:
     plain: dict[str, list[float]] = {name: [] for name in trees}
     fox: list[float] = []
     writer: list[float] = []
+    forks: list[float] = []
     have_fox = True
     try:
         import foxglove  # noqa: F401
@@ -93,11 +111,15 @@ def main() -> int:
             if have_fox:
                 fox.append(first_cycle_ms(ROOT, folder / f"f{i}.mcap", "--foxglove", "0"))
             writer.append(writer_start_ms(folder))
+            if hasattr(os, "fork"):
+                forks.append(fork_start_ms())
     for name, values in plain.items():
         print(_line(f"first cycle ({name})", values))
     if fox:
         print(_line("first cycle, --foxglove (this tree)", fox))
     print(_line("writer start (spawn → running)", writer))
+    if forks:
+        print(_line("a fork, to the child's first line", forks))
     return 0
 
 

@@ -16,6 +16,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from tankctl.runtime.loop import Command
 
@@ -58,6 +59,17 @@ class Limits:
     u_min_v: float
     u_max_v: float
     laws: tuple[str, ...]
+
+    @classmethod
+    def of(cls, static: Any) -> Limits:
+        """A console's ``Static`` (``console.snapshot``): what the keys may ask for."""
+        return cls(
+            setpoint_min_pct=0.0,
+            setpoint_max_pct=static.setpoint_max_pct,
+            u_min_v=static.u_min_v,
+            u_max_v=static.u_max_v,
+            laws=static.laws,
+        )
 
 
 @dataclass

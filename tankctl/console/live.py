@@ -68,15 +68,7 @@ class ConsoleDriver:
         self.console = console or Console()
         self.refresh_hz = min(refresh_hz, MAX_HZ)
         self.trend = TrendBuffer()
-        self.handler = KeyHandler(
-            Limits(
-                setpoint_min_pct=0.0,
-                setpoint_max_pct=static.setpoint_max_pct,
-                u_min_v=static.u_min_v,
-                u_max_v=static.u_max_v,
-                laws=static.laws,
-            )
-        )
+        self.handler = KeyHandler(Limits.of(static))
         self.reader = KeyReader(self.on_key, stdin) if keys else None
         self.view = view
         self._points: list[Point] = []

@@ -71,13 +71,7 @@ class ViewKeys:
         self.sink = sink
         self.loop_pid = loop_pid
         self.handler = KeyHandler(
-            Limits(
-                setpoint_min_pct=0.0,
-                setpoint_max_pct=static.setpoint_max_pct,
-                u_min_v=static.u_min_v,
-                u_max_v=static.u_max_v,
-                laws=static.laws,
-            ),
+            Limits.of(static),
             now=now,
         )
         self.refused = 0

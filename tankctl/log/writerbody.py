@@ -4,7 +4,7 @@ Started by ``RingPublisher.spawn`` as ``python -m tankctl.log.writerbody BLOCK S
 (a fresh interpreter on every OS); from then on it owns the log file and runs the
 writer-side code of ``log.writer.Publisher``, draining the rings every
 ``interval_s`` in the quiet part of the loop's period, with the status lines or the
-console's keys and snapshots beside it (``WriterView``). It counts ``writer_beat``
+console's snapshots and the Foxglove stream beside it (``WriterView``). It counts ``writer_beat``
 up after every drain: the loop's watch on it (docs/safety.md). It ends when the
 loop closes (``closing`` in the header) or dies (its parent is gone,
 ``core.procwatch``), both seen at its next drain.

@@ -35,8 +35,8 @@ file itself with what happened and what was lost.
 Operator commands never wait on the writer: the command file (``--commands``)
 is read by a second small process, the command reader (``log.commandreader``),
 which has its own command ring; the loop polls both rings every cycle. The
-console's keys stay in the writer process (they need its terminal); Ctrl-C
-reaches the loop directly.
+console's keys are read by the console's view process, the one producer of the
+other ring (``console.viewkeys``); Ctrl-C reaches the loop directly.
 """
 
 from __future__ import annotations
@@ -83,11 +83,12 @@ EVENT_CAPACITY = 1024
 
 
 class CommandSink:
-    """Where the writer process puts operator commands (the command file, the console's
-    keys): the command ring, which the loop polls every cycle
+    """Where a helper process puts operator commands (the command reader: the command
+    file; the console's view process: its keys): a command ring, which the loop polls
+    every cycle
     (``runtime.commandring.RingCommands``). The ring holds ``COMMAND_SLOTS``: a source
     that finds it full keeps its commands and offers them again at its next poll (never
-    waiting: the writer process must not stall its drains)."""
+    waiting: a helper must not stall on the loop)."""
 
     def __init__(self, rings: Rings, ring: int = KEYS) -> None:
         self._rings = rings
