@@ -208,3 +208,26 @@ def test_realtime_run_reports_lateness(
 
 
 # SIGINT / SIGTERM / SIGKILL: tests/test_fault_matrix.py (supervised and unsupervised)
+
+
+def test_status_lines_keep_to_the_runs_clock_however_late_the_writer_starts(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The log writer process prints the status lines; one that started 1.5 s into the
+    run (a loaded host) prints at once, then at 2, 3 … s of the run."""
+    from tankctl.cli.session import StatusLines
+    from tankctl.log.schema import SAMPLE_FIELDS
+    from tankctl.log.writerprocess import Drained
+
+    def drain(t_s: float) -> Drained:
+        row = dict.fromkeys(SAMPLE_FIELDS, 0.5)
+        row.update(t_s=t_s, k=round(t_s / 0.1), mode="AUTO", controller="ntsmc", status="OK")
+        sample = tuple(row[n] for n in SAMPLE_FIELDS)
+        return Drained([sample], [], None, 0, 0, 0, 40.0, 0.0, ())
+
+    lines = StatusLines(1.0, speed=1.0)
+    printed = []
+    for t_s in (1.5, 1.9, 2.0, 2.4, 3.7, 3.9, 4.0):
+        lines.drained(drain(t_s))
+        printed.append(capsys.readouterr().out.count("\n"))
+    assert printed == [1, 0, 1, 0, 1, 0, 1]

@@ -9,7 +9,6 @@ import os
 import socket
 import sys
 import threading
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -110,6 +109,9 @@ def format_status(
     )
 
 
+_T_S = SAMPLE_FIELDS.index("t_s")
+
+
 class StatusLines:
     """The status lines printed by the log writer process (a ``log.writerprocess.
     WriterView``), from what it drains: about once every ``interval_s``, nothing of it
@@ -129,11 +131,13 @@ class StatusLines:
     def drained(self, drained: Drained) -> None:
         if not drained.samples:
             return
-        now = time.monotonic()
+        # On the run's clock (its time over the speed: wall time in a real-time run), so
+        # the lines come at 1, 2, 3 … s of the run however late the writer started.
+        now = drained.samples[-1][_T_S] / self.speed
         if self._next_s is None:
-            self._next_s = now + self.interval_s
+            self._next_s = self.interval_s
         if now >= self._next_s:
-            self._next_s = max(self._next_s + self.interval_s, now)
+            self._next_s = (math.floor(now / self.interval_s) + 1) * self.interval_s
             line = format_status(
                 drained.samples[-1], drained.stats, drained.misses, drained.dropped, self.speed
             )
