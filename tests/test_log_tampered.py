@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -33,6 +34,13 @@ def _start(
     assert proc.stdout is not None
     assert "SIMULATED TANK" in proc.stdout.readline()
     assert "level" in proc.stdout.readline()
+    # A chunk of samples on disk, after the header the loop's process wrote: the writer
+    # process may print its first status line before its first chunk (a late start).
+    header = log.stat().st_size
+    for _ in range(1000):
+        if log.stat().st_size > header:
+            break
+        time.sleep(0.01)
     return proc, log, reg
 
 
