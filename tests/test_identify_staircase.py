@@ -111,6 +111,30 @@ def test_a_staircase_log_fits_again_and_a_step_not_settled_is_said(
     read_validated(log)
 
 
+@pytest.mark.skipif(not importlib.util.find_spec("matplotlib"), reason="needs matplotlib")
+def test_the_staircase_figure_shows_every_fit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``identify LOG --staircase --plot F.svg`` (the figure of docs/commissioning.md):
+    the measured level and output, both whole-staircase fits and one FOPDT per step,
+    each labelled with its K, T, t_d."""
+    import xml.etree.ElementTree as ET
+
+    log, svg = tmp_path / "short.mcap", tmp_path / "stairs.svg"
+    code, _, _ = run(capsys, "identify", "--run", "--levels", "2,3.5", "--seed", "2",
+                     "--log", str(log))  # fmt: skip
+    assert code == 0
+    code, out, _ = run(capsys, "identify", str(log), "--staircase", "--plot", str(svg))
+    assert code == 0 and f"plot written: {svg}" in out
+    root = ET.parse(svg).getroot()  # a valid SVG document
+    assert root.tag.endswith("svg")
+    text = "".join(root.itertext())
+    for needle in ("measured", "FOPDT over the staircase", "√h + dead zone", "per-step FOPDT",
+                   "pump u (V)", "level (% of span)"):  # fmt: skip
+        assert needle in text, needle
+    assert text.count("K 0.64, T 35 s") == 2  # one label per step: the sim's Eq 29 at each
+
+
 def test_old_model_files_load_and_bad_ones_are_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

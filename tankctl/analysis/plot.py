@@ -391,3 +391,62 @@ def plot_fit(
     out = check_output(path)
     save(fig, out)
     return out
+
+
+@dataclass(frozen=True)
+class StaircasePoint:
+    """One step of a staircase for ``plot_staircase``: its span on the plot's clock and
+    the local FOPDT's prediction over it, with the label written beside it."""
+
+    t_s: np.ndarray
+    level_v: np.ndarray
+    label: str
+
+
+def plot_staircase(
+    t_s: np.ndarray,
+    y_v: np.ndarray,
+    u_v: np.ndarray,
+    models: Sequence[tuple[str, np.ndarray]],
+    points: Sequence[StaircasePoint],
+    path: str | Path,
+    *,
+    title: str = "",
+) -> Path:
+    """Staircase identification: the measured level (% of span) and output (V), each
+    whole-staircase model simulated from the logged output on top, and each step's own
+    FOPDT over its segment, its K, T, t_d written at the step."""
+    figure = figure_class()
+    fig = figure(figsize=(11, 7), layout="constrained")
+    ax_y, ax_u = fig.subplots(2, 1, sharex=True, height_ratios=(3, 1))
+    ax_y.plot(t_s, y_v * PCT_PER_V, color="0.55", linewidth=1.6, label="measured")
+    for i, (label, model) in enumerate(models):
+        ax_y.plot(t_s, model * PCT_PER_V, linewidth=1.0, linestyle=STYLES[i % 4], label=label)
+    for i, p in enumerate(points):
+        ax_y.plot(
+            p.t_s,
+            p.level_v * PCT_PER_V,
+            color="k",
+            linewidth=1.0,
+            linestyle=":",
+            label="per-step FOPDT (least squares on its segment)" if i == 0 else None,
+        )
+        ax_y.annotate(
+            p.label,
+            (float(p.t_s[0]), float(p.level_v[-1]) * PCT_PER_V),
+            xytext=(4, 4),
+            textcoords="offset points",
+            fontsize="x-small",
+        )
+    ax_y.set_ylabel("level (% of span)")
+    ax_y.legend(loc="lower right", fontsize="small")
+    ax_y.grid(True, linewidth=0.3)
+    ax_u.plot(t_s, u_v, color="C3", linewidth=0.8)
+    ax_u.set_ylabel("pump u (V)")
+    ax_u.set_xlabel("time from the first step (s)")
+    ax_u.grid(True, linewidth=0.3)
+    if title:
+        fig.suptitle(title)
+    out = check_output(path)
+    save(fig, out)
+    return out

@@ -37,6 +37,9 @@ class PointFit:
     """The level at the end of the segment (mean of its last 10 s)."""
     model: Fopdt
     rms_v: float
+    t_step_s: float = float("nan")
+    """The step's time on the clock of ``StaircaseFit.trace`` (for a plot)."""
+    t_end_s: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -65,14 +68,19 @@ def fit_staircase(
     steps = [s for s in output_steps if s.t_end_s - s.t_step_s >= 10.0]
     if len(steps) < 2:
         raise ValueError(f"{len(steps)} output step(s) of 10 s or more: a staircase needs 2")
+    t, u, y = samples["t_s"], samples["u_v"], samples["level_v"]
+    inside = (t >= steps[0].t_step_s - 5.0) & (t <= steps[-1].t_end_s)
+    t0 = float(t[inside][0])  # the trace's clock starts here
     points = []
     for s in steps:
         ls = fit_all(s.t_s, s.level_v, s.du_v, t_step_s=s.t_step_s, y0=s.y0_v)[1]
         tail = s.level_v[s.t_s >= s.t_end_s - 10.0]
         y1 = float(np.nanmean(tail))
-        points.append(PointFit(s.u0_v, s.u1_v, s.y0_v, y1, ls.model, ls.rms_v))
-    t, u, y = samples["t_s"], samples["u_v"], samples["level_v"]
-    inside = (t >= steps[0].t_step_s - 5.0) & (t <= steps[-1].t_end_s)
+        points.append(
+            PointFit(
+                s.u0_v, s.u1_v, s.y0_v, y1, ls.model, ls.rms_v, s.t_step_s - t0, s.t_end_s - t0
+            )
+        )
     trace = tankfit.resample(t[inside], u[inside], y[inside])
     dead = float(np.median([p.model.dead_time_s for p in points]))
     first = points[len(points) // 2].model

@@ -95,20 +95,32 @@ def staircase_main(args: argparse.Namespace) -> int:
 
 
 def _plot(fit: Any, source: str, path: str) -> str:
-    from tankctl.analysis.plot import plot_fit
+    from tankctl.analysis.identify import step_response
+    from tankctl.analysis.plot import StaircasePoint, plot_staircase
     from tankctl.analysis.tankfit import simulate_fopdt, simulate_sqrt
 
     tr, k, t = fit.trace, fit.fopdt, fit.tank
     models = [
-        (f"FOPDT: K={k.gain:.3f} T={k.tau_s:.1f} s t_d={k.dead_time_s:.2f} s "
-         f"(RMS {fit.fopdt_rms_v * 1000:.1f} mV)",
+        (f"FOPDT over the staircase: K={k.gain:.3f} T={k.tau_s:.1f} s "
+         f"t_d={k.dead_time_s:.2f} s (RMS {fit.fopdt_rms_v * 1000:.1f} mV)",
          simulate_fopdt(tr, k.gain, k.tau_s, k.dead_time_s)),
-        (f"√h + dead zone: u_dz={t.dead_zone_v:.2f} V t_d={t.dead_time_s:.1f} s "
+        (f"√h + dead zone: u_dz={t.dead_zone_v:.2f} V k_p/A={t.inflow_per_s:.4f} "
+         f"k_v/A={t.outflow_per_s:.4f} t_d={t.dead_time_s:.1f} s "
          f"(RMS {fit.tank_rms_v * 1000:.1f} mV)",
          simulate_sqrt(tr, t)),
     ]  # fmt: skip
-    title = f"{Path(source).name}: staircase, chosen {fit.chosen}"
-    plot_fit(tr.t_s, tr.level_v, tr.u_v, models, path, title=title)
+    points = []
+    for p in fit.points:
+        seg = tr.t_s[(tr.t_s >= p.t_step_s) & (tr.t_s <= p.t_end_s)]
+        if seg.size < 2:
+            continue
+        m = p.model
+        label = f"K {m.gain:.2f}, T {m.tau_s:.0f} s, t_d {m.dead_time_s:.1f} s"
+        points.append(
+            StaircasePoint(seg, step_response(seg, m, p.u1_v - p.u0_v, p.y0_v, p.t_step_s), label)
+        )
+    title = f"{Path(source).name}: open-loop staircase and its fits, chosen {fit.chosen}"
+    plot_staircase(tr.t_s, tr.level_v, tr.u_v, models, points, path, title=title)
     return f"plot written: {path}"
 
 
