@@ -47,6 +47,7 @@ def test_a_fopdt_tank_chooses_the_fopdt_and_recovers_k_t_l(
     assert k["tau_s"] == pytest.approx(35.0, rel=0.02)
     assert k["dead_time_s"] == pytest.approx(4.0, abs=0.2)
     assert k["rms_v"] < 0.003  # the sensor's noise and quantization
+    assert k["dead_zone_v"] < 0.01  # a linear tank: the fitted dead zone stays at 0
     assert doc["tank"]["rms_v"] > 10 * k["rms_v"]  # a √h tank cannot fit a linear one
     ups = [p for p in doc["points"] if p["u1_v"] > p["u0_v"]]
     assert len(ups) >= 3 and len(doc["points"]) - len(ups) >= 1

@@ -9,6 +9,7 @@
     tank: {dead_zone_v: 0.8, inflow_per_s: 0.031, outflow_per_s: 0.072, dead_time_s: 7.2,
            full_scale_v: 5.0, rms_v: 0.0049}
     fopdt_rms_v: 0.48              # the whole-staircase FOPDT's error, beside the tank's
+    fopdt_dead_zone_v: 0.0         # the FOPDT's dead zone (plant: K is the slope above it)
     points: [{u0_v: 0, u1_v: 2, y0_v: 0, y1_v: 0.37, gain: 0.19, tau_s: 14, dead_time_s: 8.3,
               rms_v: 0.0057}, ...]  # one FOPDT per step of the staircase
 
@@ -25,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from tankctl.analysis.identify import Fit, taylor_reduction
+from tankctl.analysis.identify import Fit, Fopdt, taylor_reduction
 from tankctl.config import (
     ActuatorSim,
     FopdtPlant,
@@ -111,6 +112,9 @@ class ModelFile:
     """Which model fitted the staircase best (``plant`` is always the FOPDT)."""
     tank: TankModel | None = None
     fopdt_rms_v: float | None = field(default=None, metadata=_NONNEG)
+    fopdt_dead_zone_v: float = field(default=0.0, metadata={"ge": 0.0, "lt": 100.0})
+    """The whole-staircase FOPDT's pump dead zone: with it chosen, ``plant``'s K is the
+    slope of the level in the output above it, y∞ = K·(u − u_dz)."""
     points: tuple[OperatingPoint, ...] = ()
 
     @property
@@ -118,8 +122,11 @@ class ModelFile:
         """u₀ of the affine reference model y = K·(u − u₀) at ``plant``'s operating
         point: the line through the middle step's two steady points (its local K), so
         the feedforward carries the dead zone and the √h curvature there; 0 for an
-        FOPDT chosen over the whole staircase (a line through the origin)."""
-        if self.chosen != "sqrt-dead-zone" or not self.points:
+        FOPDT chosen over the whole staircase, its dead zone (0: a line through the
+        origin)."""
+        if self.chosen == "fopdt":
+            return _rounded(self.fopdt_dead_zone_v)
+        if not self.points:
             return 0.0
         p = self.points[len(self.points) // 2]
         if p.gain <= 0.0:
@@ -177,7 +184,11 @@ def staircase_model_file(fit: Any, *, name: str, description: str, log: str) -> 
     whole-staircase FOPDT when it is chosen; with the √h tank chosen (no one FOPDT fits)
     they are the middle operating point's FOPDT, the law's local model there."""
 
-    k = fit.fopdt if fit.chosen == "fopdt" else fit.points[len(fit.points) // 2].model
+    if fit.chosen == "fopdt":  # the slope in the output above the dead zone
+        fs, dz = fit.full_scale_v, fit.fopdt_dead_zone_v
+        k = Fopdt(fit.fopdt.gain * fs / (fs - dz), fit.fopdt.tau_s, fit.fopdt.dead_time_s)
+    else:
+        k = fit.points[len(fit.points) // 2].model
     law = taylor_reduction(k)
     t = fit.tank
     r = _rounded
@@ -204,6 +215,7 @@ def staircase_model_file(fit: Any, *, name: str, description: str, log: str) -> 
             rms_v=r(fit.tank_rms_v),
         ),
         fopdt_rms_v=r(fit.fopdt_rms_v),
+        fopdt_dead_zone_v=r(fit.fopdt_dead_zone_v),
         points=tuple(
             OperatingPoint(
                 u0_v=r(p.u0_v),
@@ -226,7 +238,7 @@ def dump(model: ModelFile) -> str:
     doc = typedload.to_plain(model)
     doc["plant"].pop("initial_level_pct", None)  # a property of a run, not of the plant
     if model.tank is None and not model.points:  # a single step: the old form exactly
-        for key in ("chosen", "tank", "fopdt_rms_v", "points"):
+        for key in ("chosen", "tank", "fopdt_rms_v", "fopdt_dead_zone_v", "points"):
             doc.pop(key, None)
     header = (
         "# Model file written by tankctl identify. `plant` loads as the virtual tank's\n"

@@ -4,8 +4,8 @@ Each step is one operating point: an FOPDT is fitted to its segment with the
 single-step fits (``tankctl.analysis.identify.fit_all``, least squares). Over the
 whole staircase one FOPDT and one √h tank with a dead zone are fitted
 (``tankctl.analysis.tankfit``); the model with the lower RMS of simulated vs measured
-level is chosen, the √h tank (one parameter more) only if its RMS is below
-``PARSIMONY`` times the FOPDT's.
+level is chosen, the √h tank (the one a linear tank is not) only if its RMS is
+below ``PARSIMONY`` times the FOPDT's. Both have a pump dead zone.
 """
 
 from __future__ import annotations
@@ -52,6 +52,9 @@ class StaircaseFit:
     chosen: str
     trace: tankfit.Trace
     """The staircase the whole-staircase models were fitted to (for a plot)."""
+    fopdt_dead_zone_v: float = 0.0
+    """The whole-staircase FOPDT's dead zone (``fopdt``'s K is the dead-zoned output's)."""
+    full_scale_v: float = 5.0
 
     @property
     def chosen_rms_v(self) -> float:
@@ -84,11 +87,16 @@ def fit_staircase(
     trace = tankfit.resample(t[inside], u[inside], y[inside])
     dead = float(np.median([p.model.dead_time_s for p in points]))
     first = points[len(points) // 2].model
-    k, tau, dead_f = tankfit.fit_fopdt(trace, (first.gain, first.tau_s, dead))
+    steady = [(p.u1_v, p.y1_v) for p in points if p.y1_v > 0.0]
+    dz0 = tankfit.fopdt_start_dead_zone(steady, full_scale_v)
+    k0 = first.gain * (full_scale_v - dz0) / full_scale_v  # the dead-zoned output's gain
+    k, tau, dead_f, dz = tankfit.fit_fopdt(trace, (k0, first.tau_s, dead, dz0), full_scale_v)
     fopdt = Fopdt(k, tau, dead_f)
-    fopdt_rms = tankfit.rms_v(trace, tankfit.simulate_fopdt(trace, k, tau, dead_f))
+    fopdt_rms = tankfit.rms_v(
+        trace, tankfit.simulate_fopdt(trace, k, tau, dead_f, dz, full_scale_v)
+    )
     start = tankfit.sqrt_start(
-        [(p.u1_v, p.y1_v) for p in points if p.y1_v > 0.0],
+        steady,
         [(0.5 * (p.y0_v + p.y1_v), p.model.tau_s) for p in points if p.y0_v > 0.0],
         dead,
         full_scale_v,
@@ -96,4 +104,4 @@ def fit_staircase(
     tank = tankfit.fit_sqrt(trace, start)
     tank_rms = tankfit.rms_v(trace, tankfit.simulate_sqrt(trace, tank))
     chosen = SQRT if tank_rms < PARSIMONY * fopdt_rms else FOPDT
-    return StaircaseFit(points, fopdt, fopdt_rms, tank, tank_rms, chosen, trace)
+    return StaircaseFit(points, fopdt, fopdt_rms, tank, tank_rms, chosen, trace, dz, full_scale_v)

@@ -4,7 +4,7 @@ Both models are simulated from the logged output u(t) and fitted by least square
 (Levenberg–Marquardt on finite-difference Jacobians, numpy only) to the logged level
 y(t) over the whole staircase, on a grid of ``FIT_DT_S``:
 
-- FOPDT: T·ẏ = K·u(t − L) − y;
+- FOPDT: T·ẏ = K·f(u(t − L)) − y, f the same dead zone's map (u_dz 0: a linear tank);
 - √h tank: ẏ = a·f(u(t − L)) − b·√y, with f the dead zone's map (no flow below
   u_dz, the same full scale above it: ``tankctl.hal.sim.actuator.effective_v``),
   a = k_p/A and b = k_v/A (A·dh/dt = k_p·f(u) − k_v·√h, level in volts).
@@ -84,8 +84,25 @@ def _delayed(trace: Trace, dead_s: float) -> Array:
     return np.asarray(np.interp(trace.t_s - dead_s, trace.t_s, trace.u_v, left=trace.u_v[0]))
 
 
-def simulate_fopdt(trace: Trace, gain: float, tau_s: float, dead_s: float) -> Array:
-    u = gain * _delayed(trace, dead_s)
+def _zone_fs(u: Array, dead_zone_v: float, full_scale_v: float) -> Array:
+    if dead_zone_v <= 0.0:
+        return u
+    return np.asarray(
+        np.where(
+            u > dead_zone_v, full_scale_v * (u - dead_zone_v) / (full_scale_v - dead_zone_v), 0.0
+        )
+    )
+
+
+def simulate_fopdt(
+    trace: Trace,
+    gain: float,
+    tau_s: float,
+    dead_s: float,
+    dead_zone_v: float = 0.0,
+    full_scale_v: float = 5.0,
+) -> Array:
+    u = gain * _zone_fs(_delayed(trace, dead_s), dead_zone_v, full_scale_v)
     decay = math.exp(-FIT_DT_S / max(tau_s, 1e-3))
     y = np.empty_like(u)
     y[0] = level = float(trace.level_v[0])
@@ -146,18 +163,30 @@ def _levenberg(
     return np.asarray(p)
 
 
-def fit_fopdt(trace: Trace, start: tuple[float, float, float]) -> tuple[float, float, float]:
-    """K, T, L of one FOPDT over the whole staircase."""
+def fit_fopdt(
+    trace: Trace, start: tuple[float, float, float, float], full_scale_v: float = 5.0
+) -> tuple[float, float, float, float]:
+    """K, T, L and u_dz of one FOPDT behind a dead zone over the whole staircase (K is
+    the gain of the dead-zoned output, as the virtual tank's drive gives it)."""
 
     def residual(q: Array) -> Array:
-        return np.asarray(
-            simulate_fopdt(trace, float(q[0]), float(q[1]), float(q[2])) - trace.level_v
-        )
+        y = simulate_fopdt(trace, float(q[0]), float(q[1]), float(q[2]), float(q[3]), full_scale_v)
+        return np.asarray(y - trace.level_v)
 
-    p = _levenberg(
-        residual, np.array(start), np.array([1e-3, 0.5, 0.0]), np.array([100.0, 1e4, 300.0])
-    )
-    return float(p[0]), float(p[1]), float(p[2])
+    lo = np.array([1e-3, 0.5, 0.0, 0.0])
+    hi = np.array([100.0, 1e4, 300.0, 0.9 * full_scale_v])
+    p = _levenberg(residual, np.array(start), lo, hi)
+    return float(p[0]), float(p[1]), float(p[2]), float(p[3])
+
+
+def fopdt_start_dead_zone(steady: Sequence[tuple[float, float]], full_scale_v: float) -> float:
+    """The dead zone a linear tank's settled (u, y) points show: the zero of their line."""
+    u = np.array([p[0] for p in steady])
+    y = np.array([p[1] for p in steady])
+    if u.size < 2 or np.ptp(y) <= 0.0:
+        return 0.0
+    _slope, zero = np.polyfit(y, u, 1)  # u = zero + slope·y
+    return float(min(max(zero, 0.0), 0.9 * full_scale_v))
 
 
 def sqrt_start(

@@ -101,9 +101,10 @@ def _plot(fit: Any, source: str, path: str) -> str:
 
     tr, k, t = fit.trace, fit.fopdt, fit.tank
     models = [
-        (f"FOPDT over the staircase: K={k.gain:.3f} T={k.tau_s:.1f} s "
-         f"t_d={k.dead_time_s:.2f} s (RMS {fit.fopdt_rms_v * 1000:.1f} mV)",
-         simulate_fopdt(tr, k.gain, k.tau_s, k.dead_time_s)),
+        (f"FOPDT over the staircase: u_dz={fit.fopdt_dead_zone_v:.2f} V K={k.gain:.3f} "
+         f"T={k.tau_s:.1f} s t_d={k.dead_time_s:.2f} s (RMS {fit.fopdt_rms_v * 1000:.1f} mV)",
+         simulate_fopdt(tr, k.gain, k.tau_s, k.dead_time_s, fit.fopdt_dead_zone_v,
+                        fit.full_scale_v)),
         (f"√h + dead zone: u_dz={t.dead_zone_v:.2f} V k_p/A={t.inflow_per_s:.4f} "
          f"k_v/A={t.outflow_per_s:.4f} t_d={t.dead_time_s:.1f} s "
          f"(RMS {fit.tank_rms_v * 1000:.1f} mV)",
@@ -144,8 +145,9 @@ def render_text(fit: Any, written: list[str]) -> str:
     mark[fit.chosen] = "  ← chosen"
     lines += [
         "whole staircase (RMS of the simulated vs measured level):",
-        f"  FOPDT           K = {k.gain:.4f}, T = {k.tau_s:.2f} s, t_d = {k.dead_time_s:.2f} s"
-        f"{'':14} RMS {fit.fopdt_rms_v:.5f} V{mark['fopdt']}",
+        f"  FOPDT           u_dz = {fit.fopdt_dead_zone_v:.3f} V, K = {k.gain:.4f}, "
+        f"T = {k.tau_s:.2f} s, t_d = {k.dead_time_s:.2f} s"
+        f"{'':3} RMS {fit.fopdt_rms_v:.5f} V{mark['fopdt']}",
         f"  √h + dead zone  u_dz = {t.dead_zone_v:.3f} V, k_p/A = {t.inflow_per_s:.5f}, "
         f"k_v/A = {t.outflow_per_s:.5f}, t_d = {t.dead_time_s:.2f} s"
         f"  RMS {fit.tank_rms_v:.5f} V{mark['sqrt-dead-zone']}",
@@ -168,7 +170,8 @@ def render_json(fit: Any, source: str) -> str:
             for p in fit.points
         ],
         "fopdt": {"gain": fit.fopdt.gain, "tau_s": fit.fopdt.tau_s,
-                  "dead_time_s": fit.fopdt.dead_time_s, "rms_v": fit.fopdt_rms_v},
+                  "dead_time_s": fit.fopdt.dead_time_s, "rms_v": fit.fopdt_rms_v,
+                  "dead_zone_v": fit.fopdt_dead_zone_v},
         "tank": {"dead_zone_v": fit.tank.dead_zone_v, "inflow_per_s": fit.tank.inflow_per_s,
                  "outflow_per_s": fit.tank.outflow_per_s,
                  "dead_time_s": fit.tank.dead_time_s, "rms_v": fit.tank_rms_v},
