@@ -45,8 +45,9 @@ def commissioned(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     assert cli.main(["identify", "--run", "--rig", str(rig), "--log", str(tmp / "step.mcap"),
                      "-o", str(model)]) == 0  # fmt: skip
     # A reduced budget keeps CI fast; the default (600) is measured in docs/commissioning.md.
+    # The paper profile (a staircase model file's own staircase: test_commissioning_staircase).
     assert cli.main(["tune", "--plants", str(model), "-o", str(gains), "--budget", "100",
-                     "--no-progress"]) == 0  # fmt: skip
+                     "--profile", "paper", "--no-progress"]) == 0  # fmt: skip
     return {"rig": rig, "model": model, "gains": gains, "dir": tmp}
 
 

@@ -1,5 +1,7 @@
 """Commissioning a √h tank with a dead zone from its staircase, as a user types it:
-identify --run → tune --from-model → run a setpoint staircase, judged from the log.
+identify --run → tune --from-model → run a setpoint staircase, each step judged from
+the log against the specification (overshoot ≤ 5 %, settling ≤ T + 6·t_d of the
+step's local model plus the ramp's travel, steady ±0.5 %, no limit cycle over ±0.5 %).
 
 The staircase's model file sets the reference model's offset u₀ (the line through the
 middle step's steady points), so the feedforward is right from the first step: on
@@ -11,12 +13,18 @@ from __future__ import annotations
 import subprocess
 from pathlib import Path
 
-import numpy as np
 import pytest
 from mcap_check import read_validated
 
 from tankctl.analysis.model_file import load_model
-from tankctl.analysis.steps import analyze
+from tankctl.batch.stairs import (
+    CYCLE_PCT,
+    OVERSHOOT_PCT,
+    STEADY_PCT,
+    SpecRow,
+    rows_from_run,
+    step_limits,
+)
 from tankctl.cli import main as cli
 from tankctl.config import load_gains
 from tankctl.log.read import read_run
@@ -36,43 +44,78 @@ def staircase_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return model
 
 
-def test_identify_from_model_run_meets_overshoot_and_steady_at_every_step(
-    staircase_model: Path,
-    tmp_path: Path,
-    tankctl_cmd: list[str],
-    subprocess_env: dict[str, str],
-) -> None:
-    model, gains = staircase_model, tmp_path / "g.yaml"
+@pytest.fixture(scope="module")
+def formula_run(
+    staircase_model: Path, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, list[SpecRow]]:
+    """``tune --from-model`` on the staircase's model file, then the setpoint staircase
+    25 → 35 → 55 → 70 % on sim-real (lock-step), each step judged from the log against
+    the specification (tankctl/batch/stairs.py: the local model of the per-point table,
+    sim-real's 0.5 V/s ramp)."""
+    import os
+    import sys
+
+    tmp = tmp_path_factory.mktemp("formula")
+    model, gains = staircase_model, tmp / "g.yaml"
+    assert cli.main(["tune", "--from-model", str(model), "-o", str(gains)]) == 0
+    profile, log = tmp / "stairs.yaml", tmp / "run.mcap"
+    profile.write_text(PROFILE)
+    root = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "TANKCTL_HOME": str(root)}
+    env.pop("TANKCTL_RIG", None)
+    out = subprocess.run(
+        [sys.executable, "-m", "tankctl", "run", "--rig", "sim-real", "--controller", "ntsmc",
+         "--gains", str(gains), "--profile", str(profile), "--speed", "max", "--no-console",
+         "--log", str(log)],
+        capture_output=True, text=True, env=env, timeout=120, check=False,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    read_validated(log)  # the standard reader too
     mf, _ = load_model(str(model))
+    limits = step_limits(mf, list(STEPS), ramp_v_per_s=0.5)
+    return gains, rows_from_run(read_run(log).samples, limits, 1600.0)
+
+
+def test_from_model_sets_the_reference_offset(staircase_model: Path, formula_run: tuple) -> None:  # type: ignore[type-arg]
+    mf, _ = load_model(str(staircase_model))
     assert mf.chosen == "sqrt-dead-zone"
     p = mf.points[len(mf.points) // 2]
     assert mf.reference_offset_v == pytest.approx(p.u1_v - p.y1_v / p.gain, abs=1e-5)
     assert 1.0 < mf.reference_offset_v < 3.0  # above the 0.8 V dead zone: the √h curvature
-    assert cli.main(["tune", "--from-model", str(model), "-o", str(gains)]) == 0
-    g, _ = load_gains(str(gains))
+    g, _ = load_gains(str(formula_run[0]))
     assert g.ntsmc is not None and g.ntsmc.reference_offset_v == mf.reference_offset_v
     assert g.provenance["ntsmc"]["reference_offset_v"] == pytest.approx(mf.reference_offset_v)
 
-    profile, log = tmp_path / "stairs.yaml", tmp_path / "run.mcap"
-    profile.write_text(PROFILE)
-    out = subprocess.run(
-        [*tankctl_cmd, "run", "--rig", "sim-real", "--controller", "ntsmc", "--gains",
-         str(gains), "--profile", str(profile), "--speed", "max", "--no-console",
-         "--log", str(log)],
-        capture_output=True, text=True, env=subprocess_env, timeout=120, check=False,
-    )  # fmt: skip
-    assert out.returncode == 0, out.stderr
-    samples = read_validated(log)["/tank/sample"]
-    t = np.array([s["t_s"] for s in samples])
-    level = np.array([s["level_pct"] for s in samples])
-    ends = [t_s for t_s, _ in STEPS[1:]] + [1600.0]
-    for (_, target), end in zip(STEPS, ends, strict=True):
-        last = level[(t >= end - 50.0) & (t < end)]
-        assert abs(last.mean() - target) <= 0.5  # steady
-        assert np.ptp(last) / 2.0 <= 0.5  # no limit cycle
-    metrics = analyze(read_run(log).samples, steps=list(STEPS), disturbances=[])
-    overshoot = [st.overshoot_pct for st in metrics.steps]
-    assert all(o <= 5.0 for o in overshoot), overshoot
+
+def test_from_model_meets_overshoot_steady_and_no_cycle_at_every_step(
+    formula_run: tuple,  # type: ignore[type-arg]
+) -> None:
+    rows: list[SpecRow] = formula_run[1]
+    assert len(rows) == 4
+    for r in rows:
+        assert r.overshoot_pct <= OVERSHOOT_PCT, r
+        assert r.steady_pct <= STEADY_PCT, r
+        assert r.cycle_pct <= CYCLE_PCT, r  # half peak-to-peak, last 200 s, raw level
+
+
+def test_from_model_settles_within_t_plus_six_dead_times_on_the_first_three_steps(
+    formula_run: tuple,  # type: ignore[type-arg]
+) -> None:
+    rows: list[SpecRow] = formula_run[1]
+    for r in rows[:3]:
+        assert r.settle_s <= r.limit.settle_limit_s, r
+        assert r.met
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="55 → 70 %: 141 s against T + 6·t_d + ramp = 89 s (docs/commissioning.md)",
+)
+def test_from_model_settles_within_its_limit_on_the_70_pct_step(
+    formula_run: tuple,  # type: ignore[type-arg]
+) -> None:
+    last: SpecRow = formula_run[1][3]
+    assert last.settle_s <= last.limit.settle_limit_s
 
 
 def test_tune_plants_adds_the_sqrt_tank_with_its_dead_zone(staircase_model: Path) -> None:
@@ -93,7 +136,10 @@ def test_tune_plants_adds_the_sqrt_tank_with_its_dead_zone(staircase_model: Path
     assert len(names) == 6 and names[-1].endswith("sqrt(h) tank")
     assert len(around.actuators) == 6
     assert around.actuators[-1].dead_zone_v == pytest.approx(0.8, abs=0.15)
-    assert all(a is not None and a.dead_zone_v == 0.0 for a in around.actuators[:-1])
+    # The local FOPDT and its corners behind the reference model's offset u₀: the line
+    # y = K·(u − u₀) through the middle step, as the law's feedforward has it.
+    u0 = around.model.reference_offset_v
+    assert all(a is not None and a.dead_zone_v == u0 for a in around.actuators[:-1])
     rig, _ = load_rig("sim")
     profile, _ = load_profile("paper")
     tank = [(names[-1], weighted[-1][1])]

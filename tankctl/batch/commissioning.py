@@ -42,6 +42,11 @@ class Around:
     actuators: tuple[Any, ...] | None = None
     """One pump drive (``ActuatorSim``) per plant tuned on, when a √h model file adds
     its tank with its dead zone; None: the rig's drive for every plant."""
+    model: Any = None
+    """The model file (``ModelFile``)."""
+    spec_plant: int | None = None
+    """Index of the plant the model file's chosen model is (the √h tank or the FOPDT
+    itself), on which a staircase's per-step limits are judged."""
 
 
 def _fopdt(plant: FopdtPlant) -> Any:
@@ -109,17 +114,28 @@ def around_models(
             out += [(n, p, weight * (MODEL_WEIGHT if n == name else 1.0)) for n, p in around]
         else:
             out.append((name, plant, weight))
-    actuators = None
+    actuators: tuple[Any, ...] | None = None
     mf = model_file_of(models[0])
+    names = [n for n, _, _ in out]
+    spec_plant = names.index(models[0]) if models[0] in names else None
+    if mf is not None and mf.reference_offset_v > 0.0:
+        # The model is the line y = K·(u − u₀) (a dead zone, or the √h curvature at the
+        # middle step): the FOPDT and its corners are simulated behind a dead zone at u₀,
+        # their gain that of the dead-zoned output, so the reference model's offset is
+        # theirs too.
+        out, actuators = _behind_offset(out, models[0], mf, args)
     if mf is not None and mf.chosen == "sqrt-dead-zone" and mf.tank is not None:
         # The chosen model itself beside the local FOPDT and its corners, with its drive.
-        from tankctl.config import SimHardware, load_rig
+        import dataclasses
 
-        rig, _ = load_rig(getattr(args, "rig", None) or "sim")
-        drive = rig.hardware.actuator if isinstance(rig.hardware, SimHardware) else None
         tank, tank_drive = mf.tank.as_sim()
-        actuators = (*(drive for _ in out), tank_drive)
+        # A ramp is not identified (it shows in L): the rig's, when --rig has one.
+        ramp = getattr(_rig_drive(args), "ramp_v_per_s", 0.0)
+        tank_drive = dataclasses.replace(tank_drive, ramp_v_per_s=ramp)
+        drives = actuators or tuple(_rig_drive(args) for _ in out)
+        actuators = (*drives, tank_drive)
         out.append((f"{models[0]} sqrt(h) tank", tank, MODEL_WEIGHT))
+        spec_plant = len(out) - 1
     out_name = Path(args.output).stem if getattr(args, "output", None) else "tuned-model"
     base = formula_gains(models[0], args.gains, out_name)
     return out, Around(
@@ -129,7 +145,44 @@ def around_models(
         start=f"tankctl tune --from-model {models[0]}"
         + (f" --gains {args.gains}" if args.gains else ""),
         actuators=actuators,
+        model=mf,
+        spec_plant=spec_plant,
     )
+
+
+def _rig_drive(args: argparse.Namespace) -> Any:
+    from tankctl.config import SimHardware, load_rig
+
+    rig, _ = load_rig(getattr(args, "rig", None) or "sim")
+    return rig.hardware.actuator if isinstance(rig.hardware, SimHardware) else None
+
+
+def _behind_offset(
+    plants: list[tuple[str, Plant, float]], model: str, mf: Any, args: argparse.Namespace
+) -> tuple[list[tuple[str, Plant, float]], tuple[Any, ...]]:
+    """The model's FOPDT plants (``model`` and its corners) behind a dead zone at the
+    model file's offset u₀; the other plants as given, with the rig's drive."""
+    import dataclasses
+
+    from tankctl.config import ActuatorSim
+
+    rig_drive = _rig_drive(args)
+    full = mf.tank.full_scale_v if mf.tank is not None else 5.0
+    u0 = mf.reference_offset_v
+    zoned = ActuatorSim(
+        dead_zone_v=u0,
+        ramp_v_per_s=getattr(rig_drive, "ramp_v_per_s", 0.0),
+        full_scale_v=full,
+    )
+    out, drives = [], []
+    for name, plant, weight in plants:
+        if name.startswith(model) and isinstance(plant, FopdtPlant):
+            plant = dataclasses.replace(plant, gain=plant.gain * (full - u0) / full)
+            drives.append(zoned)
+        else:
+            drives.append(rig_drive)
+        out.append((name, plant, weight))
+    return out, tuple(drives)
 
 
 def main_from_model(args: argparse.Namespace) -> int:
@@ -161,8 +214,39 @@ def main_from_model(args: argparse.Namespace) -> int:
     gainfile.write(out_path, text)
     typedload.load(GainSet, read_yaml(out_path), file=str(out_path))  # it must load back
     _print_gains(gains)
+    check_on_staircase(args, gains)
     print(f"wrote {out_path} (tankctl run --controller LAW --gains {out_path})")
     return 0
+
+
+def check_on_staircase(args: argparse.Namespace, gains: GainSet, law: str = "ntsmc") -> Any:
+    """With a staircase model file: simulate ``law`` of ``gains`` on the model's own plant
+    (the √h tank, or the FOPDT behind its dead zone) over the staircase through its
+    operating points and print each step against the specification (``batch.stairs``).
+    The rows, or None for a model file without a per-point table."""
+    from tankctl.batch.plantset import model_file_of, parse_weighted_plants
+    from tankctl.batch.stairs import print_spec, staircase_profile
+    from tankctl.batch.tune import Study
+    from tankctl.config import SimHardware, load_rig
+
+    mf = model_file_of(args.from_model)
+    if mf is None or not mf.points or getattr(gains, law, None) is None:
+        return None
+    plain = argparse.Namespace(**{**vars(args), "uncertainty": "none", "output": None})
+    weighted, around = around_models(parse_weighted_plants(args.from_model), plain)
+    if around is None or around.spec_plant is None:
+        return None
+    i = around.spec_plant
+    rig, _ = load_rig(getattr(args, "rig", None) or "sim")
+    if not isinstance(rig.hardware, SimHardware):
+        return None
+    profile, limits = staircase_profile(mf, None, rig.hardware.actuator.ramp_v_per_s)
+    name, plant, _ = weighted[i]
+    drive = None if around.actuators is None else [around.actuators[i]]
+    study = Study(law, gains, [(name, plant)], [1], rig, profile, getattr(args, "period", 0.1),
+                  actuators=drive, spec=limits, spec_plants=(0,))  # fmt: skip
+    _, metrics = study.evaluate([gains])
+    return print_spec(limits, metrics, (0, 0), name, f"{law} from the formula")
 
 
 def _print_gains(gains: GainSet) -> None:

@@ -36,6 +36,7 @@ import numpy as np
 from tankctl.batch.judge import judge
 from tankctl.batch.metrics import compute, disturbance_starts
 from tankctl.batch.sim import simulate_batch
+from tankctl.batch.stairs import StepLimit, cycle_windows, spec_cost, step_holds
 from tankctl.config import ActuatorSim, GainSet, Plant, Profile, RigConfig
 
 # Search space per law: parameter -> (low, high), searched in log10.
@@ -79,6 +80,18 @@ stay; its speed, the output left to feedback, the share fed forward and the leve
 filter are searched. The setpoint weight and the r-feedforward then duplicate the
 reference and are not searched."""
 REDUNDANT_WITH_REFERENCE = ("setpoint_weight", "feedforward_weight")
+
+
+def staircase_space(law: str, base: GainSet) -> dict[str, tuple[float, float]]:
+    """On a staircase through a nonlinear tank's operating points, the reference model's
+    time constant (within half to twice the middle point's T) and its schedule's slope
+    range are searched too: one FOPDT cannot be right at every point, and which
+    compromise settles every step in time is what the staircase judges."""
+    section = getattr(base, law, None)
+    tau = float(getattr(section, "reference_tau_s", 0.0))
+    if getattr(section, "reference_gain", 0.0) <= 0.0 or tau <= 0.0:
+        return {}
+    return {"reference_tau_s": (0.5 * tau, 2.0 * tau), "reference_gain_range": (1.05, 3.0)}
 
 
 def space_for(law: str, base: GainSet | None = None) -> dict[str, tuple[float, float]]:
@@ -125,6 +138,15 @@ class Study:
     """Weight of each plant in the mean (default equal)."""
     actuators: Sequence[ActuatorSim | None] | None = None
     """One pump drive per plant (None in it: the ideal drive); None: the rig's."""
+    spec: Sequence[StepLimit] | None = None
+    """Per-step limits of the profile's steps (``tankctl.batch.stairs``), judged as
+    penalties on the plants of ``spec_plants``; None: the objective alone."""
+    spec_plants: Sequence[int] = ()
+    extra_space: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """Parameters searched beside the law's space (``staircase_space``)."""
+
+    def space(self) -> dict[str, tuple[float, float]]:
+        return {**space_for(self.law, self.base), **self.extra_space}
 
     def gain_set(self, values: dict[str, float]) -> GainSet:
         section = self.base.for_law(self.law)
@@ -150,10 +172,15 @@ class Study:
                 res,
                 load_starts_s=[d.t_s for d in self.profile.loads],
                 offset_starts_s=[d.t_s for d in self.profile.disturbances],
+                cycle_windows_s=None if self.spec is None else cycle_windows(self.profile),
             )
         )
         cost = run_cost(m, self.weights, (res.t_s.size - 1) * self.period_s)
         shape = res.shape
+        if self.spec is not None:
+            m.update(step_holds(res, self.profile))
+            judged = np.isin(res.plant_index, list(self.spec_plants))
+            cost = cost + np.where(judged, spec_cost(m, self.spec), 0.0)
         w = np.ones(shape[0]) if self.plant_weights is None else np.asarray(self.plant_weights)
         per_plant = cost.reshape(shape).mean(axis=2)  # (plants, candidates)
         per_candidate = (w[:, None] * per_plant).sum(axis=0) / w.sum()
@@ -202,7 +229,7 @@ def start_values(study: Study) -> dict[str, float]:
         t = SmcrTuning(section)
         law = {"lambda1": t.lambda1, "lambda0": t.lambda0, "kd": t.kd, "delta": t.delta}
     else:
-        space = space_for(study.law, study.base)
+        space = study.space()
         law = {name: float(getattr(section, name)) for name in space if name != "derivative_tau_s"}
     return {**law, "derivative_tau_s": study.base.derivative_tau_for(study.law)}
 
@@ -241,7 +268,7 @@ def tune(
         warnings.simplefilter("ignore")  # cma warns that matplotlib is missing (plots only)
         import cma
 
-    space = space_for(study.law, study.base)
+    space = study.space()
     start = start_values(study)
     x0 = _encode(start, space)
     opts: dict[str, Any] = {

@@ -20,7 +20,19 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--controller", choices=LAWS, help="law to tune (default: the run config's, ntsmc)"
     )
-    p.add_argument("--profile", default="paper", metavar="NAME|PATH", help="(default paper)")
+    p.add_argument(
+        "--profile",
+        metavar="NAME|PATH",
+        help="profile tuned on (default paper; with a staircase model file in --plants: a "
+        "setpoint staircase through its operating points, each step judged against its "
+        "local model: docs/commissioning.md)",
+    )
+    p.add_argument(
+        "--staircase",
+        metavar="PCT,...",
+        help="with a staircase model file: the staircase's levels (%% of span; default the "
+        "model's settled levels above 10 %%)",
+    )
     p.add_argument(
         "--plants",
         default="eq29,eq31,torricelli",
@@ -45,7 +57,12 @@ def register(sub: Any) -> None:
         "to -o; seconds",
     )
     p.add_argument("--seeds", default="1", metavar="LIST", help="noise seeds (default 1)")
-    p.add_argument("--budget", type=int, default=600, metavar="N", help="candidate evaluations")
+    p.add_argument(
+        "--budget",
+        type=int,
+        metavar="N",
+        help="candidate evaluations (default 600; on a staircase 240, in 8 generations of 30)",
+    )
     p.add_argument("--seed", type=int, default=1, metavar="S", help="optimizer seed")
     p.add_argument(
         "--popsize",
@@ -93,7 +110,7 @@ def main(args: argparse.Namespace) -> int:
         from tankctl.config import load_run_config
 
         args.controller = load_run_config(None)[0].controller
-    if args.budget < 1:
+    if args.budget is not None and args.budget < 1:
         raise UsageError("--budget: must be at least 1")
     if args.popsize is not None and args.popsize < 2:
         raise UsageError("--popsize: must be at least 2")
@@ -102,6 +119,20 @@ def main(args: argparse.Namespace) -> int:
     except ImportError:
         raise UsageError("tune needs the cma package: pip install 'tankctl[tune]'") from None
     return _run_tune(args)
+
+
+def _levels(text: str | None) -> list[float] | None:
+    from tankctl.core.errors import UsageError
+
+    if not text:
+        return None
+    try:
+        out = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise UsageError(f"--staircase {text}: expected levels in % separated by commas") from None
+    if not out or any(not 0.0 < x < 100.0 for x in out):
+        raise UsageError(f"--staircase {text}: levels must be between 0 and 100 %")
+    return out
 
 
 def _ints(text: str, flag: str) -> list[int]:
@@ -124,7 +155,13 @@ def _run_tune(args: argparse.Namespace) -> int:
     from tankctl.batch import gainfile
     from tankctl.batch.commissioning import around_models
     from tankctl.batch.plantset import parse_weighted_plants
-    from tankctl.batch.tune import SIGMA0, Study, Weights, space_for, start_values, tune
+    from tankctl.batch.stairs import (
+        STAIRCASE_BUDGET,
+        STAIRCASE_POPSIZE,
+        STAIRCASE_SIGMA,
+        staircase_profile,
+    )
+    from tankctl.batch.tune import SIGMA0, Study, Weights, staircase_space, start_values, tune
     from tankctl.config import SimHardware, load_gains, load_profile, load_rig
     from tankctl.core.errors import UsageError
     from tankctl.core.provenance import git_commit
@@ -140,20 +177,37 @@ def _run_tune(args: argparse.Namespace) -> int:
     if out_path is not None and out_path.exists() and not args.force:
         raise UsageError(f"-o {out_path}: file exists (add --force to replace it)")
     base = around.base if around is not None else load_gains(args.gains or "tuned")[0]
+    staircase = around is not None and bool(around.model.points) and args.profile is None
+    if args.staircase and not staircase:
+        raise UsageError("--staircase: only with a staircase model file in --plants, no --profile")
     if args.popsize is None and around is not None:
-        args.popsize = around.popsize
+        args.popsize = STAIRCASE_POPSIZE if staircase else around.popsize
+    if args.budget is None:
+        args.budget = STAIRCASE_BUDGET if staircase else 600
     if getattr(base, law) is None:
         raise UsageError(f"--gains {args.gains}: the gain set has no {law!r} section to start from")
     rig, _ = load_rig(args.rig)
     if not isinstance(rig.hardware, SimHardware):
         raise UsageError(f"--rig {args.rig}: tuning needs a sim rig")
-    profile, _ = load_profile(args.profile)
+    spec: list[Any] | None = None
+    if staircase:
+        assert around is not None
+        ramp = rig.hardware.actuator.ramp_v_per_s
+        try:
+            profile, spec = staircase_profile(around.model, _levels(args.staircase), ramp)
+        except ValueError as exc:
+            raise UsageError(f"--plants {around.source}: {exc}") from None
+    else:
+        profile, _ = load_profile(args.profile or "paper")
     if not profile.setpoints or profile.duration_s is None:
         raise UsageError(f"--profile {args.profile}: needs setpoints and a duration")
     weights = Weights()
     study = Study(law, base, plants, seeds, rig, profile, args.period, weights, plant_weights,
-                  actuators=around.actuators if around is not None else None)  # fmt: skip
-    sigma0 = around.sigma if around is not None else SIGMA0
+                  actuators=around.actuators if around is not None else None,
+                  spec=spec, spec_plants=() if around is None or around.spec_plant is None
+                  else (around.spec_plant,),
+                  extra_space=staircase_space(law, base) if staircase else {})  # fmt: skip
+    sigma0 = STAIRCASE_SIGMA if staircase else around.sigma if around is not None else SIGMA0
 
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -196,12 +250,13 @@ def _run_tune(args: argparse.Namespace) -> int:
         "tankctl": gainfile.__version__,
         "git_commit": git_commit(),
         "date_utc": gainfile.now_utc(),
-        "command": f"tankctl tune --controller {law} --profile {args.profile} "
+        "command": f"tankctl tune --controller {law} --profile {args.profile or profile.name} "
         f"--plants {args.plants} --seeds {','.join(map(str, seeds))} "
         f"--budget {args.budget} --seed {args.seed}"
         + (f" --popsize {args.popsize}" if args.popsize else "")
         + (f" --gains {args.gains}" if args.gains not in (None, "tuned") else "")
-        + (f" --uncertainty {args.uncertainty}" if args.uncertainty else ""),
+        + (f" --uncertainty {args.uncertainty}" if args.uncertainty else "")
+        + (f" --staircase {args.staircase}" if args.staircase else ""),
         "controller": law,
         "profile": profile.name,
         "plants": names,
@@ -215,7 +270,7 @@ def _run_tune(args: argparse.Namespace) -> int:
         "popsize": args.popsize,
         "sigma0": sigma0,
         "optimizer": "CMA-ES (cma), log10 space, bounds "
-        + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in space_for(law, base).items()),
+        + ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in study.space().items()),
         "evaluations": result.evaluations,
         "generations": result.generations,
         "start": {k: gainfile.round_sig(v) for k, v in start_values(study).items()},
@@ -248,6 +303,11 @@ def _run_tune(args: argparse.Namespace) -> int:
         gainfile.write(out_path, text)
         typedload.load(GainSet, read_yaml(out_path), file=str(out_path))  # it must load back
     _print_comparison(law, study, compare, compare_label, values, metrics, names)
+    if spec is not None and around is not None and around.spec_plant is not None:
+        from tankctl.batch.stairs import print_spec
+
+        for j, label in ((1, compare_label), (0, "tuned")):
+            print_spec(spec, metrics, (around.spec_plant, j), names[around.spec_plant], label)
     if out_path is not None:
         print(f"wrote {out_path} (tankctl run --controller {law} --gains {out_path})")
     else:
