@@ -177,11 +177,13 @@ class Study:
         )
         cost = run_cost(m, self.weights, (res.t_s.size - 1) * self.period_s)
         shape = res.shape
+        w = np.ones(shape[0]) if self.plant_weights is None else np.asarray(self.plant_weights)
         if self.spec is not None:
             m.update(step_holds(res, self.profile))
             judged = np.isin(res.plant_index, list(self.spec_plants))
-            cost = cost + np.where(judged, spec_cost(m, self.spec), 0.0)
-        w = np.ones(shape[0]) if self.plant_weights is None else np.asarray(self.plant_weights)
+            # At full strength in the weighted mean: the limits are the rig's own.
+            full = w.sum() / w[list(self.spec_plants)].sum()
+            cost = cost + np.where(judged, full * spec_cost(m, self.spec), 0.0)
         per_plant = cost.reshape(shape).mean(axis=2)  # (plants, candidates)
         per_candidate = (w[:, None] * per_plant).sum(axis=0) / w.sum()
         return per_candidate, {k: v.reshape(shape) for k, v in m.items()}

@@ -250,8 +250,9 @@ def _run_tune(args: argparse.Namespace) -> int:
         "tankctl": gainfile.__version__,
         "git_commit": git_commit(),
         "date_utc": gainfile.now_utc(),
-        "command": f"tankctl tune --controller {law} --profile {args.profile or profile.name} "
-        f"--plants {args.plants} --seeds {','.join(map(str, seeds))} "
+        "command": f"tankctl tune --controller {law} "
+        + ("" if staircase else f"--profile {args.profile or 'paper'} ")
+        + f"--plants {args.plants} --seeds {','.join(map(str, seeds))} "
         f"--budget {args.budget} --seed {args.seed}"
         + (f" --popsize {args.popsize}" if args.popsize else "")
         + (f" --gains {args.gains}" if args.gains not in (None, "tuned") else "")
@@ -289,6 +290,22 @@ def _run_tune(args: argparse.Namespace) -> int:
     }
     if around is not None:
         record["model_file"] = around.source
+    if spec is not None and around is not None and around.spec_plant is not None:
+        from tankctl.batch.stairs import spec_rows
+
+        rows = spec_rows(metrics, spec, (around.spec_plant, 0))
+        record["staircase"] = {
+            "judged_on": names[around.spec_plant],
+            "steps": [
+                {"t_s": r.limit.t_s, "to_pct": round(r.limit.to_pct, 3),
+                 "settle_limit_s": round(r.limit.settle_limit_s, 1),
+                 "overshoot_pct": round(r.overshoot_pct, 3),
+                 "settle_s": None if r.settle_s == float("inf") else round(r.settle_s, 1),
+                 "steady_pct": round(r.steady_pct, 3), "cycle_pct": round(r.cycle_pct, 3),
+                 "met": r.met}
+                for r in rows
+            ],
+        }  # fmt: skip
         record["uncertainty"] = around.uncertainty
         record["start_gains"] = around.start
     name = out_path.stem if out_path else f"tuned-{law}"
