@@ -257,7 +257,8 @@ def _run_tune(args: argparse.Namespace) -> int:
         + (f" --popsize {args.popsize}" if args.popsize else "")
         + (f" --gains {args.gains}" if args.gains not in (None, "tuned") else "")
         + (f" --uncertainty {args.uncertainty}" if args.uncertainty else "")
-        + (f" --staircase {args.staircase}" if args.staircase else ""),
+        + (f" --staircase {args.staircase}" if args.staircase else "")
+        + (f" --rig {args.rig}" if args.rig != "sim" else ""),
         "controller": law,
         "profile": profile.name,
         "plants": names,
