@@ -96,3 +96,27 @@ def test_the_table_says_met_or_not_per_step() -> None:
     header, *rows = render_rows([ok, slow, never])
     assert "limit s" in header and "Ts s" in header and [r[-1] for r in rows] == ["yes", "NO", "NO"]
     assert rows[0][:5] == ["0→25", "38, 6.5", "2.0", "70", "77"] and rows[2][3] == "never"
+
+
+def test_the_search_adds_the_penalties_at_full_strength_on_the_judged_plant_only() -> None:
+    """``Study`` with per-step limits (what ``tune`` on a staircase model file runs): each
+    step's steady error and limit cycle are measured, and the penalties are added to the
+    judged plant's cost scaled by the total weight over its own, so they count in full in
+    the weighted mean; the other plant pays none."""
+    from tankctl.batch.tune import Study, Weights, run_cost
+    from tankctl.config import FopdtPlant, load_gains, load_rig
+
+    profile, limits = staircase_profile(MODEL, [20.0, 30.0])
+    rig, _ = load_rig("sim")
+    base, _ = load_gains("default")
+    plants = [("judged", FopdtPlant(gain=0.45)), ("other", FopdtPlant())]
+    study = Study("ntsmc", base, plants, [1], rig, profile, plant_weights=[1.0, 3.0],
+                  spec=limits, spec_plants=(0,))  # fmt: skip
+    cost, m = study.evaluate([base])
+    assert {"steady0_pct", "steady1_pct", "cycle0_pct", "cycle1_pct"} <= set(m)
+    flat = {k: v.reshape(-1) for k, v in m.items()}  # runs: plant-major
+    own = run_cost(flat, Weights(), float(profile.duration_s or 0.0))
+    spec = spec_cost(flat, limits)
+    assert spec[0] > 0.0  # K 0.45 is far from the table's model: a step misses its limits
+    expected = (1.0 * (own[0] + 4.0 * spec[0]) + 3.0 * own[1]) / 4.0
+    assert cost[0] == pytest.approx(expected)
