@@ -47,6 +47,7 @@ def test_a_fopdt_tank_chooses_the_fopdt_and_recovers_k_t_l(
     assert k["tau_s"] == pytest.approx(35.0, rel=0.02)
     assert k["dead_time_s"] == pytest.approx(4.0, abs=0.2)
     assert k["rms_v"] < 0.003  # the sensor's noise and quantization
+    assert k["dead_zone_v"] < 0.01  # a linear tank: the fitted dead zone stays at 0
     assert doc["tank"]["rms_v"] > 10 * k["rms_v"]  # a √h tank cannot fit a linear one
     ups = [p for p in doc["points"] if p["u1_v"] > p["u0_v"]]
     assert len(ups) >= 3 and len(doc["points"]) - len(ups) >= 1
@@ -109,6 +110,30 @@ def test_a_staircase_log_fits_again_and_a_step_not_settled_is_said(
     code, again, _ = run(capsys, "identify", str(log), "--staircase")
     assert code == 0 and again.splitlines()[-1] == out.splitlines()[-1]
     read_validated(log)
+
+
+@pytest.mark.skipif(not importlib.util.find_spec("matplotlib"), reason="needs matplotlib")
+def test_the_staircase_figure_shows_every_fit(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``identify LOG --staircase --plot F.svg`` (the figure of docs/commissioning.md):
+    the measured level and output, both whole-staircase fits and one FOPDT per step,
+    each labelled with its K, T, t_d."""
+    import xml.etree.ElementTree as ET
+
+    log, svg = tmp_path / "short.mcap", tmp_path / "stairs.svg"
+    code, _, _ = run(capsys, "identify", "--run", "--levels", "2,3.5", "--seed", "2",
+                     "--log", str(log))  # fmt: skip
+    assert code == 0
+    code, out, _ = run(capsys, "identify", str(log), "--staircase", "--plot", str(svg))
+    assert code == 0 and f"plot written: {svg}" in out
+    root = ET.parse(svg).getroot()  # a valid SVG document
+    assert root.tag.endswith("svg")
+    text = "".join(root.itertext())
+    for needle in ("measured", "FOPDT over the staircase", "√h + dead zone", "per-step FOPDT",
+                   "pump u (V)", "level (% of span)"):  # fmt: skip
+        assert needle in text, needle
+    assert text.count("K 0.64, T 35 s") == 2  # one label per step: the sim's Eq 29 at each
 
 
 def test_old_model_files_load_and_bad_ones_are_one_line(

@@ -4,8 +4,8 @@ Each step is one operating point: an FOPDT is fitted to its segment with the
 single-step fits (``tankctl.analysis.identify.fit_all``, least squares). Over the
 whole staircase one FOPDT and one √h tank with a dead zone are fitted
 (``tankctl.analysis.tankfit``); the model with the lower RMS of simulated vs measured
-level is chosen, the √h tank (one parameter more) only if its RMS is below
-``PARSIMONY`` times the FOPDT's.
+level is chosen, the √h tank (the one a linear tank is not) only if its RMS is
+below ``PARSIMONY`` times the FOPDT's. Both have a pump dead zone.
 """
 
 from __future__ import annotations
@@ -37,6 +37,9 @@ class PointFit:
     """The level at the end of the segment (mean of its last 10 s)."""
     model: Fopdt
     rms_v: float
+    t_step_s: float = float("nan")
+    """The step's time on the clock of ``StaircaseFit.trace`` (for a plot)."""
+    t_end_s: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,9 @@ class StaircaseFit:
     chosen: str
     trace: tankfit.Trace
     """The staircase the whole-staircase models were fitted to (for a plot)."""
+    fopdt_dead_zone_v: float = 0.0
+    """The whole-staircase FOPDT's dead zone (``fopdt``'s K is the dead-zoned output's)."""
+    full_scale_v: float = 5.0
 
     @property
     def chosen_rms_v(self) -> float:
@@ -65,22 +71,32 @@ def fit_staircase(
     steps = [s for s in output_steps if s.t_end_s - s.t_step_s >= 10.0]
     if len(steps) < 2:
         raise ValueError(f"{len(steps)} output step(s) of 10 s or more: a staircase needs 2")
+    t, u, y = samples["t_s"], samples["u_v"], samples["level_v"]
+    inside = (t >= steps[0].t_step_s - 5.0) & (t <= steps[-1].t_end_s)
+    t0 = float(t[inside][0])  # the trace's clock starts here
     points = []
     for s in steps:
         ls = fit_all(s.t_s, s.level_v, s.du_v, t_step_s=s.t_step_s, y0=s.y0_v)[1]
         tail = s.level_v[s.t_s >= s.t_end_s - 10.0]
         y1 = float(np.nanmean(tail))
-        points.append(PointFit(s.u0_v, s.u1_v, s.y0_v, y1, ls.model, ls.rms_v))
-    t, u, y = samples["t_s"], samples["u_v"], samples["level_v"]
-    inside = (t >= steps[0].t_step_s - 5.0) & (t <= steps[-1].t_end_s)
+        points.append(
+            PointFit(
+                s.u0_v, s.u1_v, s.y0_v, y1, ls.model, ls.rms_v, s.t_step_s - t0, s.t_end_s - t0
+            )
+        )
     trace = tankfit.resample(t[inside], u[inside], y[inside])
     dead = float(np.median([p.model.dead_time_s for p in points]))
     first = points[len(points) // 2].model
-    k, tau, dead_f = tankfit.fit_fopdt(trace, (first.gain, first.tau_s, dead))
+    steady = [(p.u1_v, p.y1_v) for p in points if p.y1_v > 0.0]
+    dz0 = tankfit.fopdt_start_dead_zone(steady, full_scale_v)
+    k0 = first.gain * (full_scale_v - dz0) / full_scale_v  # the dead-zoned output's gain
+    k, tau, dead_f, dz = tankfit.fit_fopdt(trace, (k0, first.tau_s, dead, dz0), full_scale_v)
     fopdt = Fopdt(k, tau, dead_f)
-    fopdt_rms = tankfit.rms_v(trace, tankfit.simulate_fopdt(trace, k, tau, dead_f))
+    fopdt_rms = tankfit.rms_v(
+        trace, tankfit.simulate_fopdt(trace, k, tau, dead_f, dz, full_scale_v)
+    )
     start = tankfit.sqrt_start(
-        [(p.u1_v, p.y1_v) for p in points if p.y1_v > 0.0],
+        steady,
         [(0.5 * (p.y0_v + p.y1_v), p.model.tau_s) for p in points if p.y0_v > 0.0],
         dead,
         full_scale_v,
@@ -88,4 +104,4 @@ def fit_staircase(
     tank = tankfit.fit_sqrt(trace, start)
     tank_rms = tankfit.rms_v(trace, tankfit.simulate_sqrt(trace, tank))
     chosen = SQRT if tank_rms < PARSIMONY * fopdt_rms else FOPDT
-    return StaircaseFit(points, fopdt, fopdt_rms, tank, tank_rms, chosen, trace)
+    return StaircaseFit(points, fopdt, fopdt_rms, tank, tank_rms, chosen, trace, dz, full_scale_v)

@@ -95,20 +95,33 @@ def staircase_main(args: argparse.Namespace) -> int:
 
 
 def _plot(fit: Any, source: str, path: str) -> str:
-    from tankctl.analysis.plot import plot_fit
+    from tankctl.analysis.identify import step_response
+    from tankctl.analysis.plot import StaircasePoint, plot_staircase
     from tankctl.analysis.tankfit import simulate_fopdt, simulate_sqrt
 
     tr, k, t = fit.trace, fit.fopdt, fit.tank
     models = [
-        (f"FOPDT: K={k.gain:.3f} T={k.tau_s:.1f} s t_d={k.dead_time_s:.2f} s "
-         f"(RMS {fit.fopdt_rms_v * 1000:.1f} mV)",
-         simulate_fopdt(tr, k.gain, k.tau_s, k.dead_time_s)),
-        (f"√h + dead zone: u_dz={t.dead_zone_v:.2f} V t_d={t.dead_time_s:.1f} s "
+        (f"FOPDT over the staircase: u_dz={fit.fopdt_dead_zone_v:.2f} V K={k.gain:.3f} "
+         f"T={k.tau_s:.1f} s t_d={k.dead_time_s:.2f} s (RMS {fit.fopdt_rms_v * 1000:.1f} mV)",
+         simulate_fopdt(tr, k.gain, k.tau_s, k.dead_time_s, fit.fopdt_dead_zone_v,
+                        fit.full_scale_v)),
+        (f"√h + dead zone: u_dz={t.dead_zone_v:.2f} V k_p/A={t.inflow_per_s:.4f} "
+         f"k_v/A={t.outflow_per_s:.4f} t_d={t.dead_time_s:.1f} s "
          f"(RMS {fit.tank_rms_v * 1000:.1f} mV)",
          simulate_sqrt(tr, t)),
     ]  # fmt: skip
-    title = f"{Path(source).name}: staircase, chosen {fit.chosen}"
-    plot_fit(tr.t_s, tr.level_v, tr.u_v, models, path, title=title)
+    points = []
+    for p in fit.points:
+        seg = tr.t_s[(tr.t_s >= p.t_step_s) & (tr.t_s <= p.t_end_s)]
+        if seg.size < 2:
+            continue
+        m = p.model
+        label = f"K {m.gain:.2f}, T {m.tau_s:.0f} s, t_d {m.dead_time_s:.1f} s"
+        points.append(
+            StaircasePoint(seg, step_response(seg, m, p.u1_v - p.u0_v, p.y0_v, p.t_step_s), label)
+        )
+    title = f"{Path(source).name}: open-loop staircase and its fits, chosen {fit.chosen}"
+    plot_staircase(tr.t_s, tr.level_v, tr.u_v, models, points, path, title=title)
     return f"plot written: {path}"
 
 
@@ -132,8 +145,9 @@ def render_text(fit: Any, written: list[str]) -> str:
     mark[fit.chosen] = "  ← chosen"
     lines += [
         "whole staircase (RMS of the simulated vs measured level):",
-        f"  FOPDT           K = {k.gain:.4f}, T = {k.tau_s:.2f} s, t_d = {k.dead_time_s:.2f} s"
-        f"{'':14} RMS {fit.fopdt_rms_v:.5f} V{mark['fopdt']}",
+        f"  FOPDT           u_dz = {fit.fopdt_dead_zone_v:.3f} V, K = {k.gain:.4f}, "
+        f"T = {k.tau_s:.2f} s, t_d = {k.dead_time_s:.2f} s"
+        f"{'':3} RMS {fit.fopdt_rms_v:.5f} V{mark['fopdt']}",
         f"  √h + dead zone  u_dz = {t.dead_zone_v:.3f} V, k_p/A = {t.inflow_per_s:.5f}, "
         f"k_v/A = {t.outflow_per_s:.5f}, t_d = {t.dead_time_s:.2f} s"
         f"  RMS {fit.tank_rms_v:.5f} V{mark['sqrt-dead-zone']}",
@@ -156,7 +170,8 @@ def render_json(fit: Any, source: str) -> str:
             for p in fit.points
         ],
         "fopdt": {"gain": fit.fopdt.gain, "tau_s": fit.fopdt.tau_s,
-                  "dead_time_s": fit.fopdt.dead_time_s, "rms_v": fit.fopdt_rms_v},
+                  "dead_time_s": fit.fopdt.dead_time_s, "rms_v": fit.fopdt_rms_v,
+                  "dead_zone_v": fit.fopdt_dead_zone_v},
         "tank": {"dead_zone_v": fit.tank.dead_zone_v, "inflow_per_s": fit.tank.inflow_per_s,
                  "outflow_per_s": fit.tank.outflow_per_s,
                  "dead_time_s": fit.tank.dead_time_s, "rms_v": fit.tank_rms_v},
