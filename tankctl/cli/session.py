@@ -252,9 +252,12 @@ def execute(
             relay.close()  # the writer process has its own copy now
     if stream is not None:
         stream.runtime = runtime
-    if relay is not None and isinstance(runtime.publisher, RingPublisher):
-        # The stream serves before the first cycle, as a viewer connecting at the printed
-        # address expects (it costs the writer's start-up, only with --foxglove).
+    if isinstance(runtime.publisher, RingPublisher):
+        # The writer's interpreter start (~0.2 s of CPU, imports) before the first cycle,
+        # not beside it: a new process often starts on its parent's CPU, and measured at
+        # 1 kHz on 2 CPUs it cost the first cycles ~1 % missed deadlines when they ran
+        # together (docs/performance.md). With --foxglove the stream then serves before
+        # the first cycle too, as a viewer connecting at the printed address expects.
         runtime.publisher.wait_started()
     restore = install_signals(runtime)
     if stream is not None:

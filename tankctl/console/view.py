@@ -177,16 +177,16 @@ class ViewProcess:
 
 
 def main(argv: list[str] | None = None) -> int:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the loop process handles Ctrl-C
+    if hasattr(os, "nice"):  # before rich's imports: its start-up is behind the loop too
+        with contextlib.suppress(OSError):
+            os.nice(RENDER_NICE)
     from rich.console import Console
     from rich.live import Live
 
     from tankctl.console import layout
     from tankctl.console.viewkeys import KeysSpec, ViewKeys, keys_input
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the loop process handles Ctrl-C
-    if hasattr(os, "nice"):
-        with contextlib.suppress(OSError):
-            os.nice(RENDER_NICE)
     spec = KeysSpec.from_argv(sys.argv[1:] if argv is None else argv)
     # Unbuffered, so select() sees everything that is pending.
     stdin: IO[bytes] = os.fdopen(sys.stdin.fileno(), "rb", buffering=0)
