@@ -202,7 +202,7 @@ def test_realtime_run_reports_lateness(
     ks = [s["k"] for s in samples]
     misses = stats[-1]["misses"]
     assert ks[-1] == 250 and len(ks) + misses == 251  # every deadline ran or was counted
-    # p99 is shown once a 1 s window holds 100 samples (cli.session.P99_MIN_SAMPLES); a
+    # p99 is shown once a 1 s window holds 100 samples (cli.statuslines.P99_MIN_SAMPLES); a
     # window with a missed deadline on a loaded host holds 99 and shows p50/max.
     assert "late p50/p99/max" in out.stdout or "late p50/max" in out.stdout
 
@@ -215,7 +215,7 @@ def test_status_lines_keep_to_the_runs_clock_however_late_the_writer_starts(
 ) -> None:
     """The log writer process prints the status lines; one that started 1.5 s into the
     run (a loaded host) prints at once, then at 2, 3 … s of the run."""
-    from tankctl.cli.session import StatusLines
+    from tankctl.cli.statuslines import StatusLines
     from tankctl.log.schema import SAMPLE_FIELDS
     from tankctl.log.writerprocess import Drained
 

@@ -153,7 +153,7 @@ class Drained:
 
 class WriterView(Protocol):
     """What the writer process runs beside the log, off the loop's process: the plain
-    status lines (``cli.session.StatusLines``) or the operator console
+    status lines (``cli.statuslines.StatusLines``) or the operator console
     (``console.writerconsole.WriterConsole``). Never a thread: called between drains."""
 
     def begin(self, commands: CommandSink) -> int | None:
