@@ -307,6 +307,7 @@ def _run_tune(args: argparse.Namespace) -> int:
                 for r in rows
             ],
         }  # fmt: skip
+    if around is not None:
         record["uncertainty"] = around.uncertainty
         record["start_gains"] = around.start
     name = out_path.stem if out_path else f"tuned-{law}"
