@@ -45,6 +45,30 @@ def _stop(proc: Any) -> tuple[str, str]:
     return out, err
 
 
+def _writer_of(run_pid: int) -> int:
+    """The log writer process of the run started as ``run_pid`` (a descendant of it whose
+    command line is ``python -m tankctl.log.writerbody``)."""
+
+    def ppid(pid: int) -> int:
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            if b"tankctl.log.writerbody" not in (entry / "cmdline").read_bytes():
+                continue
+            pid = int(entry.name)
+            up = pid
+            while up > 1:
+                up = ppid(up)
+                if up == run_pid:
+                    return pid
+        except OSError:
+            continue
+    raise AssertionError("no log writer process")
+
+
 def _rss_kib(pid: int) -> int:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
@@ -57,18 +81,16 @@ def test_a_huge_frame_is_refused_before_it_is_buffered(
 ) -> None:
     from websockets.exceptions import ConnectionClosed
 
-    from tankctl.hal.sim.register import read_register
-
     proc, url = _start(tmp_path, tankctl_cmd, subprocess_env)
     try:
-        loop_pid = read_register(tmp_path / "ao.reg").pid
-        before = _rss_kib(loop_pid)
+        relay_pid = _writer_of(proc.pid)  # the relay runs in the log writer's process
+        before = _rss_kib(relay_pid)
         with ws_client.connect(url, subprotocols=["foxglove.websocket.v1"], open_timeout=10) as ws:
             ended: BaseException | None = None
             try:
                 ws.send(b"\0" * (64 << 20))  # 64 MiB: the relay takes 1 MiB at most
-                ws.recv(timeout=10)
-                ws.recv(timeout=10)
+                for _ in range(100):  # the server's hello frames may come before the close
+                    ws.recv(timeout=10)
             except TimeoutError:
                 raise  # the relay neither closed nor answered: a failure
             except (ConnectionClosed, OSError) as exc:
@@ -80,10 +102,10 @@ def test_a_huge_frame_is_refused_before_it_is_buffered(
             assert rcvd is not None or ended is not None
             if rcvd is not None:
                 assert rcvd.code == 1009  # message too big
-            grown_kib = _rss_kib(loop_pid) - before
+            grown_kib = _rss_kib(relay_pid) - before
     finally:
         _, err = _stop(proc)
-    print(f"loop process RSS grew by {grown_kib} KiB over a 64 MiB frame")
+    print(f"the relay's process (the log writer) grew by {grown_kib} KiB over a 64 MiB frame")
     assert grown_kib < 2 * MAX_VIEWER_FRAME_BYTES // 1024 + 16 * 1024
     assert "Traceback" not in err and "Task exception" not in err
     events = read_validated(tmp_path / "fox.mcap")["/tank/event"]
