@@ -379,18 +379,9 @@ def plot_fit(
     ax_y.plot(t_s, y_v, color="0.4", linewidth=0.8, label="measured")
     for label, model in models:
         ax_y.plot(t_s, model, linewidth=1.2, label=label)
-    ax_y.set_ylabel("level (V)")
-    ax_y.legend(loc="lower right", fontsize="small")
-    ax_y.grid(True, linewidth=0.3)
-    ax_u.plot(t_s, u_v, color="C3", linewidth=0.8)
-    ax_u.set_ylabel("pump u (V)")
-    ax_u.set_xlabel("time (s)")
-    ax_u.grid(True, linewidth=0.3)
-    if title:
-        fig.suptitle(title)
-    out = check_output(path)
-    save(fig, out)
-    return out
+    return _finish_identification(
+        fig, ax_y, ax_u, t_s, u_v, path, title=title, y_label="level (V)", t_label="time (s)"
+    )
 
 
 @dataclass(frozen=True)
@@ -438,12 +429,32 @@ def plot_staircase(
             textcoords="offset points",
             fontsize="x-small",
         )
-    ax_y.set_ylabel("level (% of span)")
+    return _finish_identification(
+        fig, ax_y, ax_u, t_s, u_v, path, title=title,
+        y_label="level (% of span)", t_label="time from the first step (s)",
+    )  # fmt: skip
+
+
+def _finish_identification(
+    fig: Any,
+    ax_y: Any,
+    ax_u: Any,
+    t_s: np.ndarray,
+    u_v: np.ndarray,
+    path: str | Path,
+    *,
+    title: str,
+    y_label: str,
+    t_label: str,
+) -> Path:
+    """The identification figures' common part: the level axis's labels, the pump's
+    axis, the title, and the file."""
+    ax_y.set_ylabel(y_label)
     ax_y.legend(loc="lower right", fontsize="small")
     ax_y.grid(True, linewidth=0.3)
     ax_u.plot(t_s, u_v, color="C3", linewidth=0.8)
     ax_u.set_ylabel("pump u (V)")
-    ax_u.set_xlabel("time from the first step (s)")
+    ax_u.set_xlabel(t_label)
     ax_u.grid(True, linewidth=0.3)
     if title:
         fig.suptitle(title)

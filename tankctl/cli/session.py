@@ -161,8 +161,8 @@ def execute(
         raise
     finally:
         address = None
-        if relay is not None and foxglove is not None:
-            address = f"foxglove ws://{foxglove[0]}:{_port_of(relay)}"
+        if relay is not None:
+            address = _relay_address(relay)
             relay.close()  # the writer process has its own copy now
     if stream is not None:
         stream.runtime = runtime
@@ -263,7 +263,7 @@ def _beside(
 ) -> WriterView:
     """What runs in the log writer process beside the log: the console or the status
     lines, with the Foxglove stream around it when asked for."""
-    notes = () if relay is None else (f"foxglove ws://{relay.getsockname()[0]}:{_port_of(relay)}",)
+    notes = () if relay is None else (_relay_address(relay),)
     view: WriterView = _writer_console(plan, keys, runtime, notes) if console else lines
     if relay is None:
         return view
@@ -283,6 +283,13 @@ def _beside(
 
 def _port_of(sock: socket.socket) -> int:
     return int(sock.getsockname()[1])
+
+
+def _relay_address(relay: socket.socket) -> str:
+    """The line a viewer connects to: the relay's bound address (one place for the
+    status lines and the console's note)."""
+    host = str(relay.getsockname()[0])
+    return f"foxglove ws://{f'[{host}]' if ':' in host else host}:{_port_of(relay)}"
 
 
 def _writer_console(

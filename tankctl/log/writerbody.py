@@ -237,21 +237,15 @@ class _Beside:
                 self.view = None
 
     def wait_input(self, timeout_s: float) -> bool:
-        """Wait up to ``timeout_s`` for input (the keyboard); True when there is some."""
+        """Wait up to ``timeout_s`` for the view's input descriptor; True when it is
+        readable. (The console's keys are read by its view process, not here.)"""
         fd = self.input_fd
         if fd is None:
             time.sleep(timeout_s)
             return False
-        if sys.platform == "win32":  # select() takes sockets only there: poll the console
-            import msvcrt
-
-            end = time.monotonic() + timeout_s
-            while not msvcrt.kbhit():
-                left = end - time.monotonic()
-                if left <= 0:
-                    return False
-                time.sleep(min(left, 0.01))
-            return True
+        if sys.platform == "win32":  # select() takes sockets only: no view reads input there
+            time.sleep(timeout_s)
+            return False
         else:
             ready, _, _ = select.select([fd], [], [], timeout_s)
             return bool(ready)
