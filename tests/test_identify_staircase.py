@@ -49,6 +49,7 @@ def test_a_fopdt_tank_chooses_the_fopdt_and_recovers_k_t_l(
     assert k["rms_v"] < 0.003  # the sensor's noise and quantization
     assert k["dead_zone_v"] < 0.01  # a linear tank: the fitted dead zone stays at 0
     assert doc["tank"]["rms_v"] > 10 * k["rms_v"]  # a √h tank cannot fit a linear one
+    assert doc["ramp_v_per_s"] == 0.0 and k["ramp_dead_time_s"] is None  # no drive ramp
     ups = [p for p in doc["points"] if p["u1_v"] > p["u0_v"]]
     assert len(ups) >= 3 and len(doc["points"]) - len(ups) >= 1
     levels = [p["y1_v"] * 20.0 for p in doc["points"]]
@@ -59,6 +60,7 @@ def test_a_fopdt_tank_chooses_the_fopdt_and_recovers_k_t_l(
     loaded, _ = load_model(str(model))
     assert loaded.chosen == "fopdt" and len(loaded.points) == 5
     assert loaded.plant.gain == pytest.approx(0.64, rel=0.01)
+    assert loaded.ramp_v_per_s == 0.0
     samples = read_validated(log)["/tank/sample"]
     assert {s["mode"] for s in samples} <= {"MANUAL", "STOPPED"}
     assert samples[0]["u_v"] == 0.0 and samples[-1]["u_v"] == 3.25  # the last level
@@ -81,6 +83,10 @@ def test_a_sqrt_tank_with_a_dead_zone_chooses_it_and_recovers_the_dead_zone(
     assert t["inflow_per_s"] == pytest.approx(true.inflow_per_s, rel=0.05)
     assert t["outflow_per_s"] == pytest.approx(true.outflow_per_s, rel=0.05)
     assert t["rms_v"] < 0.2 * doc["fopdt"]["rms_v"]
+    # The drive's 0.5 V/s ramp is seen, and the tank's dead time is then its own.
+    assert doc["ramp_v_per_s"] == pytest.approx(0.5, rel=0.15)
+    assert t["ramp_v_per_s"] == doc["ramp_v_per_s"]
+    assert t["dead_time_s"] == pytest.approx(_dead, abs=0.5)
     # The local gains: each step's FOPDT against the true tank's Δy/Δu for that step
     # (0.19 at the bottom, 1.7 at the top: nine times apart).
     for p in doc["points"]:
@@ -93,6 +99,8 @@ def test_a_sqrt_tank_with_a_dead_zone_chooses_it_and_recovers_the_dead_zone(
     loaded, _ = load_model(str(model))
     assert loaded.chosen == "sqrt-dead-zone" and loaded.tank is not None
     assert loaded.tank.dead_zone_v == pytest.approx(t["dead_zone_v"], rel=1e-5)
+    assert loaded.ramp_v_per_s == pytest.approx(doc["ramp_v_per_s"], rel=1e-5)
+    assert loaded.tank.as_sim()[1].ramp_v_per_s == loaded.ramp_v_per_s
     middle = doc["points"][len(doc["points"]) // 2]
     assert loaded.plant.gain == pytest.approx(middle["gain"], rel=1e-5)  # the local FOPDT
     read_validated(log)
@@ -210,4 +218,48 @@ def test_the_fitted_tank_as_a_virtual_tank_gives_the_same_fit_again(
     assert again["chosen"] == "sqrt-dead-zone"
     for key in ("inflow_per_s", "outflow_per_s", "dead_time_s"):
         assert again["tank"][key] == pytest.approx(doc["tank"][key], rel=0.03), key
+    # The ramp shows in a few seconds of each step only: it comes back within 15 %.
+    assert again["tank"]["ramp_v_per_s"] == pytest.approx(doc["tank"]["ramp_v_per_s"], rel=0.15)
     assert again["tank"]["dead_zone_v"] == pytest.approx(doc["tank"]["dead_zone_v"], abs=0.05)
+
+
+def test_a_drive_ramp_is_identified_apart_from_the_dead_time_and_tune_simulates_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An FOPDT tank (K 0.85, T 50 s, t_d 4 s) behind a 1.0 V dead zone and a 0.25 V/s
+    VFD ramp: the staircase shows the ramp (each step's dead time grows with its size),
+    the fit gives it and the dead time without it; ``plant:`` keeps the dead time with
+    the ramp's delay in it (the laws' linear model), and tune simulates the model's
+    FOPDT behind the identified ramp without being told it (no ``--rig``)."""
+    import argparse
+
+    import yaml
+
+    from tankctl.batch.commissioning import around_models, ramp_of
+    from tankctl.batch.plantset import parse_weighted_plants
+
+    root = Path(__file__).resolve().parent.parent
+    rig = yaml.safe_load((root / "hardware" / "sim.yaml").read_text())
+    rig["name"] = "slow-drive"
+    rig["hardware"]["plant"].update(gain=0.85, tau_s=50.0, dead_time_s=4.0)
+    rig["hardware"]["actuator"] = {"dead_zone_v": 1.0, "ramp_v_per_s": 0.25, "full_scale_v": 5.0}
+    rig["hardware"]["sensor"]["noise_rms_v"] = 0.005
+    path = tmp_path / "slow-drive.yaml"
+    path.write_text(yaml.safe_dump(rig))
+    doc, _, model, _ = _identify(tmp_path, capsys, str(path))
+    assert doc["chosen"] == "fopdt"
+    k = doc["fopdt"]
+    assert doc["ramp_v_per_s"] == pytest.approx(0.25, rel=0.15)
+    assert k["ramp_dead_time_s"] == pytest.approx(4.0, abs=0.5)
+    assert k["dead_time_s"] > k["ramp_dead_time_s"] + 1.5  # the ramp's delay folded in
+    assert k["dead_zone_v"] == pytest.approx(1.0, abs=0.05)
+    mf, _ = load_model(str(model))
+    assert mf.ramp_v_per_s == pytest.approx(doc["ramp_v_per_s"], rel=1e-5)
+    assert mf.plant.dead_time_s == pytest.approx(k["dead_time_s"], rel=1e-5)
+    args = argparse.Namespace(uncertainty=None, rig=None, output=None, gains=None)
+    plants, around = around_models(parse_weighted_plants(str(model)), args)
+    assert around is not None and around.actuators is not None
+    assert len(around.actuators) == len(plants)
+    assert {a.ramp_v_per_s for a in around.actuators} == {mf.ramp_v_per_s}
+    assert plants[0][1].dead_time_s == pytest.approx(mf.ramp_dead_time_s)  # type: ignore[union-attr]
+    assert ramp_of(args, mf) == mf.ramp_v_per_s

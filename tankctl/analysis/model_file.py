@@ -10,6 +10,8 @@
            full_scale_v: 5.0, rms_v: 0.0049}
     fopdt_rms_v: 0.48              # the whole-staircase FOPDT's error, beside the tank's
     fopdt_dead_zone_v: 0.0         # the FOPDT's dead zone (plant: K is the slope above it)
+    ramp_v_per_s: 0.47             # the pump drive's ramp the staircase showed (0: none seen)
+    ramp_dead_time_s: 6.1          # the chosen model's dead time with that ramp apart
     points: [{u0_v: 0, u1_v: 2, y0_v: 0, y1_v: 0.37, gain: 0.19, tau_s: 14, dead_time_s: 8.3,
               rms_v: 0.0057}, ...]  # one FOPDT per step of the staircase
 
@@ -52,14 +54,17 @@ class TankModel:
     dead_time_s: float = field(default=0.0, metadata={"ge": 0.0, "le": 300.0})
     full_scale_v: float = field(default=5.0, metadata={"gt": 0.0, "le": 100.0})
     rms_v: float = field(default=0.0, metadata=_NONNEG)
+    ramp_v_per_s: float = field(default=0.0, metadata=_NONNEG)
+    """The drive's ramp fitted with the tank (0: none seen; ``dead_time_s`` is then
+    without it)."""
 
     def check(self) -> None:
         if self.dead_zone_v >= self.full_scale_v:
             raise ValueError("dead_zone_v must be below full_scale_v")
 
     def as_sim(self, step_v: float = 3.5) -> tuple[TorricelliPlant, ActuatorSim]:
-        """The virtual tank's √h plant and pump drive that are this tank (no ramp: the
-        fit's L holds it): ``torricelli_constants`` inverted, with k_pump = 1, so
+        """The virtual tank's √h plant and pump drive (dead zone and ramp) that are
+        this tank: ``torricelli_constants`` inverted, with k_pump = 1, so
         area = 1/a and k_valve = b/a, and the identified K, T, t_d of a ``step_v``
         step from empty (tankctl/hal/sim/plants.py) computed from them."""
         a, b = self.inflow_per_s, self.outflow_per_s
@@ -73,7 +78,11 @@ class TankModel:
             identified_dead_time_s=self.dead_time_s + c * g63 - tau,
             step_v=step_v,
         )
-        return plant, ActuatorSim(dead_zone_v=self.dead_zone_v, full_scale_v=self.full_scale_v)
+        return plant, ActuatorSim(
+            dead_zone_v=self.dead_zone_v,
+            ramp_v_per_s=self.ramp_v_per_s,
+            full_scale_v=self.full_scale_v,
+        )
 
 
 def _fill_shape(fraction: float) -> float:
@@ -115,6 +124,11 @@ class ModelFile:
     fopdt_dead_zone_v: float = field(default=0.0, metadata={"ge": 0.0, "lt": 100.0})
     """The whole-staircase FOPDT's pump dead zone: with it chosen, ``plant``'s K is the
     slope of the level in the output above it, y∞ = K·(u − u_dz)."""
+    ramp_v_per_s: float = field(default=0.0, metadata=_NONNEG)
+    """The pump drive's ramp the chosen model was fitted with (0: none seen). ``plant``'s
+    dead time holds its delay (the laws' linear model); simulated with the ramp, the
+    model's dead time is ``ramp_dead_time_s``."""
+    ramp_dead_time_s: float = field(default=0.0, metadata={"ge": 0.0, "le": 300.0})
     points: tuple[OperatingPoint, ...] = ()
 
     @property
@@ -180,9 +194,11 @@ def model_file(
 
 def staircase_model_file(fit: Any, *, name: str, description: str, log: str) -> ModelFile:
     """The model file of a staircase (``tankctl.analysis.staircase.StaircaseFit``):
-    the √h tank, the choice and the per-point table. ``plant``/``model`` are the
-    whole-staircase FOPDT when it is chosen; with the √h tank chosen (no one FOPDT fits)
-    they are the middle operating point's FOPDT, the law's local model there."""
+    the √h tank, the choice, the drive's ramp and the per-point table. ``plant`` and
+    ``model`` are the whole-staircase FOPDT when it is chosen; with the √h tank chosen
+    (no one FOPDT fits) they are the middle operating point's FOPDT, the law's local
+    model there."""
+    from tankctl.analysis.tankfit import ramp_v_per_s
 
     if fit.chosen == "fopdt":  # the slope in the output above the dead zone
         fs, dz = fit.full_scale_v, fit.fopdt_dead_zone_v
@@ -213,9 +229,12 @@ def staircase_model_file(fit: Any, *, name: str, description: str, log: str) -> 
             dead_time_s=r(t.dead_time_s),
             full_scale_v=r(t.full_scale_v),
             rms_v=r(fit.tank_rms_v),
+            ramp_v_per_s=r(ramp_v_per_s(t.ramp_s_per_v)),
         ),
         fopdt_rms_v=r(fit.fopdt_rms_v),
         fopdt_dead_zone_v=r(fit.fopdt_dead_zone_v),
+        ramp_v_per_s=r(fit.ramp_v_per_s),
+        ramp_dead_time_s=r(fit.ramp_dead_time_s) if fit.ramp_v_per_s > 0.0 else 0.0,
         points=tuple(
             OperatingPoint(
                 u0_v=r(p.u0_v),
@@ -238,7 +257,15 @@ def dump(model: ModelFile) -> str:
     doc = typedload.to_plain(model)
     doc["plant"].pop("initial_level_pct", None)  # a property of a run, not of the plant
     if model.tank is None and not model.points:  # a single step: the old form exactly
-        for key in ("chosen", "tank", "fopdt_rms_v", "fopdt_dead_zone_v", "points"):
+        for key in (
+            "chosen",
+            "tank",
+            "fopdt_rms_v",
+            "fopdt_dead_zone_v",
+            "ramp_v_per_s",
+            "ramp_dead_time_s",
+            "points",
+        ):
             doc.pop(key, None)
     header = (
         "# Model file written by tankctl identify. `plant` loads as the virtual tank's\n"

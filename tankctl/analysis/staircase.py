@@ -55,10 +55,28 @@ class StaircaseFit:
     fopdt_dead_zone_v: float = 0.0
     """The whole-staircase FOPDT's dead zone (``fopdt``'s K is the dead-zoned output's)."""
     full_scale_v: float = 5.0
+    fopdt_ramp: tuple[float, float] | None = None
+    """Where the staircase shows a VFD ramp: the whole-staircase FOPDT's (L, ramp s/V)
+    with the ramp apart (``fopdt``'s L holds its delay; the √h tank's ramp is
+    ``tank.ramp_s_per_v``, its L then without it)."""
 
     @property
     def chosen_rms_v(self) -> float:
         return self.tank_rms_v if self.chosen == SQRT else self.fopdt_rms_v
+
+    @property
+    def ramp_v_per_s(self) -> float:
+        """The chosen model's VFD ramp (V/s), 0 where none is visible."""
+        if self.chosen == SQRT:
+            return tankfit.ramp_v_per_s(self.tank.ramp_s_per_v)
+        return 0.0 if self.fopdt_ramp is None else tankfit.ramp_v_per_s(self.fopdt_ramp[1])
+
+    @property
+    def ramp_dead_time_s(self) -> float:
+        """The chosen model's dead time with the ramp apart (its L without a ramp)."""
+        if self.chosen == SQRT:
+            return self.tank.dead_time_s
+        return self.fopdt.dead_time_s if self.fopdt_ramp is None else self.fopdt_ramp[0]
 
 
 def fit_staircase(
@@ -85,23 +103,28 @@ def fit_staircase(
             )
         )
     trace = tankfit.resample(t[inside], u[inside], y[inside])
-    dead = float(np.median([p.model.dead_time_s for p in points]))
     first = points[len(points) // 2].model
     steady = [(p.u1_v, p.y1_v) for p in points if p.y1_v > 0.0]
     dz0 = tankfit.fopdt_start_dead_zone(steady, full_scale_v)
+    dead = float(np.median([p.model.dead_time_s for p in points]))
+    longest = max(p.model.dead_time_s for p in points)
     k0 = first.gain * (full_scale_v - dz0) / full_scale_v  # the dead-zoned output's gain
-    k, tau, dead_f, dz = tankfit.fit_fopdt(trace, (k0, first.tau_s, dead, dz0), full_scale_v)
+    folded, apart = tankfit.fit_fopdt(trace, (k0, first.tau_s, dead, dz0), full_scale_v, longest)
+    k, tau, dead_f, dz, _ = folded
     fopdt = Fopdt(k, tau, dead_f)
-    fopdt_rms = tankfit.rms_v(
-        trace, tankfit.simulate_fopdt(trace, k, tau, dead_f, dz, full_scale_v)
-    )
+    best = folded if apart is None else apart
+    simulated = tankfit.simulate_fopdt(trace, *best[:4], full_scale_v, best[4])
+    fopdt_rms = tankfit.rms_v(trace, simulated)
+    fopdt_ramp = None if apart is None else (apart[2], apart[4])
     start = tankfit.sqrt_start(
         steady,
         [(0.5 * (p.y0_v + p.y1_v), p.model.tau_s) for p in points if p.y0_v > 0.0],
         dead,
         full_scale_v,
     )
-    tank = tankfit.fit_sqrt(trace, start)
+    tank = tankfit.fit_sqrt(trace, start, longest)
     tank_rms = tankfit.rms_v(trace, tankfit.simulate_sqrt(trace, tank))
     chosen = SQRT if tank_rms < PARSIMONY * fopdt_rms else FOPDT
-    return StaircaseFit(points, fopdt, fopdt_rms, tank, tank_rms, chosen, trace, dz, full_scale_v)
+    return StaircaseFit(
+        points, fopdt, fopdt_rms, tank, tank_rms, chosen, trace, dz, full_scale_v, fopdt_ramp
+    )

@@ -11,7 +11,13 @@ y(t) over the whole staircase, on a grid of ``FIT_DT_S``:
 
 The √h tank is started from its steady states: √y∞ = (a/b)·f(u) is a straight line
 in u through the settled points (its zero is the dead zone), and its local time
-constant 2·√y/b gives b from the per-step FOPDTs. A VFD ramp shows up as part of L.
+constant 2·√y/b gives b from the per-step FOPDTs.
+
+Both models have a VFD ramp between the output and the dead zone: the applied voltage
+slews at most 1/``ramp_s_per_v`` volts per second (0: no ramp). A ramp delays a step
+by about half its travel, |Δu|·ramp_s_per_v/2, so it trades off against L; the fits
+are staged (``fit_with_ramp``): without a ramp, then from the best L and ramp on a grid.
+A ramp the staircase cannot resolve is reported as none.
 """
 
 from __future__ import annotations
@@ -25,6 +31,15 @@ import numpy as np
 FIT_DT_S = 0.5
 """The fits' integration step (s); both models' time constants are tens of seconds."""
 
+MIN_RAMP_S_PER_V = 0.05
+"""The smallest ramp a fit starts from (20 V/s: far below a grid step on any step)."""
+MAX_RAMP_S_PER_V = 50.0
+"""The slowest ramp a fit considers (0.02 V/s)."""
+SUBSAMPLES = 4
+"""Points per grid step at which a ramped output is averaged."""
+VISIBLE_RAMP_S_PER_V = 2.0 * FIT_DT_S
+"""A fitted ramp is reported only if 1 V takes at least two grid steps (≤ 1 V/s)."""
+
 Array = np.ndarray
 
 
@@ -37,6 +52,8 @@ class SqrtTank:
     """b = k_v/A: level volts per second per √(level volt)."""
     dead_time_s: float
     full_scale_v: float = 5.0
+    ramp_s_per_v: float = 0.0
+    """The VFD ramp: seconds per volt of the applied voltage's slew (0: none)."""
 
     def level_v(self, u_v: float) -> float:
         """The steady level at a constant output."""
@@ -84,6 +101,41 @@ def _delayed(trace: Trace, dead_s: float) -> Array:
     return np.asarray(np.interp(trace.t_s - dead_s, trace.t_s, trace.u_v, left=trace.u_v[0]))
 
 
+def _applied(trace: Trace, dead_s: float, ramp_s_per_v: float) -> Array:
+    """The applied voltage behind the dead time and a ramp of ``ramp_s_per_v`` (0: the
+    delayed output itself), held over each grid point.
+
+    The ramp is followed in continuous time: each change of the held output, L later,
+    starts a slew at 1/``ramp_s_per_v`` V/s toward it, a piecewise-linear a(t) whose
+    knots move with L and the ramp (on the grid alone, L's fraction of a step would be
+    lost in the slew and the fit could not move it). Each grid point holds the mean of
+    a(t) over the step that follows it (``SUBSAMPLES`` points), the input the
+    simulations hold over that step."""
+    if ramp_s_per_v <= 0.0:
+        return _delayed(trace, dead_s)
+    t, u = trace.t_s, trace.u_v
+    changes = np.flatnonzero(np.diff(u)) + 1
+    # A change seen at grid point j happened within the step before it: midway.
+    starts = (t[changes] - 0.5 * FIT_DT_S + dead_s).tolist()
+    targets = u[changes].tolist()
+    a = float(u[0])
+    knot_t, knot_v = [float(t[0]) - FIT_DT_S], [a]
+    for i, (c, target) in enumerate(zip(starts, targets, strict=True)):
+        knot_t.append(c)
+        knot_v.append(a)
+        reach = c + abs(target - a) * ramp_s_per_v
+        after = starts[i + 1] if i + 1 < len(starts) else math.inf
+        if reach <= after:
+            knot_t.append(reach)
+            knot_v.append(target)
+            a = target
+        else:  # the next change comes first: where the slew is then
+            a += math.copysign((after - c) / ramp_s_per_v, target - a)
+    offsets = (np.arange(SUBSAMPLES) + 0.5) / SUBSAMPLES * FIT_DT_S
+    held = np.interp(t[:, None] + offsets, knot_t, knot_v)
+    return np.asarray(held.mean(axis=1))
+
+
 def _zone_fs(u: Array, dead_zone_v: float, full_scale_v: float) -> Array:
     if dead_zone_v <= 0.0:
         return u
@@ -101,8 +153,10 @@ def simulate_fopdt(
     dead_s: float,
     dead_zone_v: float = 0.0,
     full_scale_v: float = 5.0,
+    ramp_s_per_v: float = 0.0,
 ) -> Array:
-    u = gain * _zone_fs(_delayed(trace, dead_s), dead_zone_v, full_scale_v)
+    applied = _applied(trace, dead_s, ramp_s_per_v)
+    u = gain * _zone_fs(applied, dead_zone_v, full_scale_v)
     decay = math.exp(-FIT_DT_S / max(tau_s, 1e-3))
     y = np.empty_like(u)
     y[0] = level = float(trace.level_v[0])
@@ -113,17 +167,21 @@ def simulate_fopdt(
 
 
 def simulate_sqrt(trace: Trace, tank: SqrtTank) -> Array:
-    q = tank.inflow_per_s * _zone(_delayed(trace, tank.dead_time_s), tank)
+    applied = _applied(trace, tank.dead_time_s, tank.ramp_s_per_v)
+    q = (tank.inflow_per_s * _zone(applied, tank)).tolist()
     b, h = tank.outflow_per_s, FIT_DT_S / 2.0
-    y = np.empty_like(trace.level_v)
-    y[0] = level = max(float(trace.level_v[0]), 0.0)
-    for k in range(1, len(y)):  # two midpoint substeps per grid step
-        qk = float(q[k - 1])
+    hb, sqrt = 0.5 * h * b, math.sqrt  # locals: this loop is most of a fit's time
+    out = [0.0] * len(q)
+    out[0] = level = max(float(trace.level_v[0]), 0.0)
+    for k in range(1, len(q)):  # two midpoint substeps per grid step
+        qk = q[k - 1]
         for _ in range(2):
-            mid = level + 0.5 * h * (qk - b * math.sqrt(level))
-            level = max(level + h * (qk - b * math.sqrt(max(mid, 0.0))), 0.0)
-        y[k] = level
-    return y
+            mid = level + 0.5 * h * qk - hb * sqrt(level)
+            level += h * qk - h * b * sqrt(mid if mid > 0.0 else 0.0)
+            if level < 0.0:
+                level = 0.0
+        out[k] = level
+    return np.asarray(out)
 
 
 def rms_v(trace: Trace, model: Array) -> float:
@@ -163,20 +221,82 @@ def _levenberg(
     return np.asarray(p)
 
 
+RAMP_GRID_S_PER_V = (MIN_RAMP_S_PER_V, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
+"""The ramps the fits' grid tries (none to 1/16 V/s)."""
+DEAD_GRID = 9
+"""... at this many dead times from 0 to the longest per-step one."""
+
+
+def fit_with_ramp(
+    residual: Callable[[Array], Array],
+    p0: Array,
+    lo: Array,
+    hi: Array,
+    dead_index: int,
+    max_dead_s: float,
+) -> tuple[Array, Array | None]:
+    """Least squares of parameters whose last is the ramp (s/V), in three stages: the
+    fit without a ramp; from its other parameters, the dead time (at ``dead_index``)
+    and ramp that fit best on a grid; the fit of all from there. The ramp and L trade
+    off against each other (both delay a step), and from a poor pair the least squares
+    end in a local minimum. Returns the first fit (its L holds the ramp: a linear
+    model's effective dead time) and the last if its ramp is one the staircase
+    resolves (``VISIBLE_RAMP_S_PER_V``) and it fits better (else None)."""
+
+    def cost(q: Array) -> float:
+        r = residual(q)
+        return float(r @ r)
+
+    without = np.append(
+        _levenberg(lambda q: residual(np.append(q, 0.0)), p0[:-1], lo[:-1], hi[:-1]), 0.0
+    )
+    best, best_cost = without, math.inf
+    for dead in np.linspace(0.0, max(max_dead_s, 1.0), DEAD_GRID):
+        for ramp in RAMP_GRID_S_PER_V:
+            q = without.copy()
+            q[dead_index], q[-1] = dead, ramp
+            c = cost(np.clip(q, lo, hi))
+            if c < best_cost:
+                best, best_cost = np.clip(q, lo, hi), c
+    with_ramp = _levenberg(residual, best, lo, hi)
+    seen = with_ramp[-1] >= VISIBLE_RAMP_S_PER_V and cost(with_ramp) < cost(without)
+    return without, (with_ramp if seen else None)
+
+
+Params = tuple[float, float, float, float, float]
+"""K, T, L, u_dz and the ramp (s/V) of an FOPDT behind a dead zone and a ramp."""
+
+
 def fit_fopdt(
-    trace: Trace, start: tuple[float, float, float, float], full_scale_v: float = 5.0
-) -> tuple[float, float, float, float]:
-    """K, T, L and u_dz of one FOPDT behind a dead zone over the whole staircase (K is
-    the gain of the dead-zoned output, as the virtual tank's drive gives it)."""
+    trace: Trace,
+    start: tuple[float, float, float, float],
+    full_scale_v: float = 5.0,
+    max_dead_s: float = 20.0,
+) -> tuple[Params, Params | None]:
+    """One FOPDT behind a dead zone over the whole staircase (K is the gain of the
+    dead-zoned output, as the virtual tank's drive gives it), from ``start`` (K, T, L,
+    u_dz): without a ramp (its L holds the ramp's delay) and, where the staircase shows
+    one, with the ramp apart (``fit_with_ramp``; L up to ``max_dead_s`` tried)."""
 
     def residual(q: Array) -> Array:
-        y = simulate_fopdt(trace, float(q[0]), float(q[1]), float(q[2]), float(q[3]), full_scale_v)
+        y = simulate_fopdt(
+            trace, float(q[0]), float(q[1]), float(q[2]), float(q[3]), full_scale_v, float(q[4])
+        )
         return np.asarray(y - trace.level_v)
 
-    lo = np.array([1e-3, 0.5, 0.0, 0.0])
-    hi = np.array([100.0, 1e4, 300.0, 0.9 * full_scale_v])
-    p = _levenberg(residual, np.array(start), lo, hi)
-    return float(p[0]), float(p[1]), float(p[2]), float(p[3])
+    lo = np.array([1e-3, 0.5, 0.0, 0.0, 0.0])
+    hi = np.array([100.0, 1e4, 300.0, 0.9 * full_scale_v, MAX_RAMP_S_PER_V])
+    folded, apart = fit_with_ramp(residual, np.array([*start, 0.0]), lo, hi, 2, max_dead_s)
+
+    def params(p: Array) -> Params:
+        return float(p[0]), float(p[1]), float(p[2]), float(p[3]), float(p[4])
+
+    return params(folded), None if apart is None else params(apart)
+
+
+def ramp_v_per_s(ramp_s_per_v: float) -> float:
+    """A fitted ramp in V/s (0: none)."""
+    return 1.0 / ramp_s_per_v if ramp_s_per_v > 0.0 else 0.0
 
 
 def fopdt_start_dead_zone(steady: Sequence[tuple[float, float]], full_scale_v: float) -> float:
@@ -194,6 +314,7 @@ def sqrt_start(
     taus: Sequence[tuple[float, float]],
     dead_s: float,
     full_scale_v: float,
+    ramp_s_per_v: float = 0.0,
 ) -> SqrtTank:
     """The √h tank from the settled (u, y) points and the per-step (y, T) pairs."""
     u = np.array([p[0] for p in steady])
@@ -203,20 +324,31 @@ def sqrt_start(
     b = float(np.median([2.0 * math.sqrt(max(y, 1e-6)) / t for y, t in taus]))
     # √y = (a/b)·fs·(u − dz)/(fs − dz)  ⇒  a = b·(fs − dz)/(fs·slope)
     a = b * (full_scale_v - dz) / (full_scale_v * max(slope, 1e-6))
-    return SqrtTank(dz, a, b, dead_s, full_scale_v)
+    return SqrtTank(dz, a, b, dead_s, full_scale_v, ramp_s_per_v)
 
 
-def fit_sqrt(trace: Trace, start: SqrtTank) -> SqrtTank:
-    """u_dz, a, b, L of the √h tank over the whole staircase."""
+def fit_sqrt(trace: Trace, start: SqrtTank, max_dead_s: float = 20.0) -> SqrtTank:
+    """u_dz, a, b, L and the ramp of the √h tank over the whole staircase, from
+    ``start`` (``fit_with_ramp``): with the ramp apart where the staircase shows one,
+    else without (ramp 0, its L holding what little ramp there is)."""
     fs = start.full_scale_v
 
     def tank(q: Array) -> SqrtTank:
-        return SqrtTank(float(q[0]), float(q[1]), float(q[2]), float(q[3]), fs)
+        return SqrtTank(float(q[0]), float(q[1]), float(q[2]), float(q[3]), fs, float(q[4]))
 
     def residual(q: Array) -> Array:
         return np.asarray(simulate_sqrt(trace, tank(q)) - trace.level_v)
 
-    p0 = np.array([start.dead_zone_v, start.inflow_per_s, start.outflow_per_s, start.dead_time_s])
-    lo = np.array([0.0, 1e-5, 1e-5, 0.0])
-    hi = np.array([0.9 * fs, 10.0, 10.0, 300.0])
-    return tank(_levenberg(residual, p0, lo, hi))
+    p0 = np.array(
+        [
+            start.dead_zone_v,
+            start.inflow_per_s,
+            start.outflow_per_s,
+            start.dead_time_s,
+            start.ramp_s_per_v,
+        ]
+    )
+    lo = np.array([0.0, 1e-5, 1e-5, 0.0, 0.0])
+    hi = np.array([0.9 * fs, 10.0, 10.0, 300.0, MAX_RAMP_S_PER_V])
+    folded, apart = fit_with_ramp(residual, p0, lo, hi, 3, max_dead_s)
+    return tank(folded if apart is None else apart)

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,8 +41,8 @@ class Around:
     popsize: int = MODEL_POPSIZE
     sigma: float = MODEL_SIGMA
     actuators: tuple[Any, ...] | None = None
-    """One pump drive (``ActuatorSim``) per plant tuned on, when a √h model file adds
-    its tank with its dead zone; None: the rig's drive for every plant."""
+    """One pump drive (``ActuatorSim``) per plant tuned on, when the model file has a
+    dead zone, a √h tank or a ramp; None: the rig's drive for every plant."""
     model: Any = None
     """The model file (``ModelFile``)."""
     spec_plant: int | None = None
@@ -106,8 +107,18 @@ def around_models(
     if len(models) > 1:
         raise UsageError(f"--plants: one model file at a time (got {', '.join(models)})")
     spread = parse_uncertainty(args.uncertainty) if args.uncertainty else PAPER_UNCERTAINTY
+    mf = model_file_of(models[0])
     out: list[tuple[str, Plant, float]] = []
     for name, plant, weight in weighted:
+        if (
+            name == models[0]
+            and isinstance(plant, FopdtPlant)
+            and mf is not None
+            and mf.chosen == "fopdt"
+            and mf.ramp_v_per_s
+        ):
+            # Simulated behind the identified ramp: the dead time without it.
+            plant = dataclasses.replace(plant, dead_time_s=mf.ramp_dead_time_s)
         if name == models[0] and spread is not None:
             assert isinstance(plant, FopdtPlant)
             around = uncertain_plants(name, plant, spread)
@@ -115,7 +126,6 @@ def around_models(
         else:
             out.append((name, plant, weight))
     actuators: tuple[Any, ...] | None = None
-    mf = model_file_of(models[0])
     names = [n for n, _, _ in out]
     spec_plant = names.index(models[0]) if models[0] in names else None
     if mf is not None and mf.reference_offset_v > 0.0:
@@ -124,15 +134,16 @@ def around_models(
         # their gain that of the dead-zoned output, so the reference model's offset is
         # theirs too.
         out, actuators = _behind_offset(out, models[0], mf, args)
+    elif mf is not None and mf.ramp_v_per_s:
+        actuators = tuple(model_drive(args, mf) for _ in out)
     if mf is not None and mf.chosen == "sqrt-dead-zone" and mf.tank is not None:
-        # The chosen model itself beside the local FOPDT and its corners, with its drive.
-        import dataclasses
-
+        # The chosen model itself beside the local FOPDT and its corners, with its drive:
+        # its dead zone, and the ramp it was fitted with (else the --rig's).
         tank, tank_drive = mf.tank.as_sim()
-        # A ramp is not identified (it shows in L): the rig's, when --rig has one.
-        ramp = getattr(_rig_drive(args), "ramp_v_per_s", 0.0)
-        tank_drive = dataclasses.replace(tank_drive, ramp_v_per_s=ramp)
-        drives = actuators or tuple(_rig_drive(args) for _ in out)
+        tank_drive = dataclasses.replace(
+            tank_drive, ramp_v_per_s=getattr(model_drive(args, mf), "ramp_v_per_s", 0.0)
+        )
+        drives = actuators or tuple(model_drive(args, mf) for _ in out)
         actuators = (*drives, tank_drive)
         out.append((f"{models[0]} sqrt(h) tank", tank, MODEL_WEIGHT))
         spec_plant = len(out) - 1
@@ -150,11 +161,23 @@ def around_models(
     )
 
 
-def _rig_drive(args: argparse.Namespace) -> Any:
+def model_drive(args: argparse.Namespace, mf: Any) -> Any:
+    """The pump drive to simulate a model file's rig with: the ``--rig``'s (a sim rig's
+    ``hardware.actuator``), its ramp the one the staircase showed where it showed one
+    (the rig file is a rehearsal; the model is the rig's own)."""
     from tankctl.config import SimHardware, load_rig
 
     rig, _ = load_rig(getattr(args, "rig", None) or "sim")
-    return rig.hardware.actuator if isinstance(rig.hardware, SimHardware) else None
+    if not isinstance(rig.hardware, SimHardware):
+        return None
+    drive = rig.hardware.actuator
+    ramp = getattr(mf, "ramp_v_per_s", 0.0) if mf is not None else 0.0
+    return dataclasses.replace(drive, ramp_v_per_s=ramp) if ramp else drive
+
+
+def ramp_of(args: argparse.Namespace, mf: Any) -> float:
+    """The ramp (V/s) a model file's rig is judged with: as ``model_drive``'s."""
+    return float(getattr(model_drive(args, mf), "ramp_v_per_s", 0.0))
 
 
 def _behind_offset(
@@ -162,11 +185,9 @@ def _behind_offset(
 ) -> tuple[list[tuple[str, Plant, float]], tuple[Any, ...]]:
     """The model's FOPDT plants (``model`` and its corners) behind a dead zone at the
     model file's offset u₀; the other plants as given, with the rig's drive."""
-    import dataclasses
-
     from tankctl.config import ActuatorSim
 
-    rig_drive = _rig_drive(args)
+    rig_drive = model_drive(args, mf)
     full = mf.tank.full_scale_v if mf.tank is not None else 5.0
     u0 = mf.reference_offset_v
     zoned = ActuatorSim(
@@ -198,8 +219,6 @@ def main_from_model(args: argparse.Namespace) -> int:
     name = out_path.stem if out_path else Path(args.from_model).stem + "-formula"
     gains = formula_gains(args.from_model, args.gains, name)
     if args.description:
-        import dataclasses
-
         gains = dataclasses.replace(gains, description=args.description)
     for law in LAWS:
         rec = gains.provenance.get(law)
@@ -240,7 +259,7 @@ def check_on_staircase(args: argparse.Namespace, gains: GainSet, law: str = "nts
     rig, _ = load_rig(getattr(args, "rig", None) or "sim")
     if not isinstance(rig.hardware, SimHardware):
         return None
-    profile, limits = staircase_profile(mf, None, rig.hardware.actuator.ramp_v_per_s)
+    profile, limits = staircase_profile(mf, None, ramp_of(args, mf))
     name, plant, _ = weighted[i]
     drive = None if around.actuators is None else [around.actuators[i]]
     study = Study(law, gains, [(name, plant)], [1], rig, profile, getattr(args, "period", 0.1),

@@ -100,13 +100,15 @@ def _plot(fit: Any, source: str, path: str) -> str:
     from tankctl.analysis.tankfit import simulate_fopdt, simulate_sqrt
 
     tr, k, t = fit.trace, fit.fopdt, fit.tank
+    dead, ramp_s = (k.dead_time_s, 0.0) if fit.fopdt_ramp is None else fit.fopdt_ramp
     models = [
         (f"FOPDT over the staircase: u_dz={fit.fopdt_dead_zone_v:.2f} V K={k.gain:.3f} "
-         f"T={k.tau_s:.1f} s t_d={k.dead_time_s:.2f} s (RMS {fit.fopdt_rms_v * 1000:.1f} mV)",
-         simulate_fopdt(tr, k.gain, k.tau_s, k.dead_time_s, fit.fopdt_dead_zone_v,
-                        fit.full_scale_v)),
+         f"T={k.tau_s:.1f} s t_d={dead:.2f} s{_ramp_label(ramp_s)} "
+         f"(RMS {fit.fopdt_rms_v * 1000:.1f} mV)",
+         simulate_fopdt(tr, k.gain, k.tau_s, dead, fit.fopdt_dead_zone_v,
+                        fit.full_scale_v, ramp_s)),
         (f"√h + dead zone: u_dz={t.dead_zone_v:.2f} V k_p/A={t.inflow_per_s:.4f} "
-         f"k_v/A={t.outflow_per_s:.4f} t_d={t.dead_time_s:.1f} s "
+         f"k_v/A={t.outflow_per_s:.4f} t_d={t.dead_time_s:.1f} s{_ramp_label(t.ramp_s_per_v)} "
          f"(RMS {fit.tank_rms_v * 1000:.1f} mV)",
          simulate_sqrt(tr, t)),
     ]  # fmt: skip
@@ -125,6 +127,10 @@ def _plot(fit: Any, source: str, path: str) -> str:
     return f"plot written: {path}"
 
 
+def _ramp_label(ramp_s_per_v: float) -> str:
+    return f" ramp={1.0 / ramp_s_per_v:.2f} V/s" if ramp_s_per_v > 0.0 else ""
+
+
 def render_text(fit: Any, written: list[str]) -> str:
     from tankctl.analysis.staircase import PARSIMONY
     from tankctl.core.units import PCT_PER_V
@@ -141,19 +147,35 @@ def render_text(fit: Any, written: list[str]) -> str:
             f"{m.gain:8.4f} {m.tau_s:7.2f} {m.dead_time_s:7.2f} {p.rms_v:8.5f}"
         )
     k, t = fit.fopdt, fit.tank
+    dead, ramp_s = (k.dead_time_s, 0.0) if fit.fopdt_ramp is None else fit.fopdt_ramp
     mark = {"fopdt": "", "sqrt-dead-zone": ""}
     mark[fit.chosen] = "  ← chosen"
     lines += [
         "whole staircase (RMS of the simulated vs measured level):",
         f"  FOPDT           u_dz = {fit.fopdt_dead_zone_v:.3f} V, K = {k.gain:.4f}, "
-        f"T = {k.tau_s:.2f} s, t_d = {k.dead_time_s:.2f} s"
+        f"T = {k.tau_s:.2f} s, t_d = {dead:.2f} s{_ramp_label(ramp_s)}"
         f"{'':3} RMS {fit.fopdt_rms_v:.5f} V{mark['fopdt']}",
         f"  √h + dead zone  u_dz = {t.dead_zone_v:.3f} V, k_p/A = {t.inflow_per_s:.5f}, "
-        f"k_v/A = {t.outflow_per_s:.5f}, t_d = {t.dead_time_s:.2f} s"
+        f"k_v/A = {t.outflow_per_s:.5f}, t_d = {t.dead_time_s:.2f} s{_ramp_label(t.ramp_s_per_v)}"
         f"  RMS {fit.tank_rms_v:.5f} V{mark['sqrt-dead-zone']}",
         f"  chosen: {fit.chosen} (the √h tank only below {PARSIMONY:.0%} of the FOPDT's RMS)",
     ]
+    if fit.ramp_v_per_s > 0.0:
+        lines.append(
+            f"  VFD ramp: {fit.ramp_v_per_s:.2f} V/s (fitted with the chosen model; its t_d "
+            f"{fit.ramp_dead_time_s:.2f} s is without the ramp)"
+        )
+    else:
+        lines.append("  VFD ramp: none seen (any ramp is in t_d)")
+    if fit.chosen == "fopdt" and fit.fopdt_ramp is not None:
+        lines.append(
+            f"  plant: (the laws' linear model) t_d = {k.dead_time_s:.2f} s, the ramp's delay in it"
+        )
     return "\n".join([*lines, *written])
+
+
+def _per_s(ramp_s_per_v: float) -> float:
+    return 1.0 / ramp_s_per_v if ramp_s_per_v > 0.0 else 0.0
 
 
 def render_json(fit: Any, source: str) -> str:
@@ -171,9 +193,13 @@ def render_json(fit: Any, source: str) -> str:
         ],
         "fopdt": {"gain": fit.fopdt.gain, "tau_s": fit.fopdt.tau_s,
                   "dead_time_s": fit.fopdt.dead_time_s, "rms_v": fit.fopdt_rms_v,
-                  "dead_zone_v": fit.fopdt_dead_zone_v},
+                  "dead_zone_v": fit.fopdt_dead_zone_v,
+                  "ramp_dead_time_s": None if fit.fopdt_ramp is None else fit.fopdt_ramp[0],
+                  "ramp_v_per_s": 0.0 if fit.fopdt_ramp is None else 1.0 / fit.fopdt_ramp[1]},
         "tank": {"dead_zone_v": fit.tank.dead_zone_v, "inflow_per_s": fit.tank.inflow_per_s,
                  "outflow_per_s": fit.tank.outflow_per_s,
-                 "dead_time_s": fit.tank.dead_time_s, "rms_v": fit.tank_rms_v},
+                 "dead_time_s": fit.tank.dead_time_s, "rms_v": fit.tank_rms_v,
+                 "ramp_v_per_s": _per_s(fit.tank.ramp_s_per_v)},
+        "ramp_v_per_s": fit.ramp_v_per_s,
     }  # fmt: skip
     return json.dumps(doc, indent=2)

@@ -153,7 +153,7 @@ def _run_tune(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from tankctl.batch import gainfile
-    from tankctl.batch.commissioning import around_models
+    from tankctl.batch.commissioning import around_models, ramp_of
     from tankctl.batch.plantset import parse_weighted_plants
     from tankctl.batch.stairs import (
         STAIRCASE_BUDGET,
@@ -192,7 +192,7 @@ def _run_tune(args: argparse.Namespace) -> int:
     spec: list[Any] | None = None
     if staircase:
         assert around is not None
-        ramp = rig.hardware.actuator.ramp_v_per_s
+        ramp = ramp_of(args, around.model)
         try:
             profile, spec = staircase_profile(around.model, _levels(args.staircase), ramp)
         except ValueError as exc:
