@@ -87,11 +87,7 @@ def parse_plants(text: str) -> list[tuple[str, Plant]]:
         if name in NAMED_PLANTS:
             out.append((name, NAMED_PLANTS[name][0]))
             continue
-        grid = grid_plant(name)
-        if grid is not None:
-            out.append((name, grid))
-            continue
-        if name.endswith((".yaml", ".yml")):
+        if name.endswith((".yaml", ".yml")):  # a file first: it may be named fopdt-….yaml
             model = model_file_of(name)
             if model is not None:
                 out.append((name, model.plant))
@@ -102,6 +98,10 @@ def parse_plants(text: str) -> list[tuple[str, Plant]]:
             if profile.plant is None:
                 raise UsageError(f"--plants {name}: the profile has no plant")
             out.append((name, profile.plant))
+            continue
+        grid = grid_plant(name)
+        if grid is not None:
+            out.append((name, grid))
             continue
         raise UsageError(
             f"--plants: unknown plant {name!r} (names: {', '.join(NAMED_PLANTS)}, "
