@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import functools
 import math
+from pathlib import Path
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tankctl.config import LAWS, OutputLimits, load_gains
+from tankctl.config import LAWS, GainSet, OutputLimits
+from tankctl.config import load_gains as load_gains_file
 from tankctl.control.derivative import DerivativeFilter
 from tankctl.control.setpoint import SetpointPath
 from tankctl.core.units import clamp
@@ -16,6 +19,16 @@ from tankctl.laws import LawInput, make_law
 from tankctl.laws.base import NO_TERMS, TERM_FIELDS, LawTerms, law_terms, sig
 
 LIMITS = OutputLimits()
+
+
+@functools.cache
+def load_gains(name: str) -> tuple[GainSet, Path]:
+    """Each gain file parsed once (~0.1 s a file; GainSet is frozen): the properties
+    below build a law per Hypothesis example. The same name as the loader's keeps the
+    test bodies, and so Hypothesis' derandomised examples, as they were."""
+    return load_gains_file(name)
+
+
 GAIN_SETS = ["default", "tuned", "paper"]  # default: the shipped run.yaml gains
 
 
