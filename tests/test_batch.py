@@ -58,33 +58,70 @@ def assert_same(batch: BatchResult, i: int, scalar: dict[str, np.ndarray]) -> No
 ALL = ("u_v", "level_v", "s", "u_unclamped_v")
 
 
+def row(batch: BatchResult, plant: int, gain: int = 0, seed: int = 0) -> int:
+    """The run of (plant, gain set, seed) by their indices in the batch's arguments."""
+    n_plants, n_gains, n_seeds = batch.shape
+    assert plant < n_plants and gain < n_gains and seed < n_seeds
+    i = (plant * n_gains + gain) * n_seeds + seed
+    assert (batch.plant_index[i], batch.gain_index[i]) == (plant, gain)
+    return i
+
+
+# Gain files are parsed once per module (~0.1 s each); GainSet is frozen.
+TUNED = load_gains("tuned")[0]
+PAPER_GAINS = load_gains("paper")[0]
+SEEDS = [1, 7]
+
+
+@pytest.fixture(scope="module")
+def ntsmc_paper() -> BatchResult:
+    """NTSMC on the full paper protocol: the tuned gains on every plant and both seeds,
+    and the paper gains (the limit cycle) on the rig's plant, in one batch: its cost is
+    per cycle, nearly the same for 16 runs as for one."""
+    return simulate_batch(
+        "ntsmc", [TUNED, PAPER_GAINS], PLANTS, SEEDS, rig=RIG, profile=PAPER, record=ALL
+    )
+
+
 @pytest.mark.parametrize("law", LAWS)
-def test_batch_equals_scalar_runtime_for_every_plant_and_seed(law: str) -> None:
-    gains = load_gains("tuned")[0]
-    seeds = [1, 7] if law == "ntsmc" else [7]
-    profile = PAPER if law == "ntsmc" else SHORT
-    batch = simulate_batch(law, [gains], PLANTS, seeds, rig=RIG, profile=profile, record=ALL)
-    assert batch.runs == len(PLANTS) * len(seeds)
+def test_batch_equals_scalar_runtime_for_every_plant_and_seed(
+    law: str, request: pytest.FixtureRequest
+) -> None:
+    if law == "ntsmc":
+        batch, seeds, profile = request.getfixturevalue("ntsmc_paper"), SEEDS, PAPER
+    else:
+        seeds, profile = [7], SHORT
+        batch = simulate_batch(law, [TUNED], PLANTS, seeds, rig=RIG, profile=profile, record=ALL)
+    assert batch.runs == len(PLANTS) * batch.shape[1] * len(seeds)
     assert not batch.unmodelled.any()
-    for i in range(batch.runs):
-        plant = PLANTS[batch.plant_index[i]]
-        seed = int(batch.seed[i])
+    for p, plant in enumerate(PLANTS):
+        # Every plant against the runtime, the seeds alternating over the plants (each
+        # seed on two plants): the batch draws each seed's noise for every plant alike.
+        s = p % len(seeds)
         run = simulate(
-            sim_plan(controller=law, gains=gains, profile=profile, plant=plant, seed=seed)
+            sim_plan(controller=law, gains=TUNED, profile=profile, plant=plant, seed=seeds[s])
         )
-        assert_same(batch, i, run.samples)
+        assert_same(batch, row(batch, p, 0, s), run.samples)
 
 
 @pytest.mark.parametrize("law", ["ntsmc", "tsmc", "smc"])
-def test_batch_equals_scalar_with_the_paper_gains_limit_cycle(law: str) -> None:
+def test_batch_equals_scalar_with_the_paper_gains_limit_cycle(
+    law: str, request: pytest.FixtureRequest
+) -> None:
     # Rail-to-rail switching is the hardest case for agreement: any rounding shows.
-    gains = load_gains("paper")[0]
-    batch = simulate_batch(law, [gains], [RIG.hardware.plant], rig=RIG, profile=PAPER, record=ALL)
-    assert_same(batch, 0, simulate(sim_plan(controller=law, gains=gains, profile=PAPER)).samples)
+    if law == "ntsmc":  # the paper gains are gain set 1 of the shared batch, seed 1
+        batch = request.getfixturevalue("ntsmc_paper")
+        i = row(batch, 0, 1, SEEDS.index(1))
+    else:
+        plants = [RIG.hardware.plant]
+        batch = simulate_batch(law, [PAPER_GAINS], plants, rig=RIG, profile=PAPER, record=ALL)
+        i = 0
+    run = simulate(sim_plan(controller=law, gains=PAPER_GAINS, profile=PAPER, seed=1))
+    assert_same(batch, i, run.samples)
 
 
 def test_every_run_has_its_own_gains() -> None:
-    base = load_gains("tuned")[0]
+    base = TUNED
     assert base.ntsmc is not None
     other = dataclasses.replace(base, ntsmc=dataclasses.replace(base.ntsmc, k=0.08, h2=0.03))
     batch = simulate_batch("ntsmc", [base, other], [EQ31], rig=RIG, profile=SHORT, record=ALL)
@@ -99,7 +136,7 @@ def test_every_run_has_its_own_gains() -> None:
     "path", [{"setpoint_filter_tau_s": 20.0}, {"setpoint_ramp_pct_per_s": 0.5}]
 )
 def test_setpoint_path_filter_and_ramp(path: dict[str, float]) -> None:
-    gains = load_gains("tuned")[0]
+    gains = TUNED
     run_cfg = typedload.replace(RunConfig(), path, source="test")
     ramp_v = path.get("setpoint_ramp_pct_per_s", 0.0) * 0.05
     batch = simulate_batch(
@@ -120,7 +157,7 @@ def test_setpoint_path_filter_and_ramp(path: dict[str, float]) -> None:
 def test_hh_trip_is_latched_at_zero_volts_as_in_the_runtime() -> None:
     alarms = dataclasses.replace(RIG.alarms, hh_pct=41.5, h_pct=41.0)
     rig = dataclasses.replace(RIG, alarms=alarms)
-    gains = load_gains("paper")[0]  # overshoots 40 % by ~3 %
+    gains = PAPER_GAINS  # overshoots 40 % by ~3 %
     profile = Profile(name="hold40", duration_s=300.0, setpoints=PAPER.setpoints[:1])
     batch = simulate_batch(
         "ntsmc", [gains], [RIG.hardware.plant], rig=rig, profile=profile, record=ALL
@@ -138,7 +175,7 @@ def test_a_signal_outside_ne43_is_flagged_unmodelled() -> None:
     rig = dataclasses.replace(RIG, hardware=dataclasses.replace(RIG.hardware, sensor=sensor))
     batch = simulate_batch(
         "pid",
-        [load_gains("tuned")[0]],
+        [TUNED],
         [RIG.hardware.plant],
         rig=rig,
         setpoints=[(0.0, 40.0)],
@@ -189,7 +226,7 @@ def test_metrics_on_known_signals() -> None:
 def test_other_period_and_a_noise_free_sensor() -> None:
     sensor = dataclasses.replace(RIG.hardware.sensor, noise_rms_v=0.0)
     rig = dataclasses.replace(RIG, hardware=dataclasses.replace(RIG.hardware, sensor=sensor))
-    gains = load_gains("tuned")[0]
+    gains = TUNED
     profile = dataclasses.replace(SHORT, duration_s=120.0)
     batch = simulate_batch(
         "pid",
@@ -230,47 +267,61 @@ REFERENCE = {
 
 
 def _with_ntsmc(**changes: float) -> GainSet:
-    base = load_gains("tuned")[0]
-    assert base.ntsmc is not None
-    return dataclasses.replace(base, ntsmc=dataclasses.replace(base.ntsmc, **changes))
+    assert TUNED.ntsmc is not None
+    return dataclasses.replace(TUNED, ntsmc=dataclasses.replace(TUNED.ntsmc, **changes))
 
 
-@pytest.mark.parametrize(
-    "changes",
-    [
-        {"setpoint_weight": 0.6},
-        {"tracking_s": 3.0},
-        {"tracking_s": 0.05},  # dt/T_t > 1: the jump to the edge
-        {"setpoint_tau_s": 8.0},
-        {"model_weight_a": 0.1, "model_weight_b": 0.0},
-        {"feedforward_weight": 0.5, "model_weight_b": 0.5},
-        {"setpoint_weight": 1.3, "tracking_s": 10.0, "setpoint_tau_s": 2.0},
-        REFERENCE,
-        {**REFERENCE, "reference_headroom_v": 0.7, "reference_lag_s": 0.5},
-        {**REFERENCE, "reference_weight": 0.4, "level_tau_s": 1.5},
-        {**REFERENCE, "reference_gain_range": 1.5, "level_tau_s": 0.3},
-        {"level_tau_s": 0.8},
-        {**REFERENCE, "reference_dead_time_s": 0.0, "tracking_s": 2.0},
-        {**REFERENCE, "derivative_tau_s": 3.0, "setpoint_tau_s": 4.0},
-    ],
-)
-def test_batch_equals_scalar_with_each_new_ntsmc_element(changes: dict[str, float]) -> None:
+ELEMENTS: list[dict[str, float]] = [
+    {"setpoint_weight": 0.6},
+    {"tracking_s": 3.0},
+    {"tracking_s": 0.05},  # dt/T_t > 1: the jump to the edge
+    {"setpoint_tau_s": 8.0},
+    {"model_weight_a": 0.1, "model_weight_b": 0.0},
+    {"feedforward_weight": 0.5, "model_weight_b": 0.5},
+    {"setpoint_weight": 1.3, "tracking_s": 10.0, "setpoint_tau_s": 2.0},
+    REFERENCE,
+    {**REFERENCE, "reference_headroom_v": 0.7, "reference_lag_s": 0.5},
+    {**REFERENCE, "reference_weight": 0.4, "level_tau_s": 1.5},
+    {**REFERENCE, "reference_gain_range": 1.5, "level_tau_s": 0.3},
+    {"level_tau_s": 0.8},
+    {**REFERENCE, "reference_dead_time_s": 0.0, "tracking_s": 2.0},
+    {**REFERENCE, "derivative_tau_s": 3.0, "setpoint_tau_s": 4.0},
+]
+ELEMENT_PLANTS: list[Plant] = [RIG.hardware.plant, TorricelliPlant()]
+
+
+@pytest.fixture(scope="module")
+def element_batch() -> BatchResult:
+    """Every element variant and, last, the plain tuned gains, on both plants, in one
+    batch (its cost is per cycle, not per run). Runs with and without the reference
+    model share the array law here, as they do in a tuning batch."""
+    gains = [_with_ntsmc(**changes) for changes in ELEMENTS] + [TUNED]
+    return simulate_batch("ntsmc", gains, ELEMENT_PLANTS, [3], rig=RIG, profile=LOADED, record=ALL)
+
+
+@pytest.mark.parametrize("changes", ELEMENTS)
+def test_batch_equals_scalar_with_each_new_ntsmc_element(
+    changes: dict[str, float], element_batch: BatchResult
+) -> None:
+    g = ELEMENTS.index(changes)
     gains = _with_ntsmc(**changes)
-    plants: list[Plant] = [RIG.hardware.plant, TorricelliPlant()]
-    batch = simulate_batch("ntsmc", [gains], plants, [3], rig=RIG, profile=LOADED, record=ALL)
-    for i, plant in enumerate(plants):
-        run = simulate(
-            sim_plan(controller="ntsmc", gains=gains, profile=LOADED, plant=plant, seed=3)
-        )
-        assert_same(batch, i, run.samples)
-    # The element changes the run (it is not silently ignored on either side).
-    plain = simulate_batch("ntsmc", [load_gains("tuned")[0]], plants, [3], rig=RIG, profile=LOADED)
-    assert not np.allclose(plain["u_v"][0], batch["u_v"][0])
+    # Against the runtime on one plant per element, the plants alternating over the
+    # elements (each plant seven times): the law sees only the measurement.
+    p = g % len(ELEMENT_PLANTS)
+    run = simulate(
+        sim_plan(controller="ntsmc", gains=gains, profile=LOADED, plant=ELEMENT_PLANTS[p], seed=3)
+    )
+    assert_same(element_batch, row(element_batch, p, g), run.samples)
+    # The element changes the run (it is not silently ignored on either side), on both plants.
+    plain = len(ELEMENTS)
+    for q in range(len(ELEMENT_PLANTS)):
+        u = element_batch["u_v"]
+        assert not np.allclose(u[row(element_batch, q, plain)], u[row(element_batch, q, g)])
 
 
 @pytest.mark.parametrize("law", LAWS)
 def test_batch_equals_scalar_with_load_steps(law: str) -> None:
-    gains = load_gains("tuned")[0]
+    gains = TUNED
     batch = simulate_batch(law, [gains], [EQ31], [5], rig=RIG, profile=LOADED, record=ALL)
     run = simulate(sim_plan(controller=law, gains=gains, profile=LOADED, plant=EQ31, seed=5))
     assert_same(batch, 0, run.samples)
@@ -278,7 +329,7 @@ def test_batch_equals_scalar_with_load_steps(law: str) -> None:
 
 def test_a_load_step_lowers_the_level_of_an_open_loop_tank() -> None:
     # PID with no gains at all holds u at 0: only the load moves the plant, by K·load.
-    gains = dataclasses.replace(load_gains("tuned")[0], pid=PidGains(kp=0.0, ki=0.0, kd=0.0))
+    gains = dataclasses.replace(TUNED, pid=PidGains(kp=0.0, ki=0.0, kd=0.0))
     profile = Profile(
         name="load-only",
         duration_s=400.0,
@@ -307,7 +358,7 @@ def test_a_load_step_lowers_the_level_of_an_open_loop_tank() -> None:
 
 def test_profile_setpoint_path_is_honoured_without_arguments() -> None:
     # tune, sweep and the gains table pass only the profile: its ramp must apply.
-    gains = load_gains("tuned")[0]
+    gains = TUNED
     ramped = dataclasses.replace(SHORT, setpoint_ramp_pct_per_s=0.5)
     batch = simulate_batch("ntsmc", [gains], [EQ31], rig=RIG, profile=ramped, record=(*ALL, "r_v"))
     run = simulate(sim_plan(controller="ntsmc", gains=gains, profile=ramped, plant=EQ31))
@@ -320,22 +371,22 @@ SMITH_EQ29 = PredictorModel(gain=0.64, tau_s=35.0, dead_time_s=4.0)
 
 @pytest.mark.parametrize("law", LAWS)
 def test_batch_equals_scalar_with_the_smith_predictor(law: str) -> None:
-    gains = load_gains("tuned")[0]
-    nominal = load_profile("paper")[0]
-    short = dataclasses.replace(nominal, duration_s=300.0)  # step and settling, cheap
-    for prof in (short, dataclasses.replace(short, plant=load_profile("paper-robust")[0].plant)):
+    nominal = dataclasses.replace(PAPER, duration_s=300.0)  # step and settling, cheap
+    profiles = (nominal, dataclasses.replace(nominal, plant=load_profile("paper-robust")[0].plant))
+    # Both plants in one batch (the batch runs the plants it is given, not the profile's).
+    batch = simulate_batch(
+        law,
+        [TUNED],
+        [prof.plant or RIG.hardware.plant for prof in profiles],
+        rig=RIG,
+        profile=nominal,
+        predictor=SMITH_EQ29,
+        record=("u_v", "level_v", "s"),
+    )
+    for p, prof in enumerate(profiles):
         plan = dataclasses.replace(
-            sim_plan(controller=law, gains=gains, profile=prof), predictor=SMITH_EQ29
+            sim_plan(controller=law, gains=TUNED, profile=prof), predictor=SMITH_EQ29
         )
         scalar = simulate(plan).samples
-        batch = simulate_batch(
-            law,
-            [gains],
-            [prof.plant or RIG.hardware.plant],
-            rig=RIG,
-            profile=prof,
-            predictor=SMITH_EQ29,
-            record=("u_v", "level_v", "s"),
-        )
         for col in ("u_v", "level_v", "s"):
-            assert np.max(np.abs(batch[col][0] - scalar[col])) <= 1e-9
+            assert np.max(np.abs(batch[col][row(batch, p)] - scalar[col])) <= 1e-9
