@@ -9,7 +9,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from tankctl.batch import simulate_batch
+from tankctl.batch import BatchResult, simulate_batch
 from tankctl.batch.plants import BatchPlants
 from tankctl.config import (
     ActuatorSim,
@@ -117,12 +117,14 @@ def test_profile_valves_are_checked() -> None:
 def test_a_valve_change_moves_the_open_loop_level(
     plant: Plant, settled: Callable[[float], float]
 ) -> None:
+    # 300 s each side of the change: both levels are then within 2e-4 of their steady
+    # state (the tank's time constant near 3 V is ~25 s), ten times inside the tolerance.
     plants = BatchPlants([plant], 0.1)
-    for _ in range(4500):
+    for _ in range(3000):
         plants.step(np.array([3.0]))
     y0 = float(plants.level_v[0])
     plants.set_outflow_factor(1.25)
-    for _ in range(6000):
+    for _ in range(3000):
         plants.step(np.array([3.0]))
     assert float(plants.level_v[0]) == pytest.approx(settled(y0), rel=2e-3)
 
@@ -137,37 +139,82 @@ LOADED = Profile(
 PLANTS: list[Plant] = [FopdtPlant(), TorricelliPlant(), SecondOrderPlant()]
 
 
+DEFAULT = load_gains("default")[0]  # parsed once (~0.1 s a file); GainSet is frozen
+REAL_DRIVE = REAL.hardware.actuator if isinstance(REAL.hardware, SimHardware) else None
+DRIVES: list[dict[str, float]] = [{}, {"ramp_v_per_s": 0.25, "dead_zone_v": 1.0}]
+SEEDS = [1, 2]
+
+
+def _row(batch: BatchResult, plant: int, seed: int = 0) -> int:
+    """The run of (plant, seed) by their indices in a one-gain-set batch's arguments."""
+    n_plants, n_gains, n_seeds = batch.shape
+    assert n_gains == 1 and plant < n_plants and seed < n_seeds
+    i = plant * n_seeds + seed
+    assert batch.plant_index[i] == plant
+    return i
+
+
+@pytest.fixture(scope="module")
+def ideal() -> dict[str, BatchResult]:
+    """Per law, the sim rig's ideal drive (skipped: no array code) on every plant and
+    both seeds, shared by the tests below; batch runs are independent row by row."""
+    return {
+        law: simulate_batch(law, [DEFAULT], PLANTS, SEEDS, rig=SIM, profile=LOADED)
+        for law in ("ntsmc", "pid")
+    }
+
+
+@pytest.fixture(scope="module")
+def real_pump() -> dict[str, BatchResult]:
+    """Per law, both drives of DRIVES on sim-real, in one batch: plants 0-2 with the rig's
+    own drive, 3-5 with DRIVES[1] given per plant (actuators=, the rig's drive replaced;
+    test_per_plant_actuators_replace_the_rigs shows that equals a rig with that drive)."""
+    assert REAL_DRIVE is not None
+    drives = [REAL_DRIVE] * len(PLANTS) + [
+        dataclasses.replace(REAL_DRIVE, **DRIVES[1]) for _ in PLANTS
+    ]
+    return {
+        law: simulate_batch(
+            law, [DEFAULT], PLANTS * 2, [2], rig=REAL, profile=LOADED, actuators=drives
+        )
+        for law in ("ntsmc", "pid")
+    }
+
+
 @pytest.mark.parametrize("law", ["ntsmc", "pid"])
-@pytest.mark.parametrize("drive", [{}, {"ramp_v_per_s": 0.25, "dead_zone_v": 1.0}])
+@pytest.mark.parametrize("drive", DRIVES)
 def test_batch_equals_scalar_with_the_real_pump_and_valves(
-    law: str, drive: dict[str, float]
+    law: str,
+    drive: dict[str, float],
+    real_pump: dict[str, BatchResult],
+    ideal: dict[str, BatchResult],
 ) -> None:
     rig = _rig(REAL, **drive)
-    gains = load_gains("default")[0]
-    batch = simulate_batch(
-        law, [gains], PLANTS, [2], rig=rig, profile=LOADED, record=("u_v", "level_v")
-    )
-    for i, plant in enumerate(PLANTS):
+    batch = real_pump[law]
+    first = DRIVES.index(drive) * len(PLANTS)  # this drive's block of plants in the batch
+    rows = [_row(batch, first + p) for p in range(len(PLANTS))]
+    for i, plant in zip(rows, PLANTS, strict=True):
         run = simulate(
-            sim_plan(controller=law, gains=gains, rig=rig, profile=LOADED, plant=plant, seed=2)
+            sim_plan(controller=law, gains=DEFAULT, rig=rig, profile=LOADED, plant=plant, seed=2)
         )
         for col in ("u_v", "level_v"):
             worst = float(np.max(np.abs(batch[col][i] - run.samples[col])))
             assert worst <= TOL, f"{plant.model} {col}: {worst:.3g}"
     # The drive and the valves change the run (neither side ignores them).
-    ideal = simulate_batch(law, [gains], PLANTS, [2], rig=SIM, profile=LOADED)
-    assert not np.allclose(ideal["level_v"], batch["level_v"])
+    plain = ideal[law]
+    seed2 = [_row(plain, p, SEEDS.index(2)) for p in range(len(PLANTS))]
+    assert not np.allclose(plain["level_v"][seed2], batch["level_v"][rows])
 
 
-def test_per_plant_actuators_replace_the_rigs() -> None:
-    gains = load_gains("default")[0]
+def test_per_plant_actuators_replace_the_rigs(ideal: dict[str, BatchResult]) -> None:
     drives = [ActuatorSim(), ActuatorSim(dead_zone_v=0.8, ramp_v_per_s=0.5)]
     plants: list[Plant] = [TorricelliPlant(), TorricelliPlant()]
-    batch = simulate_batch("ntsmc", [gains], plants, rig=SIM, profile=LOADED, actuators=drives)
-    alone = simulate_batch("ntsmc", [gains], plants[:1], rig=SIM, profile=LOADED)
+    batch = simulate_batch("ntsmc", [DEFAULT], plants, rig=SIM, profile=LOADED, actuators=drives)
+    # The Torricelli tank alone on the sim rig, seed 1: a row of the shared ideal batch.
+    alone = ideal["ntsmc"]["u_v"][_row(ideal["ntsmc"], PLANTS.index(TorricelliPlant()))]
     real_rig = _rig(SIM, **vars_of(drives[1]))
-    real = simulate_batch("ntsmc", [gains], plants[:1], rig=real_rig, profile=LOADED)
-    assert np.array_equal(batch["u_v"][0], alone["u_v"][0])
+    real = simulate_batch("ntsmc", [DEFAULT], plants[:1], rig=real_rig, profile=LOADED)
+    assert np.array_equal(batch["u_v"][0], alone)
     assert np.array_equal(batch["u_v"][1], real["u_v"][0])
 
 
@@ -175,12 +222,15 @@ def vars_of(cfg: ActuatorSim) -> dict[str, float]:
     return {"dead_zone_v": cfg.dead_zone_v, "ramp_v_per_s": cfg.ramp_v_per_s}
 
 
-def test_an_ideal_drive_leaves_the_paper_plant_bit_for_bit() -> None:
+def test_an_ideal_drive_leaves_the_paper_plant_bit_for_bit(
+    ideal: dict[str, BatchResult],
+) -> None:
     # A drive whose ramp never binds and with no dead zone goes through the array code
     # (not skipped) and must give the command itself: sim.yaml's figures cannot move.
-    gains = load_gains("default")[0]
     fast = _rig(SIM, ramp_v_per_s=1e4)
     plants: list[Plant] = [FopdtPlant(), TorricelliPlant()]
-    a = simulate_batch("ntsmc", [gains], plants, rig=SIM, profile=LOADED)
-    b = simulate_batch("ntsmc", [gains], plants, rig=fast, profile=LOADED)
-    assert np.array_equal(a["u_v"], b["u_v"]) and np.array_equal(a["level_v"], b["level_v"])
+    a = ideal["ntsmc"]  # the skipped drive, seed 1, rows of these plants
+    rows = [_row(a, PLANTS.index(p)) for p in plants]
+    b = simulate_batch("ntsmc", [DEFAULT], plants, rig=fast, profile=LOADED)
+    assert np.array_equal(a["u_v"][rows], b["u_v"])
+    assert np.array_equal(a["level_v"][rows], b["level_v"])
