@@ -61,9 +61,12 @@ def test_time_scaling_rule_is_exact(law: str) -> None:
         (base, FopdtPlant(), 0.1),
         (scaled, FopdtPlant(gain=0.64, tau_s=70.0, dead_time_s=8.0), 0.2),
     ):
+        # In the nominal clock: the first step held 300 s (settled, a point of the
+        # reference's schedule: held >= 1.5 T), the second's transient over in 150 s
+        # (4 T, and no noise on this rig: the tail after it is a constant u).
         res = simulate_batch(law, [gains], [plant], [1], rig=_quiet_rig(),
                              setpoints=[(0.0, 40.0), (300.0 * period * 10, 50.0)],
-                             duration_s=600.0 * period * 10, period_s=period)  # fmt: skip
+                             duration_s=450.0 * period * 10, period_s=period)  # fmt: skip
         runs.append(res["u_v"][0])
     assert runs[0].size == runs[1].size
     assert np.max(np.abs(runs[0] - runs[1])) < 1e-9
