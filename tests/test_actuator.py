@@ -142,7 +142,6 @@ PLANTS: list[Plant] = [FopdtPlant(), TorricelliPlant(), SecondOrderPlant()]
 DEFAULT = load_gains("default")[0]  # parsed once (~0.1 s a file); GainSet is frozen
 REAL_DRIVE = REAL.hardware.actuator if isinstance(REAL.hardware, SimHardware) else None
 DRIVES: list[dict[str, float]] = [{}, {"ramp_v_per_s": 0.25, "dead_zone_v": 1.0}]
-SEEDS = [1, 2]
 
 
 def _row(batch: BatchResult, plant: int, seed: int = 0) -> int:
@@ -155,27 +154,28 @@ def _row(batch: BatchResult, plant: int, seed: int = 0) -> int:
 
 
 @pytest.fixture(scope="module")
-def ideal() -> dict[str, BatchResult]:
-    """Per law, the sim rig's ideal drive (skipped: no array code) on every plant and
-    both seeds, shared by the tests below; batch runs are independent row by row."""
-    return {
-        law: simulate_batch(law, [DEFAULT], PLANTS, SEEDS, rig=SIM, profile=LOADED)
-        for law in ("ntsmc", "pid")
-    }
+def ideal() -> BatchResult:
+    """The sim rig's ideal drive (skipped: no array code), NTSMC on the FOPDT and the
+    Torricelli tank, seed 1: shared by the last two tests (batch runs are independent
+    row by row)."""
+    return simulate_batch("ntsmc", [DEFAULT], PLANTS[:2], rig=SIM, profile=LOADED)
 
 
 @pytest.fixture(scope="module")
 def real_pump() -> dict[str, BatchResult]:
-    """Per law, both drives of DRIVES on sim-real, in one batch: plants 0-2 with the rig's
-    own drive, 3-5 with DRIVES[1] given per plant (actuators=, the rig's drive replaced;
-    test_per_plant_actuators_replace_the_rigs shows that equals a rig with that drive)."""
+    """Per law, one batch on sim-real: plants 0-2 with the rig's own drive, 3-5 with
+    DRIVES[1] and 6-8 with an ideal drive, given per plant (actuators=, the rig's drive
+    replaced; test_per_plant_actuators_replace_the_rigs shows that equals a rig with
+    that drive)."""
     assert REAL_DRIVE is not None
-    drives = [REAL_DRIVE] * len(PLANTS) + [
-        dataclasses.replace(REAL_DRIVE, **DRIVES[1]) for _ in PLANTS
-    ]
+    drives = (
+        [REAL_DRIVE] * len(PLANTS)
+        + [dataclasses.replace(REAL_DRIVE, **DRIVES[1])] * len(PLANTS)
+        + [ActuatorSim()] * len(PLANTS)
+    )
     return {
         law: simulate_batch(
-            law, [DEFAULT], PLANTS * 2, [2], rig=REAL, profile=LOADED, actuators=drives
+            law, [DEFAULT], PLANTS * 3, [2], rig=REAL, profile=LOADED, actuators=drives
         )
         for law in ("ntsmc", "pid")
     }
@@ -184,10 +184,7 @@ def real_pump() -> dict[str, BatchResult]:
 @pytest.mark.parametrize("law", ["ntsmc", "pid"])
 @pytest.mark.parametrize("drive", DRIVES)
 def test_batch_equals_scalar_with_the_real_pump_and_valves(
-    law: str,
-    drive: dict[str, float],
-    real_pump: dict[str, BatchResult],
-    ideal: dict[str, BatchResult],
+    law: str, drive: dict[str, float], real_pump: dict[str, BatchResult]
 ) -> None:
     rig = _rig(REAL, **drive)
     batch = real_pump[law]
@@ -200,18 +197,18 @@ def test_batch_equals_scalar_with_the_real_pump_and_valves(
         for col in ("u_v", "level_v"):
             worst = float(np.max(np.abs(batch[col][i] - run.samples[col])))
             assert worst <= TOL, f"{plant.model} {col}: {worst:.3g}"
-    # The drive and the valves change the run (neither side ignores them).
-    plain = ideal[law]
-    seed2 = [_row(plain, p, SEEDS.index(2)) for p in range(len(PLANTS))]
-    assert not np.allclose(plain["level_v"][seed2], batch["level_v"][rows])
+    # The drive changes the run (the batch does not ignore it): the same rig, plants,
+    # valves and noise with an ideal drive give other levels.
+    plain = [_row(batch, 2 * len(PLANTS) + p) for p in range(len(PLANTS))]
+    assert not np.allclose(batch["level_v"][plain], batch["level_v"][rows])
 
 
-def test_per_plant_actuators_replace_the_rigs(ideal: dict[str, BatchResult]) -> None:
+def test_per_plant_actuators_replace_the_rigs(ideal: BatchResult) -> None:
     drives = [ActuatorSim(), ActuatorSim(dead_zone_v=0.8, ramp_v_per_s=0.5)]
     plants: list[Plant] = [TorricelliPlant(), TorricelliPlant()]
     batch = simulate_batch("ntsmc", [DEFAULT], plants, rig=SIM, profile=LOADED, actuators=drives)
     # The Torricelli tank alone on the sim rig, seed 1: a row of the shared ideal batch.
-    alone = ideal["ntsmc"]["u_v"][_row(ideal["ntsmc"], PLANTS.index(TorricelliPlant()))]
+    alone = ideal["u_v"][_row(ideal, PLANTS.index(TorricelliPlant()))]
     real_rig = _rig(SIM, **vars_of(drives[1]))
     real = simulate_batch("ntsmc", [DEFAULT], plants[:1], rig=real_rig, profile=LOADED)
     assert np.array_equal(batch["u_v"][0], alone)
@@ -222,14 +219,12 @@ def vars_of(cfg: ActuatorSim) -> dict[str, float]:
     return {"dead_zone_v": cfg.dead_zone_v, "ramp_v_per_s": cfg.ramp_v_per_s}
 
 
-def test_an_ideal_drive_leaves_the_paper_plant_bit_for_bit(
-    ideal: dict[str, BatchResult],
-) -> None:
+def test_an_ideal_drive_leaves_the_paper_plant_bit_for_bit(ideal: BatchResult) -> None:
     # A drive whose ramp never binds and with no dead zone goes through the array code
     # (not skipped) and must give the command itself: sim.yaml's figures cannot move.
     fast = _rig(SIM, ramp_v_per_s=1e4)
     plants: list[Plant] = [FopdtPlant(), TorricelliPlant()]
-    a = ideal["ntsmc"]  # the skipped drive, seed 1, rows of these plants
+    a = ideal  # the skipped drive, seed 1: the rows of these plants
     rows = [_row(a, PLANTS.index(p)) for p in plants]
     b = simulate_batch("ntsmc", [DEFAULT], plants, rig=fast, profile=LOADED)
     assert np.array_equal(a["u_v"][rows], b["u_v"])
