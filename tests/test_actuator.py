@@ -203,29 +203,47 @@ def test_batch_equals_scalar_with_the_real_pump_and_valves(
     assert not np.allclose(batch["level_v"][plain], batch["level_v"][rows])
 
 
-def test_per_plant_actuators_replace_the_rigs(ideal: BatchResult) -> None:
-    drives = [ActuatorSim(), ActuatorSim(dead_zone_v=0.8, ramp_v_per_s=0.5)]
-    plants: list[Plant] = [TorricelliPlant(), TorricelliPlant()]
-    batch = simulate_batch("ntsmc", [DEFAULT], plants, rig=SIM, profile=LOADED, actuators=drives)
+PER_PLANT_DRIVES = [
+    ActuatorSim(),
+    ActuatorSim(dead_zone_v=0.8, ramp_v_per_s=0.5),
+    ActuatorSim(ramp_v_per_s=1e4),  # never binds: see the last test
+    ActuatorSim(ramp_v_per_s=1e4),
+]
+PER_PLANT: list[Plant] = [TorricelliPlant(), TorricelliPlant(), FopdtPlant(), TorricelliPlant()]
+
+
+@pytest.fixture(scope="module")
+def per_plant() -> BatchResult:
+    """NTSMC on the sim rig with a drive given per plant (PER_PLANT_DRIVES), one batch
+    for the last two tests."""
+    return simulate_batch(
+        "ntsmc", [DEFAULT], PER_PLANT, rig=SIM, profile=LOADED, actuators=PER_PLANT_DRIVES
+    )
+
+
+def test_per_plant_actuators_replace_the_rigs(ideal: BatchResult, per_plant: BatchResult) -> None:
     # The Torricelli tank alone on the sim rig, seed 1: a row of the shared ideal batch.
     alone = ideal["u_v"][_row(ideal, PLANTS.index(TorricelliPlant()))]
-    real_rig = _rig(SIM, **vars_of(drives[1]))
-    real = simulate_batch("ntsmc", [DEFAULT], plants[:1], rig=real_rig, profile=LOADED)
-    assert np.array_equal(batch["u_v"][0], alone)
-    assert np.array_equal(batch["u_v"][1], real["u_v"][0])
+    real_rig = _rig(SIM, **vars_of(PER_PLANT_DRIVES[1]))
+    real = simulate_batch("ntsmc", [DEFAULT], [TorricelliPlant()], rig=real_rig, profile=LOADED)
+    assert np.array_equal(per_plant["u_v"][0], alone)
+    assert np.array_equal(per_plant["u_v"][1], real["u_v"][0])
 
 
 def vars_of(cfg: ActuatorSim) -> dict[str, float]:
     return {"dead_zone_v": cfg.dead_zone_v, "ramp_v_per_s": cfg.ramp_v_per_s}
 
 
-def test_an_ideal_drive_leaves_the_paper_plant_bit_for_bit(ideal: BatchResult) -> None:
+def test_an_ideal_drive_leaves_the_paper_plant_bit_for_bit(
+    ideal: BatchResult, per_plant: BatchResult
+) -> None:
     # A drive whose ramp never binds and with no dead zone goes through the array code
     # (not skipped) and must give the command itself: sim.yaml's figures cannot move.
-    fast = _rig(SIM, ramp_v_per_s=1e4)
+    # The fast drive is given per plant (rows 2-3 of per_plant; the previous test shows a
+    # drive given so equals a rig with that drive); the ideal batch skips the drive.
     plants: list[Plant] = [FopdtPlant(), TorricelliPlant()]
-    a = ideal  # the skipped drive, seed 1: the rows of these plants
-    rows = [_row(a, PLANTS.index(p)) for p in plants]
-    b = simulate_batch("ntsmc", [DEFAULT], plants, rig=fast, profile=LOADED)
-    assert np.array_equal(a["u_v"][rows], b["u_v"])
-    assert np.array_equal(a["level_v"][rows], b["level_v"])
+    a = [_row(ideal, PLANTS.index(p)) for p in plants]
+    b = [_row(per_plant, 2 + k) for k in range(len(plants))]
+    assert [PER_PLANT[i] for i in b] == plants
+    for col in ("u_v", "level_v"):
+        assert np.array_equal(ideal[col][a], per_plant[col][b])
