@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tankctl.config import LAWS, GainSet, OutputLimits
@@ -164,6 +164,7 @@ def test_pid_conditional_integration_stops_windup() -> None:
     theta=st.floats(min_value=0.0, max_value=4.5),
     theta_dot=st.floats(min_value=-0.05, max_value=0.05),
 )
+@example(u_last=2.0, theta=2.328125, theta_dot=0.0)  # beyond NTSMC's reach: its edge
 @settings(max_examples=200, deadline=None)
 def test_bumpless_initialisation_reproduces_last_output(
     law_name: str, u_last: float, theta: float, theta_dot: float
@@ -176,7 +177,13 @@ def test_bumpless_initialisation_reproduces_last_output(
     # Where the law has the freedom (its reachable range) the first output equals u_last;
     # outside it, the nearest output the law can give.
     lo, hi = _reachable(probe, x)
-    assert out.u_v == pytest.approx(clamp(u_last, lo, hi), abs=1e-6)
+    # Beyond the reachable range NTSMC only approaches its edge: its integral is solved
+    # with tanh clamped at 1 − 1e-6 (not parked deep in saturation), which is K/C·1e-6 V
+    # short of the edge (3e-5 V with the tuned gains).
+    reach = 1e-6
+    if law_name == "ntsmc" and not lo <= u_last <= hi:
+        reach = 2e-6 * probe.gains.k / probe.model.c  # type: ignore[attr-defined]
+    assert out.u_v == pytest.approx(clamp(u_last, lo, hi), abs=reach)
 
 
 def _reachable(law: object, x: LawInput) -> tuple[float, float]:
