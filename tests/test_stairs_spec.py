@@ -10,6 +10,7 @@ import pytest
 
 from tankctl.analysis.model_file import ModelFile, OperatingPoint
 from tankctl.batch.stairs import (
+    SEARCH_MARGIN,
     TAIL_S,
     SpecRow,
     local_point,
@@ -76,13 +77,17 @@ def _metrics(ov: float, ts: float, steady: float, cycle: float, n: int) -> dict:
     return m
 
 
-def test_the_search_pays_only_beyond_the_limits() -> None:
+def test_the_search_pays_only_beyond_its_margin_of_the_limits() -> None:
     limits = step_limits(MODEL, [(0.0, 25.0), (400.0, 35.0)])
+    ov, ts = SEARCH_MARGIN * 5.0, SEARCH_MARGIN * 77.26  # the search's aim
+    assert limits[0].settle_limit_s == pytest.approx(77.26, abs=0.01)
+    assert spec_cost(_metrics(ov, ts - 0.01, 0.5, 0.5, 2), limits)[0] == 0.0
     at_limits = _metrics(5.0, 60.0, 0.5, 0.5, 2)
-    assert spec_cost(at_limits, limits)[0] == 0.0
-    for bad in (_metrics(10.0, 60.0, 0.5, 0.5, 2), _metrics(5.0, 2 * 77.26, 0.5, 0.5, 2),
-                _metrics(5.0, 60.0, 1.0, 0.5, 2), _metrics(5.0, 60.0, 0.5, 1.0, 2)):  # fmt: skip
-        assert spec_cost(bad, limits)[0] == pytest.approx(20.0)  # 10 per step at twice
+    assert spec_cost(at_limits, limits)[0] > 0.0  # the rig's limit: the search wants margin
+    assert spec_cost(at_limits, limits, margin=1.0)[0] == 0.0
+    for bad in (_metrics(2 * ov, 60.0, 0.5, 0.5, 2), _metrics(ov, 2 * ts, 0.5, 0.5, 2),
+                _metrics(ov, 60.0, 1.0, 0.5, 2), _metrics(ov, 60.0, 0.5, 1.0, 2)):  # fmt: skip
+        assert spec_cost(bad, limits)[0] == pytest.approx(20.0, rel=1e-3)  # 10 per step at twice
     never = _metrics(1.0, float("nan"), 0.1, 0.1, 2)
     assert spec_cost(never, limits)[0] == pytest.approx(22.0)
 

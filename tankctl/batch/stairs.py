@@ -174,16 +174,28 @@ class SpecWeights:
     cycle: float = 10.0
 
 
+SEARCH_MARGIN = 0.85
+"""The search aims at this share of each overshoot and settling limit: the model it
+runs is identified, not the rig, and gains that just meet the limits on the model
+miss them on the rig by its error (a ramp fitted a few % slow, the noise)."""
+
+
 def spec_cost(
-    m: dict[str, np.ndarray], limits: Sequence[StepLimit], w: SpecWeights = SpecWeights()
+    m: dict[str, np.ndarray],
+    limits: Sequence[StepLimit],
+    w: SpecWeights = SpecWeights(),
+    margin: float = SEARCH_MARGIN,
 ) -> np.ndarray:
-    """Penalties per run beyond each step's limits: zero where every limit is met, each
-    term the relative excess (an unsettled step costs ``unsettled`` + 1)."""
+    """Penalties per run beyond ``margin`` of each step's overshoot and settling limits
+    and beyond its steady and limit-cycle limits: zero where all are met, each term the
+    relative excess (an unsettled step costs ``unsettled`` + 1)."""
     cost = np.zeros_like(m["iae_target"])
+    ov_limit = margin * OVERSHOOT_PCT
     for i, lim in enumerate(limits):
         ov, ts = m[f"ov{i}_pct"], m[f"ts{i}_s"]
-        cost = cost + w.overshoot * np.maximum(0.0, ov - OVERSHOOT_PCT) / OVERSHOOT_PCT
-        over = np.maximum(0.0, ts - lim.settle_limit_s) / lim.settle_limit_s
+        cost = cost + w.overshoot * np.maximum(0.0, ov - ov_limit) / ov_limit
+        settle = margin * lim.settle_limit_s
+        over = np.maximum(0.0, ts - settle) / settle
         cost = cost + np.where(np.isfinite(ts), w.settle * over, w.unsettled + 1.0)
         steady, cycle = m.get(f"steady{i}_pct"), m.get(f"cycle{i}_pct")
         if steady is not None:
