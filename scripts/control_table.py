@@ -107,29 +107,39 @@ def rows(gains_name: str, plant_name: str) -> list[tuple[str, dict[str, float]]]
     k, t, theta = model.gain, model.tau_s, model.dead_time_s
     out: list[tuple[str, dict[str, float]]] = []
 
-    def run(law: str, gain_set: GainSet) -> dict[str, float]:
-        res = simulate_batch(law, [gain_set], [plant], rig=rig, profile=paper)
+    def run(law: str, gain_sets: list[GainSet]) -> list[dict[str, float]]:
+        """One row per gain set: the law's rows share a batch (run j is gain set j; the
+        batch runs every element alone, lock-step: the figures do not depend on it)."""
+        res = simulate_batch(law, gain_sets, [plant], rig=rig, profile=paper)
         m = judge(res, offset_starts_s=[d.t_s for d in paper.disturbances])
-        load = simulate_batch(law, [gain_set], [plant], rig=rig, profile=loaded)
+        load = simulate_batch(law, gain_sets, [plant], rig=rig, profile=loaded)
         ml = judge(
             load,
             load_starts_s=[d.t_s for d in loaded.loads],
             offset_starts_s=[d.t_s for d in loaded.disturbances],
         )
-        row = {key: float(v[0]) for key, v in m.items()}
-        row["rec0_s"] = float(ml["rec0_s"][0])
-        row["loaddev0_pct"] = float(ml["loaddev0_pct"][0])
-        return row
+        per_set = []
+        for j in range(len(gain_sets)):
+            row = {key: float(v[j]) for key, v in m.items()}
+            row["rec0_s"] = float(ml["rec0_s"][j])
+            row["loaddev0_pct"] = float(ml["loaddev0_pct"][j])
+            per_set.append(row)
+        return per_set
 
-    out.append((f"NTSMC `{gains_name}`", run("ntsmc", default)))
-    out.append(("NTSMC `paper` (Table 1)", run("ntsmc", table_gains)))
-    out.append((f"tankctl PID (`{gains_name}`)", run("pid", default)))
-    out.append(
-        ("SIMC PI (τc = θ)", run("pid", dataclasses.replace(default, pid=simc_pi(k, t, theta))))
+    ntsmc = run("ntsmc", [default, table_gains])
+    pid = run(
+        "pid",
+        [
+            default,
+            dataclasses.replace(default, pid=simc_pi(k, t, theta)),
+            dataclasses.replace(default, pid=lambda_pi(k, t, theta)),
+        ],
     )
-    out.append(
-        ("λ-PI (λ = 3θ)", run("pid", dataclasses.replace(default, pid=lambda_pi(k, t, theta))))
-    )
+    out.append((f"NTSMC `{gains_name}`", ntsmc[0]))
+    out.append(("NTSMC `paper` (Table 1)", ntsmc[1]))
+    out.append((f"tankctl PID (`{gains_name}`)", pid[0]))
+    out.append(("SIMC PI (τc = θ)", pid[1]))
+    out.append(("λ-PI (λ = 3θ)", pid[2]))
     if isinstance(plant, FopdtPlant):
         opt = time_optimal(
             plant, [(s.t_s, s.pct) for s in paper.setpoints], paper.duration_s or 1000.0
