@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import subprocess
-from pathlib import Path
-
 import pytest
 
 from tankctl.analysis.render import markdown_table
@@ -13,43 +9,9 @@ from tankctl.analysis.steps import RunMetrics
 from tankctl.analysis.tables import TABLES, Case, Results, Table, TableSpec, all_cases
 from tankctl.experiments.reproduce import reproduce
 
-
-def test_reproduce_on_a_fresh_checkout(
-    tmp_path: Path, tankctl_cmd: list[str], subprocess_env: dict[str, str]
-) -> None:
-    out_dir = tmp_path / "repro"
-    out = subprocess.run(
-        [*tankctl_cmd, "reproduce", "--out", str(out_dir)],
-        capture_output=True,
-        text=True,
-        env=subprocess_env,
-        timeout=300,  # 24 runs and 24 figures on a shared 2-core machine
-        check=False,
-    )
-    assert out.returncode == 0, out.stderr
-    text = out.stdout
-    for needle in ("Table 2", "Table 3", "Table 4", "Eq 29 plant", "Eq 31 plant",
-                   "Laware 2023", "59.8", "79.92", "±1.064", "not settled"):  # fmt: skip
-        assert needle in text, needle
-    assert "24 lock-step runs" in text
-    assert "Gains that regulate the dead time" in text
-    report = (out_dir / "report.md").read_text()
-    assert "| *NTSMC* | *Laware 2023* | *59.8* |" in report
-    assert "Why our numbers differ" in report
-    metrics = json.loads((out_dir / "metrics.json").read_text())
-    assert len(metrics) == 24
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        assert "No figures" in report
-    else:
-        # one figure per law, gain set and plant (the paper's per-law layout)
-        names = {f"{c.plant}-{c.gains}-{c.law}" for c in all_cases(TABLES)}
-        assert len(names) == len(metrics) == 24  # 20 law runs and 4 reference PI runs
-        assert {p.stem for p in out_dir.glob("*.png")} == names
-        for name in names:
-            png = out_dir / f"{name}.png"
-            assert png.read_bytes()[:4] == b"\x89PNG" and f"({name}.png)" in report
+# `tankctl reproduce --out DIR` on a fresh checkout (its output, report, metrics and
+# figures) runs once, in tests/test_doc_tables.py, which checks the docs' tables against
+# the same report: 24 runs and 24 figures are 45 s of CPU.
 
 
 def test_paper_gains_limit_cycle_and_tuned_gains_regulate() -> None:

@@ -1,18 +1,13 @@
-"""tankctl study robustness: the 44-plant grid, the judging rules, and one plant's
-figures checked against the scalar runtime and an independent computation."""
+"""tankctl study robustness: the 44-plant grid and the command's refusals (the study's
+run, its judging rules and one plant against the scalar runtime: tests/test_doc_tables.py)."""
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
-import numpy as np
 import pytest
 
-from tankctl.batch.commissioning import default_gains_name
 from tankctl.cli import main as cli
-from tankctl.config import FopdtPlant, TorricelliPlant, load_gains, load_profile, load_rig
-from tankctl.experiments.robustness import grid, reach_v, run_study
+from tankctl.config import FopdtPlant, TorricelliPlant
+from tankctl.experiments.robustness import grid, reach_v
 
 
 def test_the_grid() -> None:
@@ -33,53 +28,9 @@ def test_the_grid() -> None:
     assert reach_v(weak_tank.plant, 3.5) == pytest.approx(0.45 * 3.5)
 
 
-def test_study_judges_one_plant_as_the_runtime_does() -> None:
-    """A small grid through run_study; the √h tank with 8 s dead time re-run on the scalar
-    lock-step runtime gives the same limit-cycle amplitude and overshoot."""
-    from tankctl.analysis.steps import analyze
-    from tankctl.runtime.lockstep import sim_plan, simulate
-
-    default = load_gains(default_gains_name())[0]
-    chosen = [p for p in grid() if p.key in ("sqrt-h K0.64 T35 L8", "fopdt K0.45 T25 L2")]
-    study = run_study(default, rig=load_rig("sim")[0], profile=load_profile("paper")[0],
-                      plants=chosen)  # fmt: skip
-    ntsmc, _, lam = study.summaries
-    assert [s.label for s in study.summaries] == [f"NTSMC {default.name}", "SIMC PI",
-                                                  "λ-PI (λ = 3θ)"]  # fmt: skip
-    weak = next(p for p in ntsmc.plants if p.plant == "fopdt K0.45 T25 L2")
-    assert weak.steps_judged == 1 and len(weak.overshoot_pct) == 1  # cannot reach 50 %
-    tank = next(p for p in ntsmc.plants if p.plant == "sqrt-h K0.64 T35 L8")
-    assert tank.steps_judged == 2
-
-    plan = sim_plan(controller="ntsmc", gains=default, profile="paper", plant=chosen[1].plant)
-    run = simulate(plan)
-    t, level = run.samples["t_s"], run.samples["level_pct"]
-    pre = (t >= 400.0 - 1e-9) & (t < 600.0 - 1e-9)
-    end = t > t[-1] - 100.0 + 1e-9
-    amp = max(np.ptp(level[pre]), np.ptp(level[end])) / 2.0
-    assert tank.limit_cycle_pct == pytest.approx(amp, abs=1e-6)
-    m = analyze(run.samples, steps=plan.setpoints, disturbances=[(800.0, 10.0)],
-                options=None)  # fmt: skip
-    # The batch's overshoot is on the raw level, analyze's on a 1 s average: close.
-    assert tank.overshoot_pct[0] == pytest.approx(m.steps[0].overshoot_pct, abs=1.0)
-    summary = ntsmc.summary()
-    assert summary["plants"] == 2 and summary["step2"]["judged"] == 1
-    assert lam.summary()["limit_cycles"] == 0
-
-
-def test_study_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert cli.main(["study", "robustness", "--json", "--out", str(tmp_path)]) == 0
-    doc = json.loads(capsys.readouterr().out)
-    name = default_gains_name()  # the shipped default: the study follows it
-    assert [c["controller"] for c in doc["controllers"]] == [
-        f"NTSMC {name}", "SIMC PI", "λ-PI (λ = 3θ)"]  # fmt: skip
-    for c in doc["controllers"]:
-        assert c["plants"] == 44 and len(c["per_plant"]) == 44
-        assert c["step1"]["judged"] == 44 and c["step2"]["judged"] == 32  # 12 weak FOPDT
-    assert doc["controllers"][2]["limit_cycles"] == 0  # λ = 3θ holds the whole grid
-    assert doc["setup"]["default_gains"] == name
-    assert (tmp_path / "robustness.json").is_file()
-    assert f"| NTSMC {name} |" in (tmp_path / "robustness.md").read_text()
+# The study itself (the command's JSON and files, one plant against the scalar runtime, the
+# docs' table) runs once, in tests/test_doc_tables.py: 44 plants × 3 controllers is 25 s
+# of CPU, and a two-plant study costs as much (the √h tanks' integration, per cycle).
 
 
 def test_study_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
