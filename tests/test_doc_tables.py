@@ -4,6 +4,9 @@
 Each generated block names its command; every command found must be one of
 ``REGENERATED`` (recomputed here, lock-step, and compared) or ``EXCLUDED`` (with the
 reason it is too slow for the per-commit tests; rerun the command to refresh it).
+The robustness study and reproduce are run once each, as a user runs them (``--out DIR``),
+and their blocks compared with the tables the command wrote there; the commands' own
+checks use the same run.
 """
 
 from __future__ import annotations
