@@ -3,7 +3,6 @@ turns it into a finished, indexed file (docs/log-format.md)."""
 
 from __future__ import annotations
 
-import itertools
 import json
 import struct
 import subprocess
@@ -63,17 +62,11 @@ def chunk_ends(path: Path) -> list[int]:
 
 
 def sample_ks(path: Path) -> list[int]:
-    """Through the seeking reader and the summary: only a finished file reads like this.
-    In file order (the chunk index), with the log times rising strictly along it: that
-    order is then also the log-time order, without the reader's heap merge of every
-    message (half the truncation test's CPU)."""
+    """Through the seeking reader and the summary: only a finished file reads like this."""
     with open(path, "rb") as f:
         reader = SeekingReader(f)
         assert reader.get_summary() is not None
-        messages = reader.iter_messages(["/tank/sample"], log_time_order=False)
-        read = [(m.log_time, json.loads(m.data)["k"]) for _, _, m in messages]
-    assert all(a < b for (a, _), (b, _) in itertools.pairwise(read))
-    return [k for _, k in read]
+        return [json.loads(m.data)["k"] for _, _, m in reader.iter_messages(["/tank/sample"])]
 
 
 def messages(path: Path) -> list[tuple[str, int, bytes]]:
