@@ -123,6 +123,7 @@ def test_tune_plants_adds_the_sqrt_tank_with_its_dead_zone(staircase_model: Path
     the local FOPDT and its corners, simulated with its own drive (the search itself is
     measured in docs/commissioning.md: 66 s for a budget of 100)."""
     import argparse
+    import dataclasses
 
     from tankctl.batch.commissioning import around_models
     from tankctl.batch.plantset import parse_weighted_plants
@@ -141,7 +142,8 @@ def test_tune_plants_adds_the_sqrt_tank_with_its_dead_zone(staircase_model: Path
     u0 = around.model.reference_offset_v
     assert all(a is not None and a.dead_zone_v == u0 for a in around.actuators[:-1])
     rig, _ = load_rig("sim")
-    profile, _ = load_profile("paper")
+    # The paper's first 200 s: the first step's rise is where a dead zone shows.
+    profile = dataclasses.replace(load_profile("paper")[0], duration_s=200.0)
     tank = [(names[-1], weighted[-1][1])]
 
     def steps(actuators: list | None) -> dict:  # type: ignore[type-arg]
