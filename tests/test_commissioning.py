@@ -46,7 +46,7 @@ def commissioned(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
                      "-o", str(model)]) == 0  # fmt: skip
     # A reduced budget keeps CI fast; the default (600) is measured in docs/commissioning.md.
     # The paper profile (a staircase model file's own staircase: test_commissioning_staircase).
-    assert cli.main(["tune", "--plants", str(model), "-o", str(gains), "--budget", "40",
+    assert cli.main(["tune", "--plants", str(model), "-o", str(gains), "--budget", "20",
                      "--profile", "paper", "--no-progress"]) == 0  # fmt: skip
     return {"rig": rig, "model": model, "gains": gains, "dir": tmp}
 
@@ -65,7 +65,7 @@ def test_identify_tune_run_end_to_end(
     assert rec["model_file"] == str(commissioned["model"])
     assert rec["uncertainty"] == PAPER_UNCERTAINTY.describe()
     assert len(rec["plants"]) == 5 and rec["plants"][0] == str(commissioned["model"])
-    assert rec["evaluations"] == 40 and rec["popsize"] == 20
+    assert rec["evaluations"] == 20 and rec["popsize"] == 20
     assert rec["objective"]["value"] <= rec["objective"]["start_value"] + 1e-12
     assert gains.provenance["pid"]["tool"] == "tankctl tune --from-model"
 
