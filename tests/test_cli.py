@@ -201,7 +201,9 @@ def test_realtime_run_reports_lateness(
     assert stats and all(st["lateness_us"]["p99"] is not None for st in stats)
     ks = [s["k"] for s in samples]
     misses = stats[-1]["misses"]
-    assert ks[-1] == 250 and len(ks) + misses == 251  # every deadline ran or was counted
+    # Every deadline 0..250 ran or was counted as missed (a stall near the end on a loaded
+    # host misses the last ones: the loop then ends without running them).
+    assert ks == sorted(set(ks)) and ks[-1] <= 250 and len(ks) + misses == 251
     # p99 is shown once a 1 s window holds 100 samples (cli.statuslines.P99_MIN_SAMPLES); a
     # window with a missed deadline on a loaded host holds 99 and shows p50/max.
     assert "late p50/p99/max" in out.stdout or "late p50/max" in out.stdout
