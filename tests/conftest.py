@@ -26,6 +26,14 @@ settings.register_profile(
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "default"))
 
 
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto``: one worker more than the cores. Part of the suite waits on real
+    time (supervised runs, the console in tmux, signal and relay timeouts) and leaves
+    its core idle; a third worker on 2 cores fills that (the suite's wall time on the
+    2-core VM: 686 s with 2 workers, 616 s with 3)."""
+    return (os.cpu_count() or 1) + 1
+
+
 def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption(
         "--hardware",
