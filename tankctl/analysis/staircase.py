@@ -65,18 +65,22 @@ class StaircaseFit:
         return self.tank_rms_v if self.chosen == SQRT else self.fopdt_rms_v
 
     @property
+    def fopdt_dead_ramp(self) -> tuple[float, float]:
+        """The whole-staircase FOPDT's (L, ramp s/V) as simulated: the ramp apart where
+        one was seen, else (its L, 0)."""
+        return (self.fopdt.dead_time_s, 0.0) if self.fopdt_ramp is None else self.fopdt_ramp
+
+    @property
     def ramp_v_per_s(self) -> float:
         """The chosen model's VFD ramp (V/s), 0 where none is visible."""
         if self.chosen == SQRT:
             return tankfit.ramp_v_per_s(self.tank.ramp_s_per_v)
-        return 0.0 if self.fopdt_ramp is None else tankfit.ramp_v_per_s(self.fopdt_ramp[1])
+        return tankfit.ramp_v_per_s(self.fopdt_dead_ramp[1])
 
     @property
     def ramp_dead_time_s(self) -> float:
         """The chosen model's dead time with the ramp apart (its L without a ramp)."""
-        if self.chosen == SQRT:
-            return self.tank.dead_time_s
-        return self.fopdt.dead_time_s if self.fopdt_ramp is None else self.fopdt_ramp[0]
+        return self.tank.dead_time_s if self.chosen == SQRT else self.fopdt_dead_ramp[0]
 
 
 def fit_staircase(

@@ -32,7 +32,7 @@ FIT_DT_S = 0.5
 """The fits' integration step (s); both models' time constants are tens of seconds."""
 
 MIN_RAMP_S_PER_V = 0.05
-"""The smallest ramp a fit starts from (20 V/s: far below a grid step on any step)."""
+"""The grid's "no ramp" (20 V/s: within one grid step on any step)."""
 MAX_RAMP_S_PER_V = 50.0
 """The slowest ramp a fit considers (0.02 V/s)."""
 SUBSAMPLES = 4
@@ -255,9 +255,10 @@ def fit_with_ramp(
         for ramp in RAMP_GRID_S_PER_V:
             q = without.copy()
             q[dead_index], q[-1] = dead, ramp
-            c = cost(np.clip(q, lo, hi))
+            q = np.clip(q, lo, hi)
+            c = cost(q)
             if c < best_cost:
-                best, best_cost = np.clip(q, lo, hi), c
+                best, best_cost = q, c
     with_ramp = _levenberg(residual, best, lo, hi)
     seen = with_ramp[-1] >= VISIBLE_RAMP_S_PER_V and cost(with_ramp) < cost(without)
     return without, (with_ramp if seen else None)
@@ -314,7 +315,6 @@ def sqrt_start(
     taus: Sequence[tuple[float, float]],
     dead_s: float,
     full_scale_v: float,
-    ramp_s_per_v: float = 0.0,
 ) -> SqrtTank:
     """The √h tank from the settled (u, y) points and the per-step (y, T) pairs."""
     u = np.array([p[0] for p in steady])
@@ -324,7 +324,7 @@ def sqrt_start(
     b = float(np.median([2.0 * math.sqrt(max(y, 1e-6)) / t for y, t in taus]))
     # √y = (a/b)·fs·(u − dz)/(fs − dz)  ⇒  a = b·(fs − dz)/(fs·slope)
     a = b * (full_scale_v - dz) / (full_scale_v * max(slope, 1e-6))
-    return SqrtTank(dz, a, b, dead_s, full_scale_v, ramp_s_per_v)
+    return SqrtTank(dz, a, b, dead_s, full_scale_v)
 
 
 def fit_sqrt(trace: Trace, start: SqrtTank, max_dead_s: float = 20.0) -> SqrtTank:

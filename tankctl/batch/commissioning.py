@@ -126,6 +126,7 @@ def around_models(
         else:
             out.append((name, plant, weight))
     actuators: tuple[Any, ...] | None = None
+    drive = model_drive(args, mf)  # reads the rig file: once
     names = [n for n, _, _ in out]
     spec_plant = names.index(models[0]) if models[0] in names else None
     if mf is not None and mf.reference_offset_v > 0.0:
@@ -133,17 +134,17 @@ def around_models(
         # middle step): the FOPDT and its corners are simulated behind a dead zone at u₀,
         # their gain that of the dead-zoned output, so the reference model's offset is
         # theirs too.
-        out, actuators = _behind_offset(out, models[0], mf, args)
+        out, actuators = _behind_offset(out, models[0], mf, drive)
     elif mf is not None and mf.ramp_v_per_s:
-        actuators = tuple(model_drive(args, mf) for _ in out)
+        actuators = tuple(drive for _ in out)
     if mf is not None and mf.chosen == "sqrt-dead-zone" and mf.tank is not None:
         # The chosen model itself beside the local FOPDT and its corners, with its drive:
         # its dead zone, and the ramp it was fitted with (else the --rig's).
         tank, tank_drive = mf.tank.as_sim()
         tank_drive = dataclasses.replace(
-            tank_drive, ramp_v_per_s=getattr(model_drive(args, mf), "ramp_v_per_s", 0.0)
+            tank_drive, ramp_v_per_s=getattr(drive, "ramp_v_per_s", 0.0)
         )
-        drives = actuators or tuple(model_drive(args, mf) for _ in out)
+        drives = actuators or tuple(drive for _ in out)
         actuators = (*drives, tank_drive)
         out.append((f"{models[0]} sqrt(h) tank", tank, MODEL_WEIGHT))
         spec_plant = len(out) - 1
@@ -181,13 +182,12 @@ def ramp_of(args: argparse.Namespace, mf: Any) -> float:
 
 
 def _behind_offset(
-    plants: list[tuple[str, Plant, float]], model: str, mf: Any, args: argparse.Namespace
+    plants: list[tuple[str, Plant, float]], model: str, mf: Any, rig_drive: Any
 ) -> tuple[list[tuple[str, Plant, float]], tuple[Any, ...]]:
     """The model's FOPDT plants (``model`` and its corners) behind a dead zone at the
     model file's offset u₀; the other plants as given, with the rig's drive."""
     from tankctl.config import ActuatorSim
 
-    rig_drive = model_drive(args, mf)
     full = mf.tank.full_scale_v if mf.tank is not None else 5.0
     u0 = mf.reference_offset_v
     zoned = ActuatorSim(

@@ -100,7 +100,7 @@ def _plot(fit: Any, source: str, path: str) -> str:
     from tankctl.analysis.tankfit import simulate_fopdt, simulate_sqrt
 
     tr, k, t = fit.trace, fit.fopdt, fit.tank
-    dead, ramp_s = (k.dead_time_s, 0.0) if fit.fopdt_ramp is None else fit.fopdt_ramp
+    dead, ramp_s = fit.fopdt_dead_ramp
     models = [
         (f"FOPDT over the staircase: u_dz={fit.fopdt_dead_zone_v:.2f} V K={k.gain:.3f} "
          f"T={k.tau_s:.1f} s t_d={dead:.2f} s{_ramp_label(ramp_s)} "
@@ -128,7 +128,9 @@ def _plot(fit: Any, source: str, path: str) -> str:
 
 
 def _ramp_label(ramp_s_per_v: float) -> str:
-    return f" ramp={1.0 / ramp_s_per_v:.2f} V/s" if ramp_s_per_v > 0.0 else ""
+    from tankctl.analysis.tankfit import ramp_v_per_s
+
+    return f" ramp={ramp_v_per_s(ramp_s_per_v):.2f} V/s" if ramp_s_per_v > 0.0 else ""
 
 
 def render_text(fit: Any, written: list[str]) -> str:
@@ -147,7 +149,7 @@ def render_text(fit: Any, written: list[str]) -> str:
             f"{m.gain:8.4f} {m.tau_s:7.2f} {m.dead_time_s:7.2f} {p.rms_v:8.5f}"
         )
     k, t = fit.fopdt, fit.tank
-    dead, ramp_s = (k.dead_time_s, 0.0) if fit.fopdt_ramp is None else fit.fopdt_ramp
+    dead, ramp_s = fit.fopdt_dead_ramp
     mark = {"fopdt": "", "sqrt-dead-zone": ""}
     mark[fit.chosen] = "  ← chosen"
     lines += [
@@ -174,11 +176,9 @@ def render_text(fit: Any, written: list[str]) -> str:
     return "\n".join([*lines, *written])
 
 
-def _per_s(ramp_s_per_v: float) -> float:
-    return 1.0 / ramp_s_per_v if ramp_s_per_v > 0.0 else 0.0
-
-
 def render_json(fit: Any, source: str) -> str:
+    from tankctl.analysis.tankfit import ramp_v_per_s
+
     def num(x: float) -> float | None:
         return x if math.isfinite(x) else None
 
@@ -195,11 +195,11 @@ def render_json(fit: Any, source: str) -> str:
                   "dead_time_s": fit.fopdt.dead_time_s, "rms_v": fit.fopdt_rms_v,
                   "dead_zone_v": fit.fopdt_dead_zone_v,
                   "ramp_dead_time_s": None if fit.fopdt_ramp is None else fit.fopdt_ramp[0],
-                  "ramp_v_per_s": 0.0 if fit.fopdt_ramp is None else 1.0 / fit.fopdt_ramp[1]},
+                  "ramp_v_per_s": ramp_v_per_s(fit.fopdt_dead_ramp[1])},
         "tank": {"dead_zone_v": fit.tank.dead_zone_v, "inflow_per_s": fit.tank.inflow_per_s,
                  "outflow_per_s": fit.tank.outflow_per_s,
                  "dead_time_s": fit.tank.dead_time_s, "rms_v": fit.tank_rms_v,
-                 "ramp_v_per_s": _per_s(fit.tank.ramp_s_per_v)},
+                 "ramp_v_per_s": ramp_v_per_s(fit.tank.ramp_s_per_v)},
         "ramp_v_per_s": fit.ramp_v_per_s,
     }  # fmt: skip
     return json.dumps(doc, indent=2)
